@@ -1,0 +1,180 @@
+"""Semantic checks with a location: declared names, arities, types and agent parameters.
+
+unified-planning detects most of these itself, but reports the span of a whole
+expression, in no particular file, sometimes as a bare ``KeyError``. Checking the
+outline first gives ``path:line:col`` at the offending token, a breadcrumb trail and a
+did-you-mean hint. Runs after the fragment check, so formulas are conjunctions of
+literals and equalities.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Mapping
+from pathlib import Path
+
+from cdp_symbolic.errors import CdpInputError, line_col_of, suggest
+from cdp_symbolic.pddl.outline import DomainOutline, Node, ProblemOutline, Signature, Typed
+from cdp_symbolic.pddl.sexpr import Atom, SList
+
+AGENT_TYPE = "agent"
+
+
+def literals(node: Node | None) -> Iterator[SList]:
+    """The atoms and equalities of a conjunction of literals (costs are skipped)."""
+    if not isinstance(node, SList) or not node.items:
+        return
+    if node.head in ("and", "not"):
+        for child in node.items[1:]:
+            yield from literals(child)
+    elif node.head != "increase":
+        yield node
+
+
+class _Checker:
+    """Name tables of one domain, plus error helpers for the file being checked."""
+
+    def __init__(self, domain: DomainOutline, text: str, path: Path) -> None:
+        self.text, self.path = text, path
+        self.parents: dict[str, str | None] = {"object": None}
+        for t in domain.types:
+            self.parents.setdefault(t.name, t.type if t.name != "object" else None)
+        self.predicates = {p.name: p for p in domain.predicates}
+        self.objects: dict[str, str] = {c.name: c.type for c in domain.constants}
+
+    def error(self, message: str, offset: int, trail: tuple[str, ...], hint: str | None = None
+              ) -> CdpInputError:
+        line, col = line_col_of(self.text, offset)
+        return CdpInputError(message, self.path, line, col, hint=hint, trail=trail)
+
+    def is_subtype(self, kind: str, ancestor: str) -> bool:
+        seen: set[str] = set()
+        current: str | None = kind
+        while current is not None and current not in seen:
+            if current == ancestor or ancestor == "object":
+                return True
+            seen.add(current)
+            current = self.parents.get(current)
+        return False
+
+    def types_known(self, decls: tuple[Typed, ...], trail: tuple[str, ...]) -> None:
+        for d in decls:
+            if d.type not in self.parents:
+                raise self.error(f"unknown type '{d.type}'", d.type_at or d.at, trail,
+                                 suggest(d.type, self.parents))
+
+    def declare_objects(self, decls: tuple[Typed, ...], trail: tuple[str, ...]) -> None:
+        for d in decls:
+            if d.name in self.objects:
+                raise self.error(f"'{d.name}' is declared twice", d.at, trail)
+            self.objects[d.name] = d.type
+
+    def literal(self, atom: SList, scope: Mapping[str, str], trail: tuple[str, ...]) -> None:
+        """Check one atom or equality against the declarations; ``scope`` maps ?vars to types."""
+        args = [a for a in atom.items[1:] if isinstance(a, Atom)]
+        kinds = [self.term(a, scope, trail) for a in args]
+        if atom.head == "=":
+            return
+        name = atom.head or ""
+        pred = self.predicates.get(name)
+        if pred is None:
+            raise self.error(f"undeclared predicate '{name}'", atom.items[0].start, trail,
+                             suggest(name, self.predicates))
+        if len(args) != len(pred.params):
+            declared = " ".join([name] + [f"{p.name} - {p.type}" for p in pred.params])
+            plural = "" if len(args) == 1 else "s"
+            raise self.error(
+                f"predicate {name}/{len(pred.params)} used with {len(args)} argument{plural}",
+                atom.start, trail, f"declared as ({declared})",
+            )
+        for i, (arg, kind, param) in enumerate(zip(args, kinds, pred.params, strict=True), 1):
+            if not self.is_subtype(kind, param.type):
+                raise self.error(
+                    f"argument {i} of {name} must be of type {param.type},"
+                    f" but {arg.text} is of type {kind}", arg.start, trail)
+
+    def term(self, arg: Atom, scope: Mapping[str, str], trail: tuple[str, ...]) -> str:
+        """The type of a variable or object, or an error naming the unknown one."""
+        if arg.text.startswith("?"):
+            if arg.text in scope:
+                return scope[arg.text]
+            where = f"a parameter of {trail[0]}" if scope else "allowed here (no parameters)"
+            raise self.error(f"'{arg.text}' is not {where}", arg.start, trail,
+                             suggest(arg.text, scope))
+        if arg.text not in self.objects:
+            raise self.error(f"unknown object '{arg.text}'", arg.start, trail,
+                             suggest(arg.text, self.objects))
+        return self.objects[arg.text]
+
+
+def _check_hierarchy(checker: _Checker, types: tuple[Typed, ...]) -> None:
+    seen: set[str] = set()
+    for t in types:
+        if t.name in seen:
+            raise checker.error(f"type '{t.name}' is declared twice", t.at, ("types",))
+        seen.add(t.name)
+    checker.types_known(types, ("types",))
+    for t in types:
+        if t.name != "object" and checker.is_subtype(t.type, t.name):
+            raise checker.error(f"type '{t.name}' is its own ancestor", t.at, ("types",))
+
+
+def _check_agents(checker: _Checker, sig: Signature, trail: tuple[str, ...]) -> None:
+    agents = [p for p in sig.params if checker.is_subtype(p.type, AGENT_TYPE)]
+    if len(agents) > 1:
+        names = " and ".join(p.name for p in agents)
+        raise checker.error(
+            f"action {sig.name} has {len(agents)} agent parameters ({names}):"
+            f" at most one parameter may be of type {AGENT_TYPE}",
+            agents[1].at, trail,
+            hint="a step is done by one agent; make the others non-agent objects",
+        )
+
+
+def check_domain(domain: DomainOutline, text: str, path: Path) -> None:
+    """Types, constants, predicates and action bodies refer only to declared names."""
+    checker = _Checker(domain, text, path)
+    _check_hierarchy(checker, domain.types)
+    checker.types_known(domain.constants, ("constants",))
+    checker.objects = {}  # re-declared one by one to catch duplicates
+    checker.declare_objects(domain.constants, ("constants",))
+    seen: set[str] = set()
+    for pred in domain.predicates:
+        if pred.name in seen:
+            raise checker.error(f"predicate '{pred.name}' is declared twice", pred.at,
+                                ("predicates",))
+        seen.add(pred.name)
+        checker.types_known(pred.params, ("predicates", f"predicate {pred.name}"))
+    names: set[str] = set()
+    for action in domain.actions:
+        sig, trail = action.sig, (f"action {action.sig.name}",)
+        if sig.name in names:
+            raise checker.error(f"action '{sig.name}' is declared twice", sig.at, trail)
+        names.add(sig.name)
+        checker.types_known(sig.params, trail + ("parameters",))
+        scope = {p.name: p.type for p in sig.params}
+        if len(scope) != len(sig.params):
+            raise checker.error("a parameter name is used twice", sig.at, trail + ("parameters",))
+        _check_agents(checker, sig, trail + ("parameters",))
+        for part, formula in (("precondition", action.precondition), ("effect", action.effect)):
+            for atom in literals(formula):
+                checker.literal(atom, scope, trail + (part,))
+
+
+def check_problem(problem: ProblemOutline, domain: DomainOutline, text: str, path: Path) -> None:
+    """The problem names its domain, and its objects, init and goal fit the domain."""
+    checker = _Checker(domain, text, path)
+    if problem.domain is not None and problem.domain.text != domain.name:
+        raise checker.error(
+            f"the problem is for domain '{problem.domain.text}'", problem.domain.start,
+            ("domain",), f"the domain file defines '{domain.name}'")
+    checker.types_known(problem.objects, ("objects",))
+    checker.declare_objects(problem.objects, ("objects",))
+    for fact in problem.init:
+        for atom in literals(fact):
+            if atom.head != "=":  # (= (total-cost) 0) passed the fragment check
+                checker.literal(atom, {}, ("init",))
+    if problem.goal is None:
+        raise CdpInputError("the problem has no '(:goal ...)' section", path,
+                            hint="add e.g. (:goal (and (pred obj)))")
+    for atom in literals(problem.goal):
+        checker.literal(atom, {}, ("goal",))

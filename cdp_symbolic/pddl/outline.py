@@ -1,0 +1,204 @@
+"""The sections of a domain and a problem, lifted out of the s-expression tree.
+
+An outline keeps every name with its offset, so the fragment and semantic checks
+can point at the exact token. It is not a planning model: that is unified-planning's
+job once the checks pass.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from cdp_symbolic.errors import CdpInputError, UnsupportedError, line_col_of, suggest
+from cdp_symbolic.pddl.sexpr import SECTIONS, Atom, SList
+
+Node = Atom | SList
+
+
+@dataclass(frozen=True, slots=True)
+class Typed:
+    """A declared name with its type: a parameter, constant, object, or a type and its parent."""
+
+    name: str
+    type: str
+    at: int
+    type_at: int | None  # None when the type defaulted to ``object``
+
+
+@dataclass(frozen=True, slots=True)
+class Signature:
+    """A predicate or action name with its typed parameters."""
+
+    name: str
+    at: int
+    params: tuple[Typed, ...]
+
+
+@dataclass(frozen=True, slots=True)
+class ActionOutline:
+    """One ``(:action ...)``: its signature and the precondition and effect formulas."""
+
+    sig: Signature
+    start: int
+    precondition: Node | None
+    effect: Node | None
+
+
+@dataclass(frozen=True, slots=True)
+class DomainOutline:
+    """What a domain file declares."""
+
+    name: str
+    sections: tuple[SList, ...]
+    types: tuple[Typed, ...]
+    constants: tuple[Typed, ...]
+    predicates: tuple[Signature, ...]
+    actions: tuple[ActionOutline, ...]
+
+
+@dataclass(frozen=True, slots=True)
+class ProblemOutline:
+    """What a problem file declares."""
+
+    name: str
+    domain: Atom | None
+    sections: tuple[SList, ...]
+    objects: tuple[Typed, ...]
+    init: tuple[Node, ...]
+    goal: Node | None
+
+
+class _Lift:
+    """Error helpers bound to one file."""
+
+    def __init__(self, text: str, path: Path) -> None:
+        self.text, self.path = text, path
+
+    def error(
+        self, message: str, offset: int, hint: str | None = None, trail: tuple[str, ...] = ()
+    ) -> CdpInputError:
+        line, col = line_col_of(self.text, offset)
+        return CdpInputError(message, self.path, line, col, hint=hint, trail=trail)
+
+    def header(self, top: SList, kind: str) -> tuple[str, tuple[SList, ...]]:
+        """``(define (KIND NAME) SECTION...)`` -> NAME and the sections."""
+        items = top.items
+        named = items[1] if len(items) > 1 else None
+        if (
+            top.head != "define"
+            or not isinstance(named, SList)
+            or named.head not in ("domain", "problem")
+            or len(named.items) != 2
+            or not isinstance(named.items[1], Atom)
+        ):
+            raise self.error(f"expected '(define ({kind} NAME) ...)'", top.start)
+        if named.head != kind:
+            raise self.error(f"this is a {named.head} file, expected a {kind} file", named.start)
+        sections: list[SList] = []
+        for item in items[2:]:
+            if not isinstance(item, SList) or item.head not in SECTIONS:
+                word = item.head if isinstance(item, SList) else item.text
+                hint = suggest(word or "", SECTIONS)
+                raise self.error(f"expected a section like '(:action ...)', found '{word}'",
+                                 item.start, hint)
+            sections.append(item)
+        return named.items[1].text, tuple(sections)
+
+    def typed_list(self, items: tuple[Node, ...], trail: tuple[str, ...]) -> tuple[Typed, ...]:
+        """``a b - t c`` -> a:t, b:t, c:object (PDDL's typed-list syntax)."""
+        done: list[Typed] = []
+        pending: list[Atom] = []
+        i = 0
+        while i < len(items):
+            item = items[i]
+            if isinstance(item, Atom) and item.text == "-":
+                kind = items[i + 1] if i + 1 < len(items) else None
+                if isinstance(kind, SList) and kind.head == "either":
+                    line, col = line_col_of(self.text, kind.start)
+                    raise UnsupportedError("'either' types are not supported", self.path,
+                                           line, col, trail=trail)
+                if not isinstance(kind, Atom) or not pending:
+                    raise self.error("expected 'NAME... - TYPE'", item.start, trail=trail)
+                done += [Typed(a.text, kind.text, a.start, kind.start) for a in pending]
+                pending, i = [], i + 2
+                continue
+            if not isinstance(item, Atom):
+                raise self.error("expected a name, found a list", item.start, trail=trail)
+            pending.append(item)
+            i += 1
+        return tuple(done + [Typed(a.text, "object", a.start, None) for a in pending])
+
+    def signature(self, node: Node, trail: tuple[str, ...]) -> Signature:
+        if not isinstance(node, SList) or node.head is None:
+            raise self.error("expected '(NAME ?param - type ...)'", node.start, trail=trail)
+        return Signature(node.head, node.items[0].start, self.typed_list(node.items[1:], trail))
+
+    def action(self, node: SList) -> ActionOutline:
+        if len(node.items) < 2 or not isinstance(node.items[1], Atom):
+            raise self.error("expected '(:action NAME :parameters (...) ...)'", node.start)
+        name = node.items[1]
+        trail = (f"action {name.text}",)
+        fields: dict[str, Node] = {}
+        rest = node.items[2:]
+        for key, value in zip(rest[::2], rest[1::2], strict=False):
+            if not isinstance(key, Atom) or key.text not in (":parameters", ":precondition",
+                                                             ":effect"):
+                word = key.text if isinstance(key, Atom) else "(...)"
+                hint = suggest(word, (":parameters", ":precondition", ":effect"))
+                raise self.error(f"unexpected '{word}' in an action", key.start, hint, trail)
+            fields[key.text] = value
+        if len(rest) % 2:
+            raise self.error(f"'{rest[-1].text if isinstance(rest[-1], Atom) else '(...)'}'"
+                             " has no value", rest[-1].start, trail=trail)
+        params = fields.get(":parameters")
+        if params is not None and not isinstance(params, SList):
+            raise self.error("expected a parameter list '(?x - type ...)'", params.start,
+                             trail=trail + ("parameters",))
+        typed = self.typed_list(params.items, trail + ("parameters",)) if params else ()
+        sig = Signature(name.text, name.start, typed)
+        return ActionOutline(sig, node.start, fields.get(":precondition"), fields.get(":effect"))
+
+
+def outline_domain(top: SList, text: str, path: Path) -> DomainOutline:
+    """Lift the declarations out of a parsed domain file."""
+    lift = _Lift(text, path)
+    name, sections = lift.header(top, "domain")
+    types: list[Typed] = []
+    constants: list[Typed] = []
+    predicates: list[Signature] = []
+    actions: list[ActionOutline] = []
+    for sec in sections:
+        if sec.head == ":types":
+            types += lift.typed_list(sec.items[1:], ("types",))
+        elif sec.head == ":constants":
+            constants += lift.typed_list(sec.items[1:], ("constants",))
+        elif sec.head == ":predicates":
+            predicates += [lift.signature(p, ("predicates",)) for p in sec.items[1:]]
+        elif sec.head == ":action":
+            actions.append(lift.action(sec))
+    return DomainOutline(name, sections, tuple(types), tuple(constants), tuple(predicates),
+                         tuple(actions))
+
+
+def outline_problem(top: SList, text: str, path: Path) -> ProblemOutline:
+    """Lift the declarations out of a parsed problem file."""
+    lift = _Lift(text, path)
+    name, sections = lift.header(top, "problem")
+    domain: Atom | None = None
+    objects: list[Typed] = []
+    init: list[Node] = []
+    goal: Node | None = None
+    for sec in sections:
+        if sec.head == ":domain" and len(sec.items) == 2 and isinstance(sec.items[1], Atom):
+            domain = sec.items[1]
+        elif sec.head == ":objects":
+            objects += lift.typed_list(sec.items[1:], ("objects",))
+        elif sec.head == ":init":
+            facts = sec.items[1:]
+            if len(facts) == 1 and isinstance(facts[0], SList) and facts[0].head == "and":
+                facts = facts[0].items[1:]
+            init += facts
+        elif sec.head == ":goal" and len(sec.items) == 2:
+            goal = sec.items[1]
+    return ProblemOutline(name, domain, sections, tuple(objects), tuple(init), goal)

@@ -1,0 +1,138 @@
+"""Read a domain folder into a unified-planning problem, with errors that point into the files.
+
+The pipeline, one stage a line: decode the bytes, parse the s-expressions (balanced
+parentheses), lift the sections, refuse constructs outside the fragment, check names
+and arities, then hand the text to unified-planning's ``PDDLReader`` and re-check its
+problem kind. Every stage raises :class:`~cdp_symbolic.errors.CdpInputError` with a
+location; unified-planning is imported only when a file is actually read.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from cdp_symbolic.errors import CdpInputError, line_col_of, suggest
+from cdp_symbolic.pddl.checks import check_domain, check_problem
+from cdp_symbolic.pddl.fragment import check_domain_fragment, check_kind, check_problem_fragment
+from cdp_symbolic.pddl.outline import outline_domain, outline_problem
+from cdp_symbolic.pddl.sexpr import parse_sexpr, read_text
+
+DOMAIN_FILE = "domain.pddl"
+PROBLEM_FILE = "problem.pddl"
+PROBLEMS_DIR = "problems"
+
+
+@dataclass(frozen=True, slots=True)
+class PddlModel:
+    """A domain and one of its problems: the unified-planning problem and the source text."""
+
+    domain_path: Path
+    problem_path: Path
+    problem: Any  # unified_planning.model.Problem (kept untyped so UP loads lazily)
+    domain_text: str
+    problem_text: str
+
+
+def problem_files(domain_dir: Path | str) -> list[Path]:
+    """``domain_dir/problem.pddl`` and the sorted ``domain_dir/problems/*.pddl``.
+
+    Raises CdpInputError naming the folder if it, its ``domain.pddl`` or every
+    problem file is missing.
+    """
+    folder = Path(domain_dir)
+    if not folder.is_dir():
+        raise CdpInputError("domain folder not found", folder,
+                            hint="expected a folder holding domain.pddl and problem.pddl")
+    if not (folder / DOMAIN_FILE).is_file():
+        raise CdpInputError(f"no {DOMAIN_FILE} in the domain folder", folder)
+    found = [folder / PROBLEM_FILE] if (folder / PROBLEM_FILE).is_file() else []
+    if (folder / PROBLEMS_DIR).is_dir():
+        found += sorted(p for p in (folder / PROBLEMS_DIR).glob("*.pddl") if p.is_file())
+    if not found:
+        raise CdpInputError(
+            f"no problem file in the domain folder (looked for {PROBLEM_FILE}"
+            f" and {PROBLEMS_DIR}/*.pddl)", folder)
+    return found
+
+
+def load_domain(domain_dir: Path | str, problem: str | None = None) -> PddlModel:
+    """Read ``domain_dir/domain.pddl`` with the problem named ``problem`` (file name or
+    stem among :func:`problem_files`; default: the first)."""
+    folder = Path(domain_dir)
+    files = problem_files(folder)
+    chosen = files[0]
+    if problem is not None:
+        matches = [p for p in files if problem in (p.name, p.stem)]
+        if not matches:
+            names = [p.stem for p in files]
+            hint = suggest(problem, names) or f"available: {', '.join(names)}"
+            raise CdpInputError(f"no problem named '{problem}' in the domain folder", folder,
+                                hint=hint)
+        chosen = matches[0]
+    return read_pddl(folder / DOMAIN_FILE, chosen)
+
+
+def read_pddl(domain_path: Path | str, problem_path: Path | str) -> PddlModel:
+    """Check and parse one domain file and one problem file (see the module docstring)."""
+    domain_path, problem_path = Path(domain_path), Path(problem_path)
+    domain_text = read_text(domain_path)
+    domain = outline_domain(parse_sexpr(domain_text, domain_path), domain_text, domain_path)
+    check_domain_fragment(domain, domain_text, domain_path)
+    check_domain(domain, domain_text, domain_path)
+    problem_text = read_text(problem_path)
+    problem = outline_problem(parse_sexpr(problem_text, problem_path), problem_text,
+                              problem_path)
+    check_problem_fragment(problem, problem_text, problem_path)
+    check_problem(problem, domain, problem_text, problem_path)
+    up_problem = _parse_with_up(domain_text, problem_text, domain_path, problem_path)
+    check_kind(up_problem, domain_text, domain_path)
+    return PddlModel(domain_path, problem_path, up_problem, domain_text, problem_text)
+
+
+def _up_reader() -> Any:
+    """A ``PDDLReader`` on UP's default environment, with the credits banner silenced.
+
+    A private ``Environment()`` would be cleaner, but UP 1.3's grounder (hence its
+    ``SequentialSimulator``) builds actions in the global environment and then fails
+    on problems from any other one.
+    """
+    from unified_planning.environment import get_environment
+    from unified_planning.io import PDDLReader
+
+    env = get_environment()
+    env.credits_stream = None
+    return PDDLReader(env)
+
+
+def _parse_with_up(domain_text: str, problem_text: str, domain_path: Path,
+                   problem_path: Path) -> Any:
+    try:
+        return _up_reader().parse_problem_string(domain_text, problem_text)
+    except Exception as err:  # UP raises SyntaxError, KeyError, AssertionError, pyparsing...
+        raise _located(err, domain_text, problem_text, domain_path, problem_path) from err
+
+
+_LINE_COL = re.compile(r"line:? (\d+), col:? (\d+)")
+
+
+def _located(err: Exception, domain_text: str, problem_text: str, domain_path: Path,
+             problem_path: Path) -> CdpInputError:
+    """Map an error unified-planning raised to the file (and place) it came from."""
+    try:  # UP's messages do not say which file: see whether the domain alone parses
+        _up_reader().parse_problem_string(domain_text)
+        path, text = problem_path, problem_text
+    except Exception:  # noqa: BLE001 - any failure here means the domain is at fault
+        path, text = domain_path, domain_text
+    message = str(getattr(err, "msg", None) or err).strip().splitlines()
+    first = message[0] if message else type(err).__name__
+    line = col = None
+    loc = getattr(err, "loc", None)
+    if isinstance(loc, int):  # pyparsing: an offset; tabs/case changes keep offsets
+        line, col = line_col_of(text, loc)
+    elif match := _LINE_COL.search(str(err)):
+        line, col = int(match[1]), int(match[2])
+    first = _LINE_COL.sub("", first).rstrip(" .,:").removesuffix(" found at").strip()
+    return CdpInputError(f"unified-planning could not read this file: {first}", path, line, col)

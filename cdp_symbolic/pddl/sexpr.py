@@ -1,0 +1,178 @@
+"""Read a PDDL file into an s-expression tree that remembers where every token sits.
+
+unified-planning's pyparsing grammar reports a missing ``)`` wherever the grammar
+first stumbles, often one section later. This small reader runs first: it decodes
+the bytes itself (bad UTF-8 gets a line and column), refuses empty files, and for
+unbalanced parentheses names the paren that never closed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+from cdp_symbolic.errors import CdpInputError, line_col_of
+
+# Sections that only ever appear directly inside ``(define ...)``.
+SECTIONS = frozenset(
+    ":requirements :types :constants :predicates :functions :action :durative-action"
+    " :derived :constraints :process :event :task :method :domain :objects :init"
+    " :goal :metric :htn".split()
+)
+# Keywords that only ever appear directly inside an action.
+ACTION_KEYS = frozenset(":parameters :precondition :effect :duration :condition".split())
+
+
+@dataclass(frozen=True, slots=True)
+class Atom:
+    """A name, variable, keyword or number; ``text`` is lower-cased (PDDL ignores case)."""
+
+    text: str
+    start: int
+
+
+@dataclass(frozen=True, slots=True)
+class SList:
+    """A parenthesised list; ``start`` is the offset of ``(``, ``end`` is past ``)``."""
+
+    items: tuple[Atom | SList, ...]
+    start: int
+    end: int
+
+    @property
+    def head(self) -> str | None:
+        """The first item's text when it is an atom (``"and"``, ``":action"``, a predicate)."""
+        first = self.items[0] if self.items else None
+        return first.text if isinstance(first, Atom) else None
+
+
+def read_text(path: Path) -> str:
+    """The file's text, decoded as UTF-8 (a BOM is dropped); errors carry a location."""
+    try:
+        data = path.read_bytes()
+    except OSError as err:
+        raise CdpInputError(f"cannot read file: {err.strerror}", path) from err
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as err:
+        line = data.count(b"\n", 0, err.start) + 1
+        line_start = data.rfind(b"\n", 0, err.start) + 1
+        col = len(data[line_start : err.start].decode("utf-8", errors="replace")) + 1
+        raise CdpInputError(
+            f"not valid UTF-8: byte 0x{data[err.start]:02x} cannot be decoded",
+            path,
+            line,
+            col,
+            hint="save the file as UTF-8",
+        ) from err
+
+
+def _tokens(text: str) -> Iterator[tuple[str, int]]:
+    """``(``, ``)`` and atoms with their offsets; ``;`` comments are skipped."""
+    i, n = 0, len(text)
+    while i < n:
+        ch = text[i]
+        if ch == ";":
+            i = text.find("\n", i)
+            i = n if i < 0 else i
+        elif ch.isspace():
+            i += 1
+        elif ch in "()":
+            yield ch, i
+            i += 1
+        else:
+            j = i
+            while j < n and not text[j].isspace() and text[j] not in "();":
+                j += 1
+            yield text[i:j], i
+            i = j
+
+
+def _preview(items: list[Atom | SList], start: int) -> str:
+    words = [item.text for item in items[:2] if isinstance(item, Atom)]
+    return "(" + " ".join(words)
+
+
+@dataclass(slots=True)
+class _Reader:
+    """One pass over the tokens with a stack of open lists."""
+
+    text: str
+    path: Path
+    stack: list[tuple[int, list[Atom | SList]]]
+
+    def error(self, message: str, offset: int, hint: str | None = None) -> CdpInputError:
+        line, col = line_col_of(self.text, offset)
+        return CdpInputError(message, self.path, line, col, hint=hint)
+
+    def where(self, offset: int) -> str:
+        return "%d:%d" % line_col_of(self.text, offset)
+
+    def unclosed(self, depth: int, before: str, offset: int) -> CdpInputError:
+        start, items = self.stack[depth]
+        return self.error(
+            f"'{_preview(items, start)}' is never closed:"
+            f" expected ')' before '{before}' at {self.where(offset)}",
+            start,
+        )
+
+    def check_atom(self, atom: Atom) -> None:
+        """Section keywords and action keys reveal a missing ')' where it happened."""
+        start, items = self.stack[-1]
+        if not items and atom.text in SECTIONS and len(self.stack) > 2:
+            raise self.unclosed(-2, "(" + atom.text, start)
+        if not items or atom.text not in ACTION_KEYS:
+            return
+        heads = [its[0].text if its and isinstance(its[0], Atom) else None for _, its in self.stack]
+        if heads[-1] in (":action", ":durative-action"):
+            return
+        if ":action" in heads or ":durative-action" in heads:
+            raise self.unclosed(-1, atom.text, atom.start)
+        if len(self.stack) == 1:
+            raise self.error(
+                f"'{atom.text}' outside of any action",
+                atom.start,
+                hint="is there one ')' too many before it?",
+            )
+
+
+def parse_sexpr(text: str, path: Path) -> SList:
+    """Parse the one top-level ``(define ...)`` list, or raise at the first paren problem."""
+    reader = _Reader(text, path, [])
+    stack = reader.stack
+    top: SList | None = None
+    for token, offset in _tokens(text):
+        if top is not None:
+            raise reader.error(
+                f"'{_preview(list(top.items), top.start)}' was closed at"
+                f" {reader.where(top.end - 1)}, but the file goes on with '{token}'",
+                top.end - 1,
+                hint="is there one ')' too many before this point?",
+            )
+        if token == "(":
+            stack.append((offset, []))
+        elif token == ")":
+            if not stack:
+                raise reader.error("unexpected ')': no list is open here", offset)
+            start, items = stack.pop()
+            node = SList(tuple(items), start, offset + 1)
+            if stack:
+                stack[-1][1].append(node)
+            else:
+                top = node
+        elif not stack:
+            raise reader.error(f"unexpected '{token}' outside of any parentheses", offset)
+        else:
+            atom = Atom(token.lower(), offset)
+            reader.check_atom(atom)
+            stack[-1][1].append(atom)
+    if stack:
+        start, items = stack[-1]
+        raise reader.error(
+            f"'{_preview(items, start)}' is never closed: expected ')' before the end of the file",
+            start,
+        )
+    if top is None:
+        raise CdpInputError("the file is empty: expected '(define ...)'", path)
+    return top

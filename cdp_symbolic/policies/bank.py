@@ -1,0 +1,201 @@
+"""Policy banks: per goal, exact |P_g|, C_g(D), enabled_g(D) and pi_g(s|D) (SPEC §2-3).
+
+``pi_g(s | D) = C_g(D + {s}) / C_g(D)``: a human who follows a uniformly drawn
+linearization of g. For interleaving chain/clique networks this is computed without
+big integers as a product, over the clique ancestors of s, of
+``(remaining steps in s's child) / (remaining steps in the clique)``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from fractions import Fraction
+
+from cdp_symbolic.grounding.task import iter_bits
+from cdp_symbolic.htn.model import Goal, GoalSet, NodeKind
+from cdp_symbolic.policies.compiled import CNode, compile_node, count_poly, enabled_bits
+
+_CACHE_LIMIT = 1 << 17
+
+
+class StepVocab:
+    """The domain's steps as bit positions: a done-set is an ``int`` over them."""
+
+    __slots__ = ("steps", "index")
+
+    def __init__(self, steps: Iterable[str]) -> None:
+        self.steps: tuple[str, ...] = tuple(sorted(set(steps)))
+        self.index: dict[str, int] = {s: i for i, s in enumerate(self.steps)}
+
+    def __len__(self) -> int:
+        return len(self.steps)
+
+    def mask(self, steps: Iterable[str]) -> int:
+        m = 0
+        for s in steps:
+            m |= 1 << self.index[s]
+        return m
+
+    def names(self, mask: int) -> list[str]:
+        return [self.steps[b] for b in iter_bits(mask)]
+
+
+def _fast_tables(root: CNode) -> dict[int, tuple[int, tuple[tuple[int, int], ...]]] | None:
+    """Per step bit: (predecessor mask, ((child mask, clique mask), ...)), or None."""
+    if root.has_choice or any(n.kind is NodeKind.CLIQUE and not n.interleave
+                              for n in _walk(root)):
+        return None
+    out: dict[int, tuple[int, tuple[tuple[int, int], ...]]] = {}
+
+    def rec(n: CNode, pred: int, ratio: tuple[tuple[int, int], ...]) -> None:
+        if n.kind is NodeKind.STEP:
+            out[n.bit] = (pred, ratio)
+            return
+        before = 0
+        for c in n.children:
+            if n.kind is NodeKind.CHAIN:
+                rec(c, pred | before, ratio)
+                before |= c.mask
+            else:
+                rec(c, pred, ratio + ((c.mask, n.mask),))
+
+    rec(root, 0, ())
+    return out
+
+
+def _walk(n: CNode):  # noqa: ANN202
+    yield n
+    for c in n.children:
+        yield from _walk(c)
+
+
+class GoalBank:
+    """The policy bank of one goal: every linearization of its CC-HTN."""
+
+    def __init__(self, goal: Goal, vocab: StepVocab) -> None:
+        self.goal = goal
+        self.name = goal.name
+        self.vocab = vocab
+        self.root = compile_node(goal.htn, vocab.index)
+        self.mask = self.root.mask
+        self.bits: tuple[int, ...] = tuple(iter_bits(self.mask))
+        self._fast = _fast_tables(self.root)
+        self._count: dict[int, int] = {}
+        self._lengths = count_poly(self.root, 0)
+
+    # -- counts ---------------------------------------------------------------
+    @property
+    def num_policies(self) -> int:
+        """|P_g|, exact."""
+        return self.count(0)
+
+    @property
+    def mean_length(self) -> float:
+        """Mean number of steps of a uniformly drawn policy."""
+        total = sum(self._lengths.values())
+        return sum(ln * c for ln, c in self._lengths.items()) / total
+
+    @property
+    def max_length(self) -> int:
+        return max(self._lengths)
+
+    def count(self, done: int) -> int:
+        """C_g(D): linearizations of g restricted to its steps not in ``done``."""
+        key = done & self.mask
+        got = self._count.get(key)
+        if got is None:
+            got = sum(count_poly(self.root, key).values())
+            if len(self._count) >= _CACHE_LIMIT:
+                self._count.clear()
+            self._count[key] = got
+        return got
+
+    def remaining(self, done: int) -> int:
+        """How many of g's steps are still to do (on the shortest consistent branch)."""
+        lens = count_poly(self.root, done & self.mask)
+        return min(lens) if lens else 0
+
+    def is_complete(self, done: int) -> bool:
+        lens = count_poly(self.root, done & self.mask)
+        return 0 in lens
+
+    # -- next-step distribution -----------------------------------------------
+    def enabled(self, done: int) -> list[int]:
+        """enabled_g(D) as step bits, ascending."""
+        if self._fast is not None:
+            rem = ~done
+            return [b for b in self.bits
+                    if (rem >> b) & 1 and not self._fast[b][0] & rem]
+        return sorted(enabled_bits(self.root, done & self.mask))
+
+    def pi(self, bit: int, done: int) -> float:
+        """pi_g(s | D) for step bit ``s`` (0 when s is not enabled)."""
+        fast = self._fast
+        if fast is not None:
+            entry = fast.get(bit)
+            rem = ~done
+            if entry is None or not (rem >> bit) & 1 or entry[0] & rem:
+                return 0.0
+            p = 1.0
+            for child, clique in entry[1]:
+                p *= (child & rem).bit_count() / (clique & rem).bit_count()
+            return p
+        num, den = self._ratio(bit, done)
+        return num / den if den else 0.0
+
+    def pi_exact(self, bit: int, done: int) -> Fraction:
+        """pi_g(s | D) as an exact rational."""
+        num, den = self._ratio(bit, done)
+        return Fraction(num, den) if den else Fraction(0)
+
+    def _ratio(self, bit: int, done: int) -> tuple[int, int]:
+        en = enabled_bits(self.root, done & self.mask)
+        if bit not in en:
+            return 0, 1
+        den = sum(self.count(done | (1 << b)) for b in en)
+        return self.count(done | (1 << bit)), den
+
+    def distribution(self, done: int) -> dict[int, float]:
+        """The next-step distribution {step bit: probability} at ``done``."""
+        en = self.enabled(done)
+        if self._fast is not None:
+            return {b: self.pi(b, done) for b in en}
+        counts = [self.count(done | (1 << b)) for b in en]
+        total = sum(counts)
+        return {b: c / total for b, c in zip(en, counts, strict=True)} if total else {}
+
+    def is_valid(self, sequence: Sequence[int]) -> bool:
+        """Whether a sequence of step bits is a complete linearization of g."""
+        done = 0
+        for b in sequence:
+            if b not in self.enabled(done):
+                return False
+            done |= 1 << b
+        return self.is_complete(done)
+
+
+class PolicyBank:
+    """All goals of a domain over one step vocabulary."""
+
+    def __init__(self, goals: GoalSet, vocab: StepVocab) -> None:
+        self.vocab = vocab
+        self.goals: tuple[GoalBank, ...] = tuple(GoalBank(g, vocab) for g in goals.goals)
+        self.names: tuple[str, ...] = tuple(g.name for g in self.goals)
+
+    def __len__(self) -> int:
+        return len(self.goals)
+
+    def __getitem__(self, name: str) -> GoalBank:
+        for g in self.goals:
+            if g.name == name:
+                return g
+        raise KeyError(name)
+
+    def index(self, name: str) -> int:
+        return self.names.index(name)
+
+
+def build_bank(goals: GoalSet, steps: Iterable[str] = ()) -> PolicyBank:
+    """A bank whose vocabulary is the goals' steps plus any extra ``steps``."""
+    all_steps = [s for g in goals.goals for s in g.steps] + list(steps)
+    return PolicyBank(goals, StepVocab(all_steps))
