@@ -1,0 +1,96 @@
+"""The command line: the only place that prints, parses argv and picks exit codes.
+
+Exit codes: 0 success, 1 a check failed, 2 bad input (one ``path:line:col`` message
+on stderr, no traceback), 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from collections.abc import Callable, Sequence
+
+from cdp_symbolic.errors import CdpError, CdpInputError
+
+# name -> module under cdp_symbolic.commands with add_arguments(parser) and run(args) -> int
+COMMANDS: dict[str, str] = {
+    "ground": "ground",
+    "compile": "compile",
+    "sample": "sample",
+    "belief": "belief",
+}
+
+HELP: dict[str, str] = {
+    "ground": "parse and ground a PDDL domain; print a summary",
+    "compile": "check a domain + CC-HTN specs, compile policy banks, precompute CDPs",
+    "sample": "draw uniform linearizations of one goal",
+    "belief": "exact posterior, next steps and M(s,H) after a joint history",
+}
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # exit 2 without a traceback, as argparse does
+        self.print_usage(sys.stderr)
+        sys.stderr.write(f"{self.prog}: error: {message}\n")
+        raise SystemExit(2)
+
+
+def _module(name: str):  # noqa: ANN202
+    import importlib
+
+    return importlib.import_module(f"cdp_symbolic.commands.{COMMANDS[name]}")
+
+
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    if only is not None:
+        p = _Parser(prog=f"cdp-{only}", description=HELP[only])
+        _module(only).add_arguments(p)
+        _common(p)
+        return p
+    p = _Parser(prog="cdp", description="cdp_symbolic: Critical Decision Points over PDDL + "
+                                        "CC-HTNs")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    for name in COMMANDS:
+        sp = sub.add_parser(name, help=HELP[name], description=HELP[name])
+        _module(name).add_arguments(sp)
+        _common(sp)
+    return p
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("-v", "--verbose", action="store_true", help="log each stage's timing")
+
+
+def _run(argv: Sequence[str] | None, only: str | None) -> int:
+    parser = build_parser(only)
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        format="%(name)s: %(message)s", stream=sys.stderr)
+    command = only or args.command
+    run: Callable[[argparse.Namespace], int] = _module(command).run
+    try:
+        return run(args)
+    except CdpInputError as err:
+        sys.stderr.write(f"{err.render()}\n")
+        return 2
+    except CdpError as err:
+        sys.stderr.write(f"error: {err}\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write("interrupted\n")
+        return 130
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """``cdp SUBCOMMAND ...``"""
+    raise SystemExit(_run(argv, None))
+
+
+def compile_main(argv: Sequence[str] | None = None) -> None:
+    """``cdp-compile DOMAIN_DIR ...`` (the same as ``cdp compile``)."""
+    raise SystemExit(_run(argv, "compile"))
+
+
+if __name__ == "__main__":
+    main()

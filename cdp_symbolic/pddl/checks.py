@@ -41,8 +41,9 @@ class _Checker:
         self.predicates = {p.name: p for p in domain.predicates}
         self.objects: dict[str, str] = {c.name: c.type for c in domain.constants}
 
-    def error(self, message: str, offset: int, trail: tuple[str, ...], hint: str | None = None
-              ) -> CdpInputError:
+    def error(
+        self, message: str, offset: int, trail: tuple[str, ...], hint: str | None = None
+    ) -> CdpInputError:
         line, col = line_col_of(self.text, offset)
         return CdpInputError(message, self.path, line, col, hint=hint, trail=trail)
 
@@ -59,13 +60,25 @@ class _Checker:
     def types_known(self, decls: tuple[Typed, ...], trail: tuple[str, ...]) -> None:
         for d in decls:
             if d.type not in self.parents:
-                raise self.error(f"unknown type '{d.type}'", d.type_at or d.at, trail,
-                                 suggest(d.type, self.parents))
+                raise self.error(
+                    f"unknown type '{d.type}'",
+                    d.type_at or d.at,
+                    trail,
+                    suggest(d.type, self.parents),
+                )
 
     def declare_objects(self, decls: tuple[Typed, ...], trail: tuple[str, ...]) -> None:
         for d in decls:
             if d.name in self.objects:
                 raise self.error(f"'{d.name}' is declared twice", d.at, trail)
+            if d.name in self.predicates:
+                # UP resolves a bare name to the predicate first and then fails on arity
+                raise self.error(
+                    f"object '{d.name}' has the name of a predicate",
+                    d.at,
+                    trail,
+                    "rename one of them: unified-planning cannot tell them apart",
+                )
             self.objects[d.name] = d.type
 
     def literal(self, atom: SList, scope: Mapping[str, str], trail: tuple[str, ...]) -> None:
@@ -77,20 +90,29 @@ class _Checker:
         name = atom.head or ""
         pred = self.predicates.get(name)
         if pred is None:
-            raise self.error(f"undeclared predicate '{name}'", atom.items[0].start, trail,
-                             suggest(name, self.predicates))
+            raise self.error(
+                f"undeclared predicate '{name}'",
+                atom.items[0].start,
+                trail,
+                suggest(name, self.predicates),
+            )
         if len(args) != len(pred.params):
             declared = " ".join([name] + [f"{p.name} - {p.type}" for p in pred.params])
             plural = "" if len(args) == 1 else "s"
             raise self.error(
                 f"predicate {name}/{len(pred.params)} used with {len(args)} argument{plural}",
-                atom.start, trail, f"declared as ({declared})",
+                atom.start,
+                trail,
+                f"declared as ({declared})",
             )
         for i, (arg, kind, param) in enumerate(zip(args, kinds, pred.params, strict=True), 1):
             if not self.is_subtype(kind, param.type):
                 raise self.error(
                     f"argument {i} of {name} must be of type {param.type},"
-                    f" but {arg.text} is of type {kind}", arg.start, trail)
+                    f" but {arg.text} is of type {kind}",
+                    arg.start,
+                    trail,
+                )
 
     def term(self, arg: Atom, scope: Mapping[str, str], trail: tuple[str, ...]) -> str:
         """The type of a variable or object, or an error naming the unknown one."""
@@ -98,11 +120,13 @@ class _Checker:
             if arg.text in scope:
                 return scope[arg.text]
             where = f"a parameter of {trail[0]}" if scope else "allowed here (no parameters)"
-            raise self.error(f"'{arg.text}' is not {where}", arg.start, trail,
-                             suggest(arg.text, scope))
+            raise self.error(
+                f"'{arg.text}' is not {where}", arg.start, trail, suggest(arg.text, scope)
+            )
         if arg.text not in self.objects:
-            raise self.error(f"unknown object '{arg.text}'", arg.start, trail,
-                             suggest(arg.text, self.objects))
+            raise self.error(
+                f"unknown object '{arg.text}'", arg.start, trail, suggest(arg.text, self.objects)
+            )
         return self.objects[arg.text]
 
 
@@ -119,13 +143,17 @@ def _check_hierarchy(checker: _Checker, types: tuple[Typed, ...]) -> None:
 
 
 def _check_agents(checker: _Checker, sig: Signature, trail: tuple[str, ...]) -> None:
+    """A step is done by one agent: at most one parameter of type agent (or a subtype)."""
     agents = [p for p in sig.params if checker.is_subtype(p.type, AGENT_TYPE)]
     if len(agents) > 1:
-        names = " and ".join(p.name for p in agents)
+        where = " and ".join(
+            f"{p.name} at {':'.join(map(str, line_col_of(checker.text, p.at)))}" for p in agents
+        )
         raise checker.error(
-            f"action {sig.name} has {len(agents)} agent parameters ({names}):"
+            f"action {sig.name} has {len(agents)} agent parameters ({where}):"
             f" at most one parameter may be of type {AGENT_TYPE}",
-            agents[1].at, trail,
+            sig.at,
+            trail,
             hint="a step is done by one agent; make the others non-agent objects",
         )
 
@@ -140,8 +168,9 @@ def check_domain(domain: DomainOutline, text: str, path: Path) -> None:
     seen: set[str] = set()
     for pred in domain.predicates:
         if pred.name in seen:
-            raise checker.error(f"predicate '{pred.name}' is declared twice", pred.at,
-                                ("predicates",))
+            raise checker.error(
+                f"predicate '{pred.name}' is declared twice", pred.at, ("predicates",)
+            )
         seen.add(pred.name)
         checker.types_known(pred.params, ("predicates", f"predicate {pred.name}"))
     names: set[str] = set()
@@ -165,16 +194,19 @@ def check_problem(problem: ProblemOutline, domain: DomainOutline, text: str, pat
     checker = _Checker(domain, text, path)
     if problem.domain is not None and problem.domain.text != domain.name:
         raise checker.error(
-            f"the problem is for domain '{problem.domain.text}'", problem.domain.start,
-            ("domain",), f"the domain file defines '{domain.name}'")
+            f"the problem is for domain '{problem.domain.text}'",
+            problem.domain.start,
+            ("domain",),
+            f"the domain file defines '{domain.name}'",
+        )
+    for section in ("init", "goal"):
+        if not any(sec.head == f":{section}" for sec in problem.sections):
+            raise CdpInputError(f"the problem has no '(:{section} ...)' section", path)
     checker.types_known(problem.objects, ("objects",))
     checker.declare_objects(problem.objects, ("objects",))
     for fact in problem.init:
         for atom in literals(fact):
             if atom.head != "=":  # (= (total-cost) 0) passed the fragment check
                 checker.literal(atom, {}, ("init",))
-    if problem.goal is None:
-        raise CdpInputError("the problem has no '(:goal ...)' section", path,
-                            hint="add e.g. (:goal (and (pred obj)))")
     for atom in literals(problem.goal):
         checker.literal(atom, {}, ("goal",))

@@ -14,7 +14,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from cdp_symbolic.errors import UnsupportedError, line_col_of
+from cdp_symbolic.errors import CdpInputError, UnsupportedError, line_col_of, suggest
 from cdp_symbolic.pddl.outline import DomainOutline, Node, ProblemOutline
 from cdp_symbolic.pddl.sexpr import Atom, SList
 
@@ -32,6 +32,16 @@ REFUSED_REQUIREMENTS = frozenset(
     ":durative-actions :duration-inequalities :continuous-effects :timed-initial-literals"
     " :derived-predicates :preferences :constraints :hierarchy :method-preconditions"
     " :non-deterministic :probabilistic-effects :contingent".split()
+)
+# The flags unified-planning's grammar accepts (the refused ones are caught first).
+KNOWN_REQUIREMENTS = (
+    frozenset(
+        ":strips :typing :negative-preconditions :disjunctive-preconditions :equality"
+        " :existential-preconditions :universal-preconditions :quantified-preconditions"
+        " :conditional-effects :fluents :numeric-fluents :adl :action-costs"
+        " :time".split()
+    )
+    | REFUSED_REQUIREMENTS
 )
 REFUSED_CONDITIONS = {
     "or": "disjunctive preconditions (or)",
@@ -64,7 +74,10 @@ class _Walk:
         return UnsupportedError(
             f"unsupported construct: {what}; the supported fragment is STRIPS with typing,"
             " constants, negative preconditions and equality",
-            self.path, line, col, trail=trail,
+            self.path,
+            line,
+            col,
+            trail=trail,
         )
 
     def malformed(self, expected: str, node: Node, trail: tuple[str, ...]) -> UnsupportedError:
@@ -94,13 +107,15 @@ class _Walk:
                 raise self.malformed("'(not FORMULA)' with one formula", node, trail)
             inner = node.items[1]
             if isinstance(inner, SList) and inner.head in _COMPOUND:
-                raise self.refuse("negated compound formulas (a disjunction in disguise)",
-                                  node, trail)
+                raise self.refuse(
+                    "negated compound formulas (a disjunction in disguise)", node, trail
+                )
             self.condition(inner, trail, negated=True)
         elif head in ("and", "not"):
             raise self.refuse("negated compound formulas (a disjunction in disguise)", node, trail)
-        elif head == "=" and (len(node.items) != 3 or any(isinstance(a, SList)
-                                                         for a in node.items[1:])):
+        elif head == "=" and (
+            len(node.items) != 3 or any(isinstance(a, SList) for a in node.items[1:])
+        ):
             raise self.refuse("numeric fluents (= with a function term)", node, trail)
         else:
             self.terms(node, trail)
@@ -152,6 +167,17 @@ def _check_sections(walk: _Walk, sections: Iterable[SList]) -> None:
             for flag in sec.items[1:]:
                 if isinstance(flag, Atom) and flag.text in REFUSED_REQUIREMENTS:
                     raise walk.refuse(f"requirement {flag.text}", flag)
+                if not isinstance(flag, Atom) or flag.text not in KNOWN_REQUIREMENTS:
+                    word = flag.text if isinstance(flag, Atom) else "(...)"
+                    line, col = line_col_of(walk.text, flag.start)
+                    raise CdpInputError(
+                        f"unknown requirement '{word}'",
+                        walk.path,
+                        line,
+                        col,
+                        hint=suggest(word, KNOWN_REQUIREMENTS),
+                        trail=("requirements",),
+                    )
         if sec.head == ":functions":
             for fn in sec.items[1:]:
                 if isinstance(fn, SList) and (fn.head != "total-cost" or len(fn.items) > 1):
@@ -168,6 +194,22 @@ def check_domain_fragment(domain: DomainOutline, text: str, path: Path) -> None:
             walk.condition(action.precondition, trail + ("precondition",))
         if action.effect is not None:
             walk.effect(action.effect, trail + ("effect",))
+    costed = [_has_cost(a.effect) for a in domain.actions]
+    if any(costed) and not all(costed):
+        free = domain.actions[costed.index(False)]
+        raise walk.refuse(
+            "mixed action costs (some actions cost 1, this one 0)",
+            Atom("", free.start),
+            (f"action {free.sig.name}",),
+        )
+
+
+def _has_cost(node: Node | None) -> bool:
+    if not isinstance(node, SList):
+        return False
+    if node.head == "and":
+        return any(_has_cost(child) for child in node.items[1:])
+    return node.head == "increase"
 
 
 def check_problem_fragment(problem: ProblemOutline, text: str, path: Path) -> None:
@@ -200,10 +242,12 @@ def check_problem_fragment(problem: ProblemOutline, text: str, path: Path) -> No
             raise walk.refuse("metrics other than (minimize (total-cost))", sec, ("metric",))
 
 
-# unified-planning's problem-kind features that the bitmask task can represent.
+# unified-planning's problem-kind features that the bitmask task can represent. UP 1.3
+# never turns unit costs into PLAN_LENGTH (it compares an FNode with 1), so the cost
+# features are allowed: the fragment check has already made every cost the constant 1.
 SUPPORTED_FEATURES = frozenset(
-    ("ACTION_BASED", "FLAT_TYPING", "HIERARCHICAL_TYPING", "NEGATIVE_CONDITIONS",
-     "EQUALITIES", "PLAN_LENGTH")
+    "ACTION_BASED FLAT_TYPING HIERARCHICAL_TYPING NEGATIVE_CONDITIONS EQUALITIES"
+    " PLAN_LENGTH ACTIONS_COST INT_NUMBERS_IN_ACTIONS_COST".split()
 )
 
 
@@ -218,7 +262,10 @@ def check_kind(problem: Any, domain_text: str, domain_path: Path) -> None:
     raise UnsupportedError(
         f"unified-planning classifies this problem as using {what} ({', '.join(extra)}),"
         " which is outside the supported STRIPS fragment",
-        domain_path, line, col,
+        domain_path,
+        line,
+        col,
         hint="action costs need '(:metric minimize (total-cost))' in the problem"
-        if any("NUMERIC" in f or "FLUENTS" in f for f in extra) else None,
+        if any("NUMERIC" in f or "FLUENTS" in f for f in extra)
+        else None,
     )

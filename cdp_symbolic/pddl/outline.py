@@ -7,6 +7,7 @@ job once the checks pass.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -14,6 +15,19 @@ from cdp_symbolic.errors import CdpInputError, UnsupportedError, line_col_of, su
 from cdp_symbolic.pddl.sexpr import SECTIONS, Atom, SList
 
 Node = Atom | SList
+
+# PDDL's (and UP's grammar's) section order; actions and friends come last.
+DOMAIN_ORDER = {
+    k: i
+    for i, k in enumerate(
+        ":requirements :types :constants :predicates :functions :constraints".split()
+    )
+}
+PROBLEM_ORDER = {
+    k: i
+    for i, k in enumerate(":domain :requirements :objects :init :goal :constraints :metric".split())
+}
+ONCE = frozenset(DOMAIN_ORDER) | frozenset(PROBLEM_ORDER)
 
 
 @dataclass(frozen=True, slots=True)
@@ -95,20 +109,54 @@ class _Lift:
             raise self.error(f"expected '(define ({kind} NAME) ...)'", top.start)
         if named.head != kind:
             raise self.error(f"this is a {named.head} file, expected a {kind} file", named.start)
+        order = DOMAIN_ORDER if kind == "domain" else PROBLEM_ORDER
         sections: list[SList] = []
         for item in items[2:]:
             if not isinstance(item, SList) or item.head not in SECTIONS:
                 word = item.head if isinstance(item, SList) else item.text
                 hint = suggest(word or "", SECTIONS)
-                raise self.error(f"expected a section like '(:action ...)', found '{word}'",
-                                 item.start, hint)
+                raise self.error(
+                    f"expected a section like '(:action ...)', found '{word}'", item.start, hint
+                )
+            rank = order.get(item.head or "", len(order))
+            later = [s for s in sections if order.get(s.head or "", len(order)) > rank]
+            if later:
+                raise self.error(
+                    f"'({item.head}' must come before '({later[0].head}' (PDDL's section order)",
+                    item.start,
+                )
+            if item.head in ONCE and any(s.head == item.head for s in sections):
+                raise self.error(f"'({item.head}' appears twice", item.start)
             sections.append(item)
-        return named.items[1].text, tuple(sections)
+        return self.name(named.items[1], ()), tuple(sections)
+
+    def name(self, atom: Atom, trail: tuple[str, ...], variable: bool = False) -> str:
+        """A PDDL name (a letter, then letters, digits, '-' or '_'), or ``?name``."""
+        pattern = r"\?[a-z][a-z0-9_-]*" if variable else r"[a-z][a-z0-9_-]*"
+        if not re.fullmatch(pattern, atom.text):
+            what = "variable" if variable else "name"
+            raise self.error(
+                f"'{atom.text}' is not a valid PDDL {what}",
+                atom.start,
+                "names start with a letter, then letters, digits, '-' or '_'",
+                trail,
+            )
+        return atom.text
 
     def typed_list(self, items: tuple[Node, ...], trail: tuple[str, ...]) -> tuple[Typed, ...]:
         """``a b - t c`` -> a:t, b:t, c:object (PDDL's typed-list syntax)."""
         done: list[Typed] = []
         pending: list[Atom] = []
+        # "?x -ball" means "?x - ball" to UP's grammar (and pddlgym's domains rely on it)
+        items = tuple(
+            part
+            for item in items
+            for part in (
+                (Atom("-", item.start), Atom(item.text[1:], item.start + 1))
+                if isinstance(item, Atom) and item.text[:1] == "-" and len(item.text) > 1
+                else (item,)
+            )
+        )
         i = 0
         while i < len(items):
             item = items[i]
@@ -116,15 +164,18 @@ class _Lift:
                 kind = items[i + 1] if i + 1 < len(items) else None
                 if isinstance(kind, SList) and kind.head == "either":
                     line, col = line_col_of(self.text, kind.start)
-                    raise UnsupportedError("'either' types are not supported", self.path,
-                                           line, col, trail=trail)
+                    raise UnsupportedError(
+                        "'either' types are not supported", self.path, line, col, trail=trail
+                    )
                 if not isinstance(kind, Atom) or not pending:
                     raise self.error("expected 'NAME... - TYPE'", item.start, trail=trail)
+                self.name(kind, trail)
                 done += [Typed(a.text, kind.text, a.start, kind.start) for a in pending]
                 pending, i = [], i + 2
                 continue
             if not isinstance(item, Atom):
                 raise self.error("expected a name, found a list", item.start, trail=trail)
+            self.name(item, trail, variable=item.text.startswith("?"))
             pending.append(item)
             i += 1
         return tuple(done + [Typed(a.text, "object", a.start, None) for a in pending])
@@ -132,29 +183,41 @@ class _Lift:
     def signature(self, node: Node, trail: tuple[str, ...]) -> Signature:
         if not isinstance(node, SList) or node.head is None:
             raise self.error("expected '(NAME ?param - type ...)'", node.start, trail=trail)
-        return Signature(node.head, node.items[0].start, self.typed_list(node.items[1:], trail))
+        assert isinstance(node.items[0], Atom)
+        name = self.name(node.items[0], trail)
+        return Signature(name, node.items[0].start, self.typed_list(node.items[1:], trail))
 
     def action(self, node: SList) -> ActionOutline:
         if len(node.items) < 2 or not isinstance(node.items[1], Atom):
             raise self.error("expected '(:action NAME :parameters (...) ...)'", node.start)
         name = node.items[1]
         trail = (f"action {name.text}",)
+        self.name(name, trail)
         fields: dict[str, Node] = {}
         rest = node.items[2:]
         for key, value in zip(rest[::2], rest[1::2], strict=False):
-            if not isinstance(key, Atom) or key.text not in (":parameters", ":precondition",
-                                                             ":effect"):
+            if not isinstance(key, Atom) or key.text not in (
+                ":parameters",
+                ":precondition",
+                ":effect",
+            ):
                 word = key.text if isinstance(key, Atom) else "(...)"
                 hint = suggest(word, (":parameters", ":precondition", ":effect"))
                 raise self.error(f"unexpected '{word}' in an action", key.start, hint, trail)
             fields[key.text] = value
         if len(rest) % 2:
-            raise self.error(f"'{rest[-1].text if isinstance(rest[-1], Atom) else '(...)'}'"
-                             " has no value", rest[-1].start, trail=trail)
+            raise self.error(
+                f"'{rest[-1].text if isinstance(rest[-1], Atom) else '(...)'}' has no value",
+                rest[-1].start,
+                trail=trail,
+            )
         params = fields.get(":parameters")
         if params is not None and not isinstance(params, SList):
-            raise self.error("expected a parameter list '(?x - type ...)'", params.start,
-                             trail=trail + ("parameters",))
+            raise self.error(
+                "expected a parameter list '(?x - type ...)'",
+                params.start,
+                trail=trail + ("parameters",),
+            )
         typed = self.typed_list(params.items, trail + ("parameters",)) if params else ()
         sig = Signature(name.text, name.start, typed)
         return ActionOutline(sig, node.start, fields.get(":precondition"), fields.get(":effect"))
@@ -177,8 +240,9 @@ def outline_domain(top: SList, text: str, path: Path) -> DomainOutline:
             predicates += [lift.signature(p, ("predicates",)) for p in sec.items[1:]]
         elif sec.head == ":action":
             actions.append(lift.action(sec))
-    return DomainOutline(name, sections, tuple(types), tuple(constants), tuple(predicates),
-                         tuple(actions))
+    return DomainOutline(
+        name, sections, tuple(types), tuple(constants), tuple(predicates), tuple(actions)
+    )
 
 
 def outline_problem(top: SList, text: str, path: Path) -> ProblemOutline:

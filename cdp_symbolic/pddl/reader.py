@@ -10,6 +10,7 @@ location; unified-planning is imported only when a file is actually read.
 from __future__ import annotations
 
 import re
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -44,8 +45,11 @@ def problem_files(domain_dir: Path | str) -> list[Path]:
     """
     folder = Path(domain_dir)
     if not folder.is_dir():
-        raise CdpInputError("domain folder not found", folder,
-                            hint="expected a folder holding domain.pddl and problem.pddl")
+        raise CdpInputError(
+            "domain folder not found",
+            folder,
+            hint="expected a folder holding domain.pddl and problem.pddl",
+        )
     if not (folder / DOMAIN_FILE).is_file():
         raise CdpInputError(f"no {DOMAIN_FILE} in the domain folder", folder)
     found = [folder / PROBLEM_FILE] if (folder / PROBLEM_FILE).is_file() else []
@@ -54,7 +58,9 @@ def problem_files(domain_dir: Path | str) -> list[Path]:
     if not found:
         raise CdpInputError(
             f"no problem file in the domain folder (looked for {PROBLEM_FILE}"
-            f" and {PROBLEMS_DIR}/*.pddl)", folder)
+            f" and {PROBLEMS_DIR}/*.pddl)",
+            folder,
+        )
     return found
 
 
@@ -69,8 +75,9 @@ def load_domain(domain_dir: Path | str, problem: str | None = None) -> PddlModel
         if not matches:
             names = [p.stem for p in files]
             hint = suggest(problem, names) or f"available: {', '.join(names)}"
-            raise CdpInputError(f"no problem named '{problem}' in the domain folder", folder,
-                                hint=hint)
+            raise CdpInputError(
+                f"no problem named '{problem}' in the domain folder", folder, hint=hint
+            )
         chosen = matches[0]
     return read_pddl(folder / DOMAIN_FILE, chosen)
 
@@ -83,8 +90,7 @@ def read_pddl(domain_path: Path | str, problem_path: Path | str) -> PddlModel:
     check_domain_fragment(domain, domain_text, domain_path)
     check_domain(domain, domain_text, domain_path)
     problem_text = read_text(problem_path)
-    problem = outline_problem(parse_sexpr(problem_text, problem_path), problem_text,
-                              problem_path)
+    problem = outline_problem(parse_sexpr(problem_text, problem_path), problem_text, problem_path)
     check_problem_fragment(problem, problem_text, problem_path)
     check_problem(problem, domain, problem_text, problem_path)
     up_problem = _parse_with_up(domain_text, problem_text, domain_path, problem_path)
@@ -92,25 +98,35 @@ def read_pddl(domain_path: Path | str, problem_path: Path | str) -> PddlModel:
     return PddlModel(domain_path, problem_path, up_problem, domain_text, problem_text)
 
 
-def _up_reader() -> Any:
-    """A ``PDDLReader`` on UP's default environment, with the credits banner silenced.
+def _up_parse(domain_text: str, problem_text: str | None) -> Any:
+    """Parse with UP's ``PDDLReader`` on its default environment, banner silenced.
 
     A private ``Environment()`` would be cleaner, but UP 1.3's grounder (hence its
     ``SequentialSimulator``) builds actions in the global environment and then fails
-    on problems from any other one.
+    on problems from any other one. ``error_used_name`` is lifted while parsing only:
+    pddlgym-style domains name a predicate after each action (``stack``), which UP
+    otherwise refuses; the warning it issues instead is silenced.
     """
     from unified_planning.environment import get_environment
     from unified_planning.io import PDDLReader
 
     env = get_environment()
     env.credits_stream = None
-    return PDDLReader(env)
-
-
-def _parse_with_up(domain_text: str, problem_text: str, domain_path: Path,
-                   problem_path: Path) -> Any:
+    strict = env.error_used_name
+    env.error_used_name = False
     try:
-        return _up_reader().parse_problem_string(domain_text, problem_text)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return PDDLReader(env).parse_problem_string(domain_text, problem_text)
+    finally:
+        env.error_used_name = strict
+
+
+def _parse_with_up(
+    domain_text: str, problem_text: str, domain_path: Path, problem_path: Path
+) -> Any:
+    try:
+        return _up_parse(domain_text, problem_text)
     except Exception as err:  # UP raises SyntaxError, KeyError, AssertionError, pyparsing...
         raise _located(err, domain_text, problem_text, domain_path, problem_path) from err
 
@@ -118,14 +134,23 @@ def _parse_with_up(domain_text: str, problem_text: str, domain_path: Path,
 _LINE_COL = re.compile(r"line:? (\d+), col:? (\d+)")
 
 
-def _located(err: Exception, domain_text: str, problem_text: str, domain_path: Path,
-             problem_path: Path) -> CdpInputError:
+def _located(
+    err: Exception, domain_text: str, problem_text: str, domain_path: Path, problem_path: Path
+) -> CdpInputError:
     """Map an error unified-planning raised to the file (and place) it came from."""
-    try:  # UP's messages do not say which file: see whether the domain alone parses
-        _up_reader().parse_problem_string(domain_text)
-        path, text = problem_path, problem_text
-    except Exception:  # noqa: BLE001 - any failure here means the domain is at fault
+    from pyparsing import ParseBaseException
+
+    # UP's messages do not say which file. It runs the grammar on both files before
+    # building anything, so a grammar error is the domain's only if the domain alone
+    # fails the grammar too; any other error is the domain's if the domain alone fails.
+    path, text = problem_path, problem_text
+    try:
+        _up_parse(domain_text, None)
+    except ParseBaseException:
         path, text = domain_path, domain_text
+    except Exception:  # noqa: BLE001 - the domain alone is broken beyond the grammar
+        if not isinstance(err, ParseBaseException):
+            path, text = domain_path, domain_text
     message = str(getattr(err, "msg", None) or err).strip().splitlines()
     first = message[0] if message else type(err).__name__
     line = col = None

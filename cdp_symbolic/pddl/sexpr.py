@@ -107,7 +107,8 @@ class _Reader:
         return CdpInputError(message, self.path, line, col, hint=hint)
 
     def where(self, offset: int) -> str:
-        return "%d:%d" % line_col_of(self.text, offset)
+        line, col = line_col_of(self.text, offset)
+        return f"{line}:{col}"
 
     def unclosed(self, depth: int, before: str, offset: int) -> CdpInputError:
         start, items = self.stack[depth]

@@ -11,6 +11,8 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from fractions import Fraction
 
+import numpy as np
+
 from cdp_symbolic.grounding.task import iter_bits
 from cdp_symbolic.htn.model import Goal, GoalSet, NodeKind
 from cdp_symbolic.policies.compiled import CNode, compile_node, count_poly, enabled_bits
@@ -81,6 +83,7 @@ class GoalBank:
         self.bits: tuple[int, ...] = tuple(iter_bits(self.mask))
         self._fast = _fast_tables(self.root)
         self._count: dict[int, int] = {}
+        self._dist: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._lengths = count_poly(self.root, 0)
 
     # -- counts ---------------------------------------------------------------
@@ -116,6 +119,9 @@ class GoalBank:
         return min(lens) if lens else 0
 
     def is_complete(self, done: int) -> bool:
+        """All of g's steps (of one consistent branch, with choices) are done."""
+        if not self.root.has_choice:
+            return not self.mask & ~done
         lens = count_poly(self.root, done & self.mask)
         return 0 in lens
 
@@ -163,6 +169,18 @@ class GoalBank:
         counts = [self.count(done | (1 << b)) for b in en]
         total = sum(counts)
         return {b: c / total for b, c in zip(en, counts, strict=True)} if total else {}
+
+    def support(self, done: int) -> tuple[np.ndarray, np.ndarray]:
+        """The next-step distribution as arrays (bits, probabilities), cached per D & mask."""
+        key = done & self.mask
+        got = self._dist.get(key)
+        if got is None:
+            d = self.distribution(key)
+            got = (np.fromiter(d, np.intp, len(d)), np.fromiter(d.values(), float, len(d)))
+            if len(self._dist) >= _CACHE_LIMIT:
+                self._dist.clear()
+            self._dist[key] = got
+        return got
 
     def is_valid(self, sequence: Sequence[int]) -> bool:
         """Whether a sequence of step bits is a complete linearization of g."""

@@ -19,6 +19,7 @@ names the PDDL problem uses. Free cells are floor and spot cells; they must be c
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from enum import IntEnum
 from pathlib import Path
@@ -27,6 +28,9 @@ from cdp_symbolic.errors import CdpInputError, suggest
 
 Cell = tuple[int, int]
 WALL, FLOOR = "#", "."
+AGENTS = ("hider", "seeker")
+RESERVED = frozenset(AGENTS)
+_NAME = re.compile(r"[a-z][a-z0-9-]*")
 
 
 class Heading(IntEnum):
@@ -191,6 +195,9 @@ def parse_map(text: str, path: Path | str | None = None, default_name: str = "ma
                 raise fail(f"object symbol {sym!r} must be a letter", lineno)
             if key == "object" and words[3] not in ("tall", "low"):
                 raise fail(f"object height must be tall or low, not {words[3]!r}", lineno)
+            if not _NAME.fullmatch(words[2]) or words[2] in RESERVED:
+                raise fail(f"bad {key} name {words[2]!r}", lineno, raw.find(words[2]) + 1,
+                           "use lower-case letters, digits and '-', starting with a letter")
             decls[sym] = (key, words[2], lineno)
             tall[sym] = key == "object" and words[3] == "tall"
         elif key == "start" and len(words) == 3:
@@ -241,13 +248,13 @@ def parse_map(text: str, path: Path | str | None = None, default_name: str = "ma
         start_cells.append((agent, cell))
     grid = GridMap(grid.name, grid.rows, grid.cols, grid.walls, grid.objects, grid.spots,
                    tuple(start_cells), grid.source)
-    _check_connected(grid, path, raster[0][0])
+    _check_connected(grid, path, [lineno for lineno, _ in raster])
     return grid
 
 
-def _check_connected(grid: GridMap, path: Path | str | None, line: int) -> None:
+def _check_connected(grid: GridMap, path: Path | str | None, lines: list[int]) -> None:
     if not grid.free:
-        raise CdpInputError("the map has no free cell", path=path, line=line)
+        raise CdpInputError("the map has no free cell", path=path, line=lines[0])
     seen, todo = {grid.free[0]}, [grid.free[0]]
     while todo:
         for nxt in grid.neighbours(todo.pop()):
@@ -258,7 +265,7 @@ def _check_connected(grid: GridMap, path: Path | str | None, line: int) -> None:
     if lost:
         r, c = lost[0]
         raise CdpInputError(f"free cell {grid.cell_name(lost[0])} is cut off from "
-                            f"{grid.cell_name(grid.free[0])}", path=path, line=line + r + 1,
+                            f"{grid.cell_name(grid.free[0])}", path=path, line=lines[r],
                             col=c + 1)
 
 

@@ -1,0 +1,97 @@
+"""The compile pipeline, one named stage a line, each timed through ``logging``.
+
+    parse -> ground -> load specs -> static checks -> policy banks
+          -> executability -> Fast Downward reachability -> CDP table -> artifacts
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cdp_symbolic.grounding import GroundTask, ground
+from cdp_symbolic.htn import GoalSet, check_goals, find_specs, load_specs
+from cdp_symbolic.htn.loader import spec_files
+from cdp_symbolic.policies.bank import PolicyBank, build_bank
+
+log = logging.getLogger("cdp_symbolic")
+
+Progress = Callable[[str, int, int], None]
+
+
+class Timer:
+    """Times named stages into a dict and logs each one."""
+
+    def __init__(self) -> None:
+        self.timings: dict[str, float] = {}
+
+    @contextmanager
+    def stage(self, name: str) -> Iterator[None]:
+        t0 = time.perf_counter()
+        yield
+        dt = time.perf_counter() - t0
+        self.timings[name] = round(dt, 4)
+        log.info("%-14s %.3f s", name, dt)
+
+
+@dataclass
+class Domain:
+    """A loaded domain: PDDL model, grounded task, goals and their policy bank."""
+
+    domain_dir: Path
+    model: Any
+    task: GroundTask
+    goals: GoalSet
+    bank: PolicyBank
+    specs_path: Path
+    timer: Timer = field(default_factory=Timer)
+
+    @property
+    def name(self) -> str:
+        return self.domain_dir.name
+
+    def input_files(self) -> list[Path]:
+        return [Path(self.model.domain_path), Path(self.model.problem_path),
+                *spec_files(self.specs_path)]
+
+
+def load(domain_dir: Path | str, specs: Path | str | None = None,
+         problem: str | None = None, timer: Timer | None = None) -> Domain:
+    """parse -> ground -> load specs -> static checks -> policy banks."""
+    from cdp_symbolic.pddl import load_domain
+
+    timer = timer or Timer()
+    domain_dir = Path(domain_dir)
+    with timer.stage("parse"):
+        model = load_domain(domain_dir, problem)
+    with timer.stage("ground"):
+        task = ground(model)
+    with timer.stage("load specs"):
+        specs_path = Path(specs) if specs is not None else find_specs(domain_dir)
+        goals = load_specs(specs_path)
+    with timer.stage("static checks"):
+        check_goals(task, goals)
+    with timer.stage("policy banks"):
+        bank = build_bank(goals, task.steps)
+    return Domain(domain_dir, model, task, goals, bank, specs_path, timer)
+
+
+def default_out(domain_dir: Path) -> Path:
+    """``X/domains/<rel>`` -> ``X/build/<rel>``; elsewhere ``<domain_dir>/build``."""
+    d = Path(domain_dir).resolve()
+    parts = d.parts
+    if "domains" in parts:
+        k = len(parts) - 1 - parts[::-1].index("domains")
+        return Path(*parts[:k]) / "build" / Path(*parts[k + 1:])
+    return d / "build"
+
+
+def rng_for(seed: int) -> np.random.Generator:
+    return np.random.default_rng(seed)

@@ -1,0 +1,106 @@
+"""Informativeness M(s, H) and Critical Decision Point sets (Eq. 8-9, SPEC §4).
+
+``M = sum_{i<j} D(pi_i(.|D), pi_j(.|D))`` over the goals taking part:
+history-conditioned (the paper's method) uses the goals alive under the belief,
+optionally weighting each pair by ``b_i b_j``; history-agnostic ("vanilla CDP") uses
+every goal, each projected onto its own done steps.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+
+from cdp_symbolic.inference.divergence import DIVERGENCES
+from cdp_symbolic.policies.bank import PolicyBank
+
+
+class History(Enum):
+    CONDITIONED = "conditioned"
+    AGNOSTIC = "agnostic"
+
+
+def dist_matrix(bank: PolicyBank, done: int,
+                goals: Sequence[int]) -> tuple[np.ndarray, list[int]]:
+    """Rows: the goals' next-step distributions over the union of their supports."""
+    parts = [bank.goals[g].support(done) for g in goals]
+    full = np.zeros((len(goals), len(bank.vocab)))
+    if parts:
+        rows = np.repeat(np.arange(len(goals)), [len(b) for b, _ in parts])
+        full[rows, np.concatenate([b for b, _ in parts])] = np.concatenate([p for _, p in parts])
+    cols = np.flatnonzero(full.any(axis=0))
+    return full[:, cols], cols.tolist()
+
+
+def informativeness(mat: np.ndarray, divergence: str = "tv",
+                    weights: np.ndarray | None = None) -> float:
+    """Sum over row pairs i<j of D(row_i, row_j), optionally times w_i w_j."""
+    n = mat.shape[0]
+    if n < 2:
+        return 0.0
+    if weights is None and divergence in ("tv", "l1"):
+        # sum_{i<j} TV_ij = C(n,2) - sum_k sum_{i<j} min(p_ik, p_jk); with a column
+        # sorted ascending, sum_{i<j} min = sum_i v_i (n - 1 - i).
+        srt = np.sort(mat, axis=0)
+        mins = float(np.arange(n - 1, -1, -1, dtype=float) @ srt.sum(axis=1))
+        tv = max(0.0, n * (n - 1) / 2 - mins)
+        return tv if divergence == "tv" else 2.0 * tv
+    dm = DIVERGENCES[divergence](mat)
+    if weights is not None:
+        dm = dm * np.outer(weights, weights)
+    # the matrices are symmetric with a zero diagonal: half the total is the i<j sum
+    return float(0.5 * (dm.sum() - np.trace(dm)))
+
+
+def participants(bank: PolicyBank, belief: np.ndarray | None, mode: History) -> list[int]:
+    if mode is History.AGNOSTIC or belief is None:
+        return list(range(len(bank)))
+    return [i for i in range(len(bank)) if belief[i] > 0]
+
+
+def score(bank: PolicyBank, done: int, belief: np.ndarray | None = None,
+          divergence: str = "tv", mode: History = History.CONDITIONED,
+          weighted: bool = False) -> float:
+    """M(s, H) at done-set ``done`` with belief ``b(.|H)``."""
+    goals = participants(bank, belief, mode)
+    mat, _ = dist_matrix(bank, done, goals)
+    w = belief[goals] if (weighted and belief is not None) else None
+    return informativeness(mat, divergence, w)
+
+
+@dataclass(frozen=True, slots=True)
+class Decisive:
+    """A step that splits the live goals: which of them would take it, and how likely."""
+
+    step: str
+    goals: tuple[str, ...]
+    probs: tuple[float, ...]
+
+
+def decisive_steps(bank: PolicyBank, done: int, goals: Sequence[int],
+                   limit: int = 8) -> list[Decisive]:
+    """Next steps prescribed by some but not all of ``goals``, most balanced split first."""
+    mat, support = dist_matrix(bank, done, goals)
+    out = []
+    n = len(goals)
+    for c, bit in enumerate(support):
+        who = [i for i in range(n) if mat[i, c] > 0]
+        if 0 < len(who) < n:
+            out.append((abs(len(who) - n / 2), bit, who))
+    out.sort(key=lambda t: (t[0], t[1]))
+    return [Decisive(bank.vocab.steps[bit], tuple(bank.names[goals[i]] for i in who),
+                     tuple(float(mat[i, support.index(bit)]) for i in who))
+            for _, bit, who in out[:limit]]
+
+
+def cdp_set(scores: dict[int, float], theta: float) -> set[int]:
+    """S_CDP = { s : M(s) > theta } (Eq. 9)."""
+    return {s for s, m in scores.items() if m > theta}
+
+
+def top_k(scores: dict[int, float], k: int) -> list[tuple[int, float]]:
+    """The k most informative states, ties broken by the done-set's bits."""
+    return sorted(scores.items(), key=lambda t: (-t[1], t[0]))[:k]

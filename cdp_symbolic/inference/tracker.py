@@ -1,0 +1,113 @@
+"""Replay a joint history on the grounded PDDL task while filtering the belief.
+
+The tracker holds the PDDL state, the done-set and the belief; it refuses a step that
+is unknown, already done, or not applicable, naming the first bad step.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cdp_symbolic.errors import CdpInputError
+from cdp_symbolic.grounding.task import GroundTask
+from cdp_symbolic.htn.sexpr import SExprError, parse_step
+from cdp_symbolic.inference.belief import Update, uniform, update
+from cdp_symbolic.policies.bank import PolicyBank
+
+_TURN = re.compile(r"\s*([A-Za-z_][\w-]*)\s*:\s*(\([^()]*\))\s*(?:,|$)")
+
+
+@dataclass(frozen=True, slots=True)
+class Turn:
+    """One joint-history entry: ``agent`` did ``step``."""
+
+    agent: str
+    step: str
+
+    def __str__(self) -> str:
+        return f"{self.agent}:{self.step}"
+
+
+def parse_history(text: str) -> list[Turn]:
+    """``"human:(gather yogurt), robot:(gather glass)"`` -> turns."""
+    turns: list[Turn] = []
+    pos = 0
+    text = text.strip()
+    while pos < len(text):
+        m = _TURN.match(text, pos)
+        if not m:
+            raise CdpInputError(f"expected 'agent:(step ...)' at character {pos + 1} of the "
+                                f"history, found {text[pos:pos + 30]!r}", path="--history")
+        try:
+            name, args = parse_step(m.group(2))
+        except SExprError as err:
+            raise CdpInputError(str(err), path="--history") from err
+        turns.append(Turn(m.group(1).lower(), "(" + " ".join((name, *args)) + ")"))
+        pos = m.end()
+    return turns
+
+
+@dataclass
+class Tracker:
+    """PDDL state + done-set + belief after a joint history."""
+
+    task: GroundTask
+    bank: PolicyBank
+    human: str = "human"
+    epsilon: float = 0.0
+    state: int = 0
+    done: int = 0
+    belief: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    history: list[Turn] = field(default_factory=list)
+    inconsistent: int = 0
+
+    def __post_init__(self) -> None:
+        if not self.history:
+            self.state = self.task.init
+            self.belief = uniform(self.bank)
+
+    def copy(self) -> Tracker:
+        return Tracker(self.task, self.bank, self.human, self.epsilon, self.state, self.done,
+                       self.belief.copy(), list(self.history), self.inconsistent)
+
+    def human_steps(self) -> list[int]:
+        """Action indices the human can do now (applicable, step not yet done)."""
+        vocab = self.bank.vocab.index
+        return [i for i in self.task.applicable(self.state)
+                if self.task.actions[i].agent == self.human
+                and not (self.done >> vocab.get(self.task.actions[i].step, -1)) & 1
+                ] if self.task.actions else []
+
+    def apply(self, agent: str, step: str) -> Update | None:
+        """Do one turn; returns the belief update for a human step, None for others."""
+        k = len(self.history) + 1
+        where = f"history step {k} ({agent}:{step})"
+        a = self.task.step_action(agent, step)
+        if a is None:
+            raise CdpInputError(f"{where}: no such ground action for agent {agent!r}",
+                                path="--history")
+        bit = self.bank.vocab.index.get(step)
+        if bit is not None and (self.done >> bit) & 1:
+            raise CdpInputError(f"{where}: the step was already done", path="--history")
+        if not self.task.actions[a].applicable(self.state):
+            raise CdpInputError(f"{where}: not applicable in the PDDL state reached so far",
+                                path="--history")
+        result = None
+        if agent == self.human and bit is not None:
+            n_app = len(self.human_steps()) if self.epsilon > 0 else 0
+            result = update(self.bank, self.belief, bit, self.done, self.epsilon, n_app)
+            self.belief = result.belief
+            self.inconsistent += result.inconsistent
+        self.state = self.task.successor(self.state, a)
+        if bit is not None:
+            self.done |= 1 << bit
+        self.history.append(Turn(agent, step))
+        return result
+
+    def replay(self, turns: list[Turn]) -> Tracker:
+        for t in turns:
+            self.apply(t.agent, t.step)
+        return self

@@ -1,0 +1,4 @@
+; Defect: this domain file holds nothing but comments.
+
+;; (define (domain mini-kitchen) ...)
+   
