@@ -19,6 +19,11 @@ COMMANDS: dict[str, str] = {
     "compile": "compile",
     "sample": "sample",
     "belief": "belief",
+    "eval": "evaluate",
+    "play": "play",
+    "dataset": "dataset",
+    "train": "train",
+    "eval-predictor": "eval_predictor",
 }
 
 HELP: dict[str, str] = {
@@ -26,6 +31,11 @@ HELP: dict[str, str] = {
     "compile": "check a domain + CC-HTN specs, compile policy banks, precompute CDPs",
     "sample": "draw uniform linearizations of one goal",
     "belief": "exact posterior, next steps and M(s,H) after a joint history",
+    "eval": "run every goal x trial x method and write results, tables and charts",
+    "play": "print one episode turn by turn",
+    "dataset": "sample training sequences with exact Bayes posteriors per prefix",
+    "train": "train a goal predictor (transformer, sklearn, ngram)",
+    "eval-predictor": "measure a goal predictor against the exact Bayes belief",
 }
 
 
@@ -42,6 +52,14 @@ def _module(name: str):  # noqa: ANN202
     return importlib.import_module(f"cdp_symbolic.commands.{COMMANDS[name]}")
 
 
+def available() -> list[str]:
+    """Registered commands whose module is installed (tests require all of them)."""
+    import importlib.util
+
+    return [n for n, mod in COMMANDS.items()
+            if importlib.util.find_spec(f"cdp_symbolic.commands.{mod}") is not None]
+
+
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     if only is not None:
         p = _Parser(prog=f"cdp-{only}", description=HELP[only])
@@ -51,7 +69,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     p = _Parser(prog="cdp", description="cdp_symbolic: Critical Decision Points over PDDL + "
                                         "CC-HTNs")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for name in COMMANDS:
+    for name in available():
         sp = sub.add_parser(name, help=HELP[name], description=HELP[name])
         _module(name).add_arguments(sp)
         _common(sp)

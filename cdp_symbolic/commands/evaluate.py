@@ -1,0 +1,101 @@
+"""``cdp eval DOMAIN_DIR --methods m1,m2 --trials T --seed S --out DIR [--workers N]``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from cdp_symbolic.commands.output import console, progress_bar
+
+MAIN = ("cdp", "igm", "vanilla-cdp", "bayesian-delegation")
+ABLATION = ("cdp", "generality-only", "similarity-only")
+TIME_ABLATION = ("cdp", "vanilla-cdp")
+PANELS = ("first_correct", "last_incorrect", "extra_steps", "pct_correct")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("domain_dir")
+    p.add_argument("--methods", default=None,
+                   help="comma-separated method names (default: all of the scenario's)")
+    p.add_argument("--trials", type=int, default=3, help="trials per goal (collaborative)")
+    p.add_argument("--episodes", type=int, default=20, help="episodes per map (hide-and-seek)")
+    p.add_argument("--goals", default=None, help="comma-separated goal names (default: all)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--workers", type=int, default=1)
+    p.add_argument("--epsilon", type=float, default=0.0, help="simulated human noise")
+    p.add_argument("--human-model", choices=["mixture", "map", "sampled", "ngram"],
+                   help="override the tree's human expansion")
+    p.add_argument("--specs")
+
+
+def _is_hide_and_seek(domain_dir: str) -> bool:
+    return (Path(domain_dir) / "map.txt").is_file()
+
+
+def run(args: argparse.Namespace) -> int:
+    if _is_hide_and_seek(args.domain_dir):
+        from cdp_symbolic.commands.hide_seek_eval import run_hide_and_seek
+
+        return run_hide_and_seek(args)
+    return run_collaborative(args)
+
+
+def _parse_methods(text: str | None, registry: dict, default: tuple[str, ...]) -> list[str]:
+    from cdp_symbolic.errors import CdpInputError, suggest
+
+    names = [m.strip() for m in text.split(",") if m.strip()] if text else list(default)
+    for m in names:
+        if m not in registry:
+            raise CdpInputError(f"unknown method {m!r}; expected one of {sorted(registry)}",
+                                path="--methods", hint=suggest(m, list(registry)))
+    return names
+
+
+def run_collaborative(args: argparse.Namespace) -> int:
+    from cdp_symbolic.baselines.registry import METHODS
+    from cdp_symbolic.compiler.artifacts import dumps, write_dir_atomic
+    from cdp_symbolic.compiler.pipeline import load
+    from cdp_symbolic.errors import CdpInputError, suggest
+    from cdp_symbolic.evaluation.report import bar_chart, markdown, results
+    from cdp_symbolic.evaluation.runner import plan_jobs, run_jobs
+    from cdp_symbolic.planning.tree import HumanModel
+
+    methods = _parse_methods(args.methods, METHODS, tuple(METHODS))
+    if args.trials < 1:
+        raise CdpInputError(f"expected --trials >= 1, found {args.trials}", path="--trials")
+    dom = load(args.domain_dir, args.specs)
+    goals = None
+    if args.goals:
+        goals = []
+        for name in (g.strip() for g in args.goals.split(",")):
+            if name not in dom.bank.names:
+                raise CdpInputError(f"unknown goal {name!r}", path="--goals",
+                                    hint=suggest(name, dom.bank.names))
+            goals.append(dom.bank.index(name))
+    jobs = plan_jobs(methods, len(dom.bank), args.trials, goals)
+    hm = HumanModel(args.human_model) if args.human_model else None
+    with progress_bar() as prog:
+        episodes = run_jobs(dom.task, dom.bank, jobs, args.seed, args.workers, args.epsilon, hm,
+                            lambda k, n: prog("episodes", k, n))
+    config = {"domain": dom.name, "methods": methods, "trials": args.trials, "seed": args.seed,
+              "epsilon": args.epsilon, "human_model": args.human_model or "per method",
+              "goals": [dom.bank.names[g] for g in goals] if goals else "all"}
+    res = results(episodes, methods, config)
+    files: dict[str, str | bytes] = {
+        "results.json": dumps(res),
+        "results.md": markdown(res),
+        "episodes.jsonl": "".join(json.dumps(e.to_json()) + "\n" for e in episodes),
+    }
+    charts = {"results.png": (MAIN + ("passive", "oracle"), "collaborative cooking: results"),
+              "ablation.png": (ABLATION, "cost-function ablation"),
+              "time_ablation.png": (TIME_ABLATION, "history (time-dependency) ablation")}
+    for name, (ms, title) in charts.items():
+        if sum(m in methods for m in ms) >= 1:
+            files[name] = bar_chart(res, [m for m in ms if m in methods], PANELS, title)
+    write_dir_atomic(Path(args.out), files)
+    out = console()
+    out.print(markdown(res))
+    out.print(f"wrote {', '.join(files)} to {args.out}")
+    return 0

@@ -1,0 +1,80 @@
+"""Run goals x trials x methods, in parallel with joblib, in a fixed order.
+
+Each episode's randomness comes from ``SeedSequence([seed, goal, trial])``: every
+method faces the same human draws, and the results do not depend on ``workers``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from cdp_symbolic.baselines.registry import METHODS
+from cdp_symbolic.grounding.task import GroundTask
+from cdp_symbolic.inference.tracker import Tracker
+from cdp_symbolic.planning.tree import Expander, HumanModel
+from cdp_symbolic.policies.bank import PolicyBank
+from cdp_symbolic.scenarios.collab import Context, Episode, run_episode
+
+
+@dataclass(frozen=True, slots=True)
+class Job:
+    method: str
+    goal: int
+    trial: int
+
+
+def episode_rng(seed: int, goal: int, trial: int) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence([seed, goal, trial]))
+
+
+def _run_chunk(task: GroundTask, bank: PolicyBank, jobs: Sequence[Job], seed: int,
+               epsilon: float, human_model: HumanModel | None) -> list[Episode]:
+    out = []
+    expanders: dict[str, Expander] = {}
+    for job in jobs:
+        method = METHODS[job.method]
+        tree = method.tree
+        if human_model is not None:
+            from dataclasses import replace
+
+            tree = replace(tree, human_model=human_model)
+        ex = expanders.setdefault(job.method, Expander(task, bank, tree))
+        ctx = Context(Tracker(task, bank), ex, job.goal)
+        out.append(run_episode(ctx, method.build(bank), job.goal,
+                               episode_rng(seed, job.goal, job.trial), job.method, job.trial,
+                               epsilon))
+    return out
+
+
+def plan_jobs(methods: Sequence[str], n_goals: int, trials: int,
+              goals: Sequence[int] | None = None) -> list[Job]:
+    gs = list(goals) if goals is not None else list(range(n_goals))
+    return [Job(m, g, t) for m in methods for g in gs for t in range(trials)]
+
+
+def run_jobs(task: GroundTask, bank: PolicyBank, jobs: Sequence[Job], seed: int,
+             workers: int = 1, epsilon: float = 0.0, human_model: HumanModel | None = None,
+             progress: Callable[[int, int], None] | None = None) -> list[Episode]:
+    """Every job's episode, in job order."""
+    chunks = [list(jobs[i:i + 4]) for i in range(0, len(jobs), 4)]
+    results: list[Episode] = []
+
+    def gen() -> Iterator[list[Episode]]:
+        if workers <= 1:
+            for c in chunks:
+                yield _run_chunk(task, bank, c, seed, epsilon, human_model)
+            return
+        from joblib import Parallel, delayed
+
+        par = Parallel(n_jobs=workers, return_as="generator")
+        yield from par(delayed(_run_chunk)(task, bank, c, seed, epsilon, human_model)
+                       for c in chunks)
+
+    for eps in gen():
+        results.extend(eps)
+        if progress is not None:
+            progress(len(results), len(jobs))
+    return results

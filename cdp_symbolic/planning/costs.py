@@ -1,0 +1,125 @@
+"""Leaf cost terms for the receding-horizon planner (Eq. 10-11, Alg. 1, SPEC §5-6).
+
+Each cost is a small frozen dataclass with ``__call__(root, leaf) -> (J, terms)``;
+lower is better. State-only terms are memoised per (done-set, belief) in a
+transposition table, so a state reached by different orders is scored once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cdp_symbolic.inference.cdp import History, score
+from cdp_symbolic.planning.rhp import Root
+from cdp_symbolic.planning.tree import Node
+from cdp_symbolic.policies.bank import PolicyBank
+
+
+def generality(root: Root, leaf: Node) -> float:
+    """G(F): P(the joint sequence continues with F | it reached H) under the bank with
+    equal weights = sum_g b(g|H) prod_{s in F} pi_g(s | D)."""
+    return float(np.clip(root.belief @ leaf.lik, 0.0, 1.0))
+
+
+def future_belief(leaf: Node) -> np.ndarray:
+    """bel(F): goals in proportion to the likelihood of F from the current done-set."""
+    z = leaf.lik.sum()
+    return leaf.lik / z if z > 0 else np.zeros_like(leaf.lik)
+
+
+def cosine(a: np.ndarray, b: np.ndarray) -> float:
+    na, nb = float(np.linalg.norm(a)), float(np.linalg.norm(b))
+    return float(a @ b) / (na * nb) if na > 0 and nb > 0 else 0.0
+
+
+def entropy(p: np.ndarray) -> float:
+    q = p[p > 0]
+    return float(-(q * np.log2(q)).sum())
+
+
+@dataclass(frozen=True, slots=True)
+class CdpCost:
+    """Ours (Eq. 11): J = l1 (1 - G(F)) + l2 (1 - cos(bel(H), bel(F))).
+
+    ``l2 = 0`` is the generality-only ablation, ``l1 = 0`` the similarity-only one.
+    """
+
+    lambda1: float = 1.0
+    lambda2: float = 10.0
+
+    def __call__(self, root: Root, leaf: Node) -> tuple[float, dict[str, float]]:
+        g = generality(root, leaf)
+        sim = cosine(root.belief, future_belief(leaf))
+        j = self.lambda1 * (1.0 - g) + self.lambda2 * (1.0 - sim)
+        return j, {"G": g, "cos": sim, "J": j}
+
+
+def _key(leaf: Node) -> tuple[int, int, bytes]:
+    return leaf.done, leaf.state, np.round(leaf.belief, 12).tobytes()
+
+
+@dataclass(frozen=True, slots=True)
+class GeneralCost:
+    """Alg. 1's general form: J = l1 C_task - l2 M(s_leaf, H_leaf).
+
+    C_task = the expected number of steps still to do under the leaf belief;
+    M = the history-conditioned informativeness at the leaf (live goals, ``divergence``).
+    """
+
+    bank: PolicyBank
+    lambda1: float = 1.0
+    lambda2: float = 10.0
+    divergence: str = "tv"
+    table: dict = field(default_factory=dict, compare=False, repr=False)
+
+    def __call__(self, root: Root, leaf: Node) -> tuple[float, dict[str, float]]:
+        key = _key(leaf)
+        got = self.table.get(key)
+        if got is None:
+            rem = np.array([g.remaining(leaf.done) for g in self.bank.goals], float)
+            c_task = float(leaf.belief @ rem)
+            m = score(self.bank, leaf.done, leaf.belief, self.divergence, History.CONDITIONED)
+            got = (c_task, m)
+            self.table[key] = got
+        c_task, m = got
+        j = self.lambda1 * c_task - self.lambda2 * m
+        return j, {"C_task": c_task, "M": m, "J": j}
+
+
+def map_goal(belief: np.ndarray) -> int:
+    return int(np.argmax(belief))
+
+
+@dataclass(frozen=True, slots=True)
+class IgmCost:
+    """Information Gain Maximization (Sadigh et al. 2016), adapted as in Sec. 4.4:
+    J = -(H(b_root) - H(b_leaf)) - reward * (robot steps of the MAP goal)
+        + penalty * (robot steps outside it)."""
+
+    bank: PolicyBank
+    robot: str = "robot"
+    reward: float = 1.0
+    penalty: float = 1.0
+
+    def __call__(self, root: Root, leaf: Node) -> tuple[float, dict[str, float]]:
+        gain = entropy(root.belief) - entropy(leaf.belief)
+        mask = self.bank.goals[map_goal(root.belief)].mask
+        fit = sum(1 for m in leaf.path if m.agent == self.robot and (mask >> m.bit) & 1)
+        off = sum(1 for m in leaf.path if m.agent == self.robot and not (mask >> m.bit) & 1)
+        j = -gain - self.reward * fit + self.penalty * off
+        return j, {"info_gain": gain, "fit": fit, "off": off, "J": j}
+
+
+@dataclass(frozen=True, slots=True)
+class DelegationCost:
+    """Bayesian Delegation (Wu et al. 2021) in turns: +1 for each proposed action
+    (robot's or the expected human reply) that fits the most likely goal."""
+
+    bank: PolicyBank
+
+    def __call__(self, root: Root, leaf: Node) -> tuple[float, dict[str, float]]:
+        mask = self.bank.goals[map_goal(root.belief)].mask
+        q = sum(1 for m in leaf.path if (mask >> m.bit) & 1)
+        return -float(q), {"Q": float(q), "J": -float(q)}

@@ -1,0 +1,1 @@
+"""Scenarios: collaborative turn-taking cooking and competitive hide-and-seek."""

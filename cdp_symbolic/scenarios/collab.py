@@ -1,0 +1,124 @@
+"""Collaborative turn-taking episodes (Sec. 4.3, SPEC §3 and §8).
+
+The simulated human holds a true goal and follows its CC-HTN: at done-set D it
+takes s with probability pi_g(s | D) among the enabled steps that are applicable in
+the PDDL state (optionally mixed with epsilon-uniform noise). The human moves first;
+the robot plans on its turn. The episode ends when every step of the goal is done.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from cdp_symbolic.errors import CdpError
+from cdp_symbolic.inference.belief import top_k
+from cdp_symbolic.inference.tracker import Tracker
+from cdp_symbolic.planning.tree import Expander, Move
+
+
+class StuckError(CdpError):
+    """No enabled step of the human's goal is applicable: reported, never looped on."""
+
+
+@dataclass(frozen=True, slots=True)
+class Decision:
+    """The robot's move (None: pass) and what it weighed."""
+
+    move: Move | None
+    terms: dict[str, float]
+    considered: tuple[tuple[str, float], ...] = ()
+
+
+@dataclass
+class Context:
+    tracker: Tracker
+    expander: Expander
+    true_goal: int | None = None  # read by the oracle only
+
+
+class RobotPolicy(Protocol):
+    def decide(self, ctx: Context, rng: np.random.Generator) -> Decision: ...
+
+
+@dataclass(frozen=True, slots=True)
+class TurnRecord:
+    """One turn of the trace: who did what, the belief's top 3 after it, the terms."""
+
+    t: int
+    agent: str
+    step: str | None
+    top3: tuple[tuple[str, float], ...]
+    terms: dict[str, float] = field(default_factory=dict)
+    considered: tuple[tuple[str, float], ...] = ()
+
+    def to_json(self) -> dict[str, Any]:
+        return {"t": self.t, "agent": self.agent, "step": self.step,
+                "top3": [[g, round(p, 6)] for g, p in self.top3],
+                "terms": {k: round(float(v), 6) for k, v in self.terms.items()},
+                "considered": [[s, round(float(v), 6)] for s, v in self.considered]}
+
+
+@dataclass(frozen=True, slots=True)
+class Episode:
+    goal: str
+    method: str
+    trial: int
+    goal_steps: int
+    turns: tuple[TurnRecord, ...]
+
+    @property
+    def steps_taken(self) -> int:
+        return sum(1 for t in self.turns if t.step is not None)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"goal": self.goal, "method": self.method, "trial": self.trial,
+                "goal_steps": self.goal_steps, "steps_taken": self.steps_taken,
+                "turns": [t.to_json() for t in self.turns]}
+
+
+def human_step(ctx: Context, goal: int, rng: np.random.Generator, epsilon: float) -> Move:
+    """Draw the simulated human's next step (SPEC §3)."""
+    tr, ex = ctx.tracker, ctx.expander
+    g = ex.bank.goals[goal]
+    moves = ex.moves(tr.state, tr.done, ex.human)
+    probs = np.array([g.pi(m.bit, tr.done) for m in moves])
+    if not probs.sum() > 0:
+        names = [ex.bank.vocab.steps[b] for b in g.enabled(tr.done)]
+        raise StuckError(f"goal {g.name!r} is stuck after {[str(t) for t in tr.history]}: "
+                         f"no enabled step is applicable (enabled: {names})")
+    probs = probs / probs.sum()
+    if epsilon > 0 and rng.random() < epsilon:
+        return moves[int(rng.integers(len(moves)))]
+    return moves[int(rng.choice(len(moves), p=probs))]
+
+
+def run_episode(ctx: Context, policy: RobotPolicy, goal: int, rng: np.random.Generator,
+                method: str = "", trial: int = 0, epsilon: float = 0.0) -> Episode:
+    """Play until every step of ``goal`` is done; human first, one step per turn."""
+    tr, bank = ctx.tracker, ctx.expander.bank
+    g = bank.goals[goal]
+    turns: list[TurnRecord] = []
+    limit = 4 * len(g.bits) + 8
+    human_turn = True
+    while not g.is_complete(tr.done):
+        if len(turns) >= limit:
+            raise StuckError(f"goal {g.name!r} did not finish within {limit} turns "
+                             f"with method {method!r}")
+        if human_turn:
+            mv = human_step(ctx, goal, rng, epsilon)
+            tr.apply(mv.agent, mv.step)
+            turns.append(TurnRecord(len(turns) + 1, mv.agent, mv.step,
+                                    tuple(top_k(bank, tr.belief, 3))))
+        else:
+            dec = policy.decide(ctx, rng)
+            if dec.move is not None:
+                tr.apply(dec.move.agent, dec.move.step)
+            turns.append(TurnRecord(len(turns) + 1, ctx.expander.robot,
+                                    dec.move.step if dec.move else None,
+                                    tuple(top_k(bank, tr.belief, 3)), dec.terms,
+                                    dec.considered))
+        human_turn = not human_turn
+    return Episode(g.name, method, trial, len(g.bits), tuple(turns))
