@@ -5,6 +5,7 @@ Reads like a table of contents: each stage is one call, timed by the Timer.
 
 from __future__ import annotations
 
+import json
 import statistics
 from dataclasses import dataclass
 from pathlib import Path
@@ -79,6 +80,17 @@ def _table_json(table: CdpTable, dom: Domain) -> str:
                   "states": rows})
 
 
+def _failure(dom: Domain, failures: tuple[CheckResult, ...], fd_fail: list[str]) -> CdpInputError:
+    """One input error for the failed semantic checks, at the first failing goal."""
+    lines = [f"goal {f.goal!r}: {f.describe()}" for f in failures]
+    lines += [f"goal {name!r}: Fast Downward found no plan for its condition" for name in fd_fail]
+    first = failures[0].goal if failures else fd_fail[0]
+    where = dom.goals.get(first).where  # type: ignore[union-attr]
+    more = f" (and {len(lines) - 1} more: " + "; ".join(lines[1:]) + ")" if len(lines) > 1 else ""
+    return CdpInputError(lines[0] + more, path=where.path, line=where.line, col=where.col,
+                         hint="the shortest failing prefix is shown in brackets")
+
+
 def compile_domain(domain_dir: Path | str, out: Path | str | None = None,
                    specs: Path | str | None = None, opts: Options = Options(),
                    progress: Progress | None = None) -> CompileReport:
@@ -100,7 +112,8 @@ def compile_domain(domain_dir: Path | str, out: Path | str | None = None,
                 progress("executability", k + 1, n)
     with timer.stage("dead ends"):
         dead = [check_no_dead_ends(dom.task, g, rng, opts.samples // 4 or 1)
-                for g in dom.bank.goals] if "robot" in dom.task.agents else []
+                for g, r in zip(dom.bank.goals, results, strict=True)
+                if r.ok] if "robot" in dom.task.agents else []
     # Fast Downward runs in subprocesses: start it, compute the CDP table meanwhile.
     from concurrent.futures import ThreadPoolExecutor
 
@@ -155,20 +168,18 @@ def compile_domain(domain_dir: Path | str, out: Path | str | None = None,
         "timings": dict(timer.timings),
         "files": ["manifest.json", "cdp_table.json"],
     }
-    ok = not failures and not fd_fail
+    if failures or fd_fail:
+        raise _failure(dom, failures, fd_fail)
     written = False
-    if ok:
-        old = out_dir / "manifest.json"
-        if old.exists():
-            import json
-
-            try:
-                prev = json.loads(old.read_text(encoding="utf-8"))
-            except (OSError, ValueError):
-                prev = {}
-            if prev.get("input_hash") == manifest["input_hash"] and prev.get("format") == FORMAT:
-                return CompileReport(manifest, out_dir, False, failures)
-        write_dir_atomic(out_dir, {"manifest.json": dumps(manifest),
-                                   "cdp_table.json": _table_json(table, dom)})
-        written = True
+    old = out_dir / "manifest.json"
+    if old.exists():
+        try:
+            prev = json.loads(old.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            prev = {}
+        if prev.get("input_hash") == manifest["input_hash"] and prev.get("format") == FORMAT:
+            return CompileReport(manifest, out_dir, False, failures)
+    write_dir_atomic(out_dir, {"manifest.json": dumps(manifest),
+                               "cdp_table.json": _table_json(table, dom)})
+    written = True
     return CompileReport(manifest, out_dir, written, failures)

@@ -1,7 +1,8 @@
 """Collaborative metrics as pure functions of one episode (Sec. 4.5, SPEC §8).
 
 Timesteps are joint turns, 1-based; the robot's guess at turn t is the belief's
-ranking after turn t. A goal never guessed correctly has ``first_correct = T + 1``;
+ranking after turn t. A top-k guess is correct when the true goal's pessimistic rank
+(1 + the goals at least as likely) is at most k, so ties never count as correct. A goal never guessed correctly has ``first_correct = T + 1``;
 a goal never guessed wrongly has ``last_incorrect = 0``. Nothing here returns NaN.
 """
 
@@ -17,7 +18,7 @@ METRICS = ("first_correct", "last_incorrect", "extra_steps", "pct_correct",
 
 
 def _hits(episode: Episode, k: int) -> list[bool]:
-    return [episode.goal in [g for g, _ in t.top3[:k]] for t in episode.turns]
+    return [0 < t.rank <= k for t in episode.turns]
 
 
 def first_correct(episode: Episode, k: int = 1) -> int:

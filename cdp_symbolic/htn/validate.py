@@ -17,6 +17,10 @@ def _err(node: Node | Goal, msg: str, hint: str | None = None) -> CdpInputError:
     return CdpInputError(msg, path=w.path, line=w.line, col=w.col, hint=hint)
 
 
+def _a(word: str) -> str:
+    return ("an " if word[:1].lower() in "aeiou" else "a ") + word
+
+
 def check_step(task: GroundTask, node: Node, goal: str) -> None:
     """One step against the schemas, objects and types of the task."""
     text = str(node.step)
@@ -41,7 +45,7 @@ def check_step(task: GroundTask, node: Node, goal: str) -> None:
             raise _err(node, f"{trail}: unknown object {arg!r}",
                        hint or suggest(arg, [o for o, _ in task.objects]))
         if not task.is_subtype(otype, typ):
-            raise _err(node, f"{trail}: {arg!r} is a {otype}, expected a {typ}")
+            raise _err(node, f"{trail}: {arg!r} is {_a(otype)}, expected {_a(typ)}")
     if not task.agents_for(text):
         raise _err(node, f"{trail}: no agent can perform this step (no ground action "
                          "survives the static preconditions and reachability)",

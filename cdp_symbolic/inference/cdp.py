@@ -25,14 +25,20 @@ class History(Enum):
 
 def dist_matrix(bank: PolicyBank, done: int,
                 goals: Sequence[int]) -> tuple[np.ndarray, list[int]]:
-    """Rows: the goals' next-step distributions over the union of their supports."""
+    """Rows: the goals' next-step distributions over the union of their supports.
+
+    A goal with nothing left to do puts its mass on a virtual "finished" column
+    (support entry ``-1``), so every row is a distribution.
+    """
     parts = [bank.goals[g].support(done) for g in goals]
-    full = np.zeros((len(goals), len(bank.vocab)))
+    full = np.zeros((len(goals), len(bank.vocab) + 1))
     if parts:
         rows = np.repeat(np.arange(len(goals)), [len(b) for b, _ in parts])
         full[rows, np.concatenate([b for b, _ in parts])] = np.concatenate([p for _, p in parts])
+        full[[i for i, (b, _) in enumerate(parts) if not len(b)], -1] = 1.0
     cols = np.flatnonzero(full.any(axis=0))
-    return full[:, cols], cols.tolist()
+    support = [int(c) if c < len(bank.vocab) else -1 for c in cols]
+    return full[:, cols], support
 
 
 def informativeness(mat: np.ndarray, divergence: str = "tv",
@@ -87,6 +93,8 @@ def decisive_steps(bank: PolicyBank, done: int, goals: Sequence[int],
     out = []
     n = len(goals)
     for c, bit in enumerate(support):
+        if bit < 0:
+            continue
         who = [i for i in range(n) if mat[i, c] > 0]
         if 0 < len(who) < n:
             out.append((abs(len(who) - n / 2), bit, who))

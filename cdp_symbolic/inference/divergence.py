@@ -41,10 +41,10 @@ def js_matrix(p: np.ndarray) -> np.ndarray:
 
 
 def hellinger_matrix(p: np.ndarray) -> np.ndarray:
-    """Hellinger distance sqrt(1 - sum sqrt(p q)), in [0, 1]."""
-    a, b = _pairs(p)
-    bc = np.sqrt(a * b).sum(-1)
-    return np.sqrt(np.clip(1.0 - bc, 0.0, 1.0))
+    """Hellinger distance ||sqrt p - sqrt q||_2 / sqrt 2 (= sqrt(1 - sum sqrt(p q))), in [0, 1]."""
+    r = np.sqrt(p)
+    a, b = _pairs(r)
+    return np.clip(np.sqrt(0.5 * ((a - b) ** 2).sum(-1)), 0.0, 1.0)
 
 
 def count_matrix(p: np.ndarray) -> np.ndarray:

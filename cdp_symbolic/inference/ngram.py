@@ -13,6 +13,7 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 
 Dist = dict[str, float]
+BOS = "<s>"
 
 
 @dataclass
@@ -24,21 +25,26 @@ class NGramModel:
     counts: dict[tuple[str, ...], Counter[str]] = field(default_factory=lambda: defaultdict(Counter))
 
     def fit(self, sequences: Iterable[Sequence[str]]) -> NGramModel:
-        """Count every (context of k <= n previous steps, next step) pair."""
+        """Count every (context of k <= n previous steps, next step) pair.
+
+        Sequences are padded with ``<s>`` at the start, so a context shorter than the
+        history is anchored: with ``n`` at least the history length it is the whole
+        prefix, and the model converges to the exact next-step mixture.
+        """
         for seq in sequences:
-            for t, step in enumerate(seq):
-                ks = range(min(self.n, t) + 1) if self.backoff else (min(self.n, t),)
-                for k in ks:
-                    self.counts[tuple(seq[t - k:t])][step] += 1
+            padded = [BOS] * self.n + list(seq)
+            for t, step in enumerate(seq, start=self.n):
+                for k in range(self.n + 1) if self.backoff else (self.n,):
+                    self.counts[tuple(padded[t - k:t])][step] += 1
         return self
 
     def next_steps(self, history: Sequence[str], exclude: Iterable[str] = (),
                    fallback: Callable[[], Dist] | None = None) -> tuple[Dist, int]:
         """(distribution, context length used); length -1 means the fallback answered."""
         banned = set(exclude) | set(history)
-        longest = min(self.n, len(history))
-        for k in range(longest, -1, -1) if self.backoff else (longest,):
-            c = self.counts.get(tuple(history[len(history) - k:]))
+        padded = [BOS] * self.n + list(history)
+        for k in range(self.n, -1, -1) if self.backoff else (self.n,):
+            c = self.counts.get(tuple(padded[len(padded) - k:]) if k else ())
             kept = {s: v for s, v in (c or {}).items() if s not in banned}
             total = sum(kept.values())
             if total:

@@ -51,12 +51,13 @@ class TurnRecord:
     agent: str
     step: str | None
     top3: tuple[tuple[str, float], ...]
+    rank: int = 0  # the true goal's pessimistic rank: 1 + goals with b >= its b
     terms: dict[str, float] = field(default_factory=dict)
     considered: tuple[tuple[str, float], ...] = ()
 
     def to_json(self) -> dict[str, Any]:
         return {"t": self.t, "agent": self.agent, "step": self.step,
-                "top3": [[g, round(p, 6)] for g, p in self.top3],
+                "top3": [[g, round(p, 6)] for g, p in self.top3], "rank": self.rank,
                 "terms": {k: round(float(v), 6) for k, v in self.terms.items()},
                 "considered": [[s, round(float(v), 6)] for s, v in self.considered]}
 
@@ -77,6 +78,12 @@ class Episode:
         return {"goal": self.goal, "method": self.method, "trial": self.trial,
                 "goal_steps": self.goal_steps, "steps_taken": self.steps_taken,
                 "turns": [t.to_json() for t in self.turns]}
+
+
+def true_rank(belief: np.ndarray, goal: int) -> int:
+    """1 + the number of other goals at least as likely: ties never favour the truth."""
+    others = np.delete(belief, goal)
+    return 1 + int((others >= belief[goal] - 1e-12).sum())
 
 
 def human_step(ctx: Context, goal: int, rng: np.random.Generator, epsilon: float) -> Move:
@@ -111,14 +118,15 @@ def run_episode(ctx: Context, policy: RobotPolicy, goal: int, rng: np.random.Gen
             mv = human_step(ctx, goal, rng, epsilon)
             tr.apply(mv.agent, mv.step)
             turns.append(TurnRecord(len(turns) + 1, mv.agent, mv.step,
-                                    tuple(top_k(bank, tr.belief, 3))))
+                                    tuple(top_k(bank, tr.belief, 3)),
+                                    true_rank(tr.belief, goal)))
         else:
             dec = policy.decide(ctx, rng)
             if dec.move is not None:
                 tr.apply(dec.move.agent, dec.move.step)
             turns.append(TurnRecord(len(turns) + 1, ctx.expander.robot,
                                     dec.move.step if dec.move else None,
-                                    tuple(top_k(bank, tr.belief, 3)), dec.terms,
-                                    dec.considered))
+                                    tuple(top_k(bank, tr.belief, 3)),
+                                    true_rank(tr.belief, goal), dec.terms, dec.considered))
         human_turn = not human_turn
     return Episode(g.name, method, trial, len(g.bits), tuple(turns))

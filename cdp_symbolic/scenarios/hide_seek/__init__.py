@@ -1,6 +1,6 @@
 """Hide-and-seek (paper Sec. 5): grid maps, views, hider strategies and the CDP map.
 
-Pipeline: ``load_map`` -> ``build_world`` (graph, distances, ``visibility_table``)
+Pipeline: ``load_map`` (``mapfile``) -> ``build_world`` (graph, distances, ``visibility_table``)
 -> ``load_strategy_spec`` -> ``compile_policy`` -> ``cdp_map`` / ``cdp_set``.
 """
 
@@ -10,8 +10,9 @@ from cdp_symbolic.scenarios.hide_seek.cdp_map import (
     cdp_set,
     write_heatmap,
 )
-from cdp_symbolic.scenarios.hide_seek.grid import Cell, GridMap, Heading, MapObject, load_map
+from cdp_symbolic.scenarios.hide_seek.grid import Cell, GridMap, Heading, MapObject
 from cdp_symbolic.scenarios.hide_seek.hider import HiderState
+from cdp_symbolic.scenarios.hide_seek.mapfile import load_map, parse_map
 from cdp_symbolic.scenarios.hide_seek.strategies import (
     Evasion,
     HiderPolicy,
@@ -47,6 +48,7 @@ __all__ = [
     "load_map",
     "load_strategies",
     "load_strategy_spec",
+    "parse_map",
     "visibility_table",
     "write_heatmap",
 ]

@@ -65,8 +65,9 @@ def divergence_at(dists: list[Dist], divergence: str = "count") -> float:
     try:
         fn = DIVERGENCES[divergence]
     except KeyError as err:
-        raise CdpInputError(f"unknown divergence {divergence!r}",
-                            hint="choose one of " + ", ".join(DIVERGENCES)) from err
+        raise CdpInputError(
+            f"unknown divergence {divergence!r}", hint="choose one of " + ", ".join(DIVERGENCES)
+        ) from err
     return sum(fn(dists[i], dists[j]) for i in range(len(dists)) for j in range(i + 1, len(dists)))
 
 
@@ -95,44 +96,48 @@ def write_heatmap(
     With ``theta`` the CDP cells (``M > theta``) are ringed. Written via temp + rename.
     """
     import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     import numpy as np
+    from matplotlib.figure import Figure  # Agg canvas, no pyplot state
+    from matplotlib.patches import Rectangle
 
     img = np.full((grid.rows, grid.cols), np.nan)
     for (r, c), v in values.items():
         img[r, c] = v
-    fig, ax = plt.subplots(figsize=(0.45 * grid.cols + 2.0, 0.45 * grid.rows + 1.0))
-    cmap = matplotlib.colormaps["coolwarm"].copy()
-    cmap.set_bad("white")
+    fig = Figure(figsize=(0.45 * grid.cols + 2.0, 0.45 * grid.rows + 1.0))
+    ax = fig.subplots()
+    cmap = matplotlib.colormaps["coolwarm"].with_extremes(bad="white")
     shown = ax.imshow(img, cmap=cmap, vmin=0.0, vmax=max(max(values.values(), default=1.0), 1e-9))
     fig.colorbar(shown, ax=ax, label="M (policy divergence)")
     for cell in grid.walls:
-        ax.add_patch(plt.Rectangle((cell[1] - 0.5, cell[0] - 0.5), 1, 1, color="black"))
+        ax.add_patch(Rectangle((cell[1] - 0.5, cell[0] - 0.5), 1, 1, color="black"))
     for obj in grid.objects:
         for r, c in obj.cells:
-            ax.add_patch(plt.Rectangle((c - 0.5, r - 0.5), 1, 1,
-                                       color="dimgray" if obj.tall else "darkgray"))
+            ax.add_patch(
+                Rectangle((c - 0.5, r - 0.5), 1, 1, color="dimgray" if obj.tall else "darkgray")
+            )
         r, c = min(obj.cells)
         ax.text(c, r, obj.name[:4], ha="center", va="center", fontsize=6, color="white")
     if theta is not None:
         for r, c in cdp_set(values, theta):
-            ax.add_patch(plt.Rectangle((c - 0.45, r - 0.45), 0.9, 0.9, fill=False,
-                                       edgecolor="gold", linewidth=1.5))
+            ax.add_patch(
+                Rectangle(
+                    (c - 0.45, r - 0.45), 0.9, 0.9, fill=False, edgecolor="gold", linewidth=1.5
+                )
+            )
     ax.set_xticks(range(grid.cols))
     ax.set_yticks(range(grid.rows))
     ax.tick_params(labelsize=6)
-    ax.set_title(title or f"{grid.name}: CDP map" + ("" if theta is None else f" (theta={theta:g})"))
+    ax.set_title(
+        title or f"{grid.name}: CDP map" + ("" if theta is None else f" (theta={theta:g})")
+    )
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(suffix=".png", dir=out.parent)
     os.close(fd)
     try:
-        fig.savefig(tmp, dpi=120, bbox_inches="tight")
+        fig.savefig(tmp, dpi=120, bbox_inches="tight", format="png")
         os.replace(tmp, out)
     finally:
-        plt.close(fig)
         if os.path.exists(tmp):
             os.unlink(tmp)
     return out

@@ -25,7 +25,7 @@ import yaml
 
 from cdp_symbolic.errors import CdpInputError, suggest
 from cdp_symbolic.scenarios.hide_seek.grid import Cell, GridMap
-from cdp_symbolic.scenarios.hide_seek.visibility import VisibilityTable
+from cdp_symbolic.scenarios.hide_seek.visibility import VisibilityTable, visibility_table
 from cdp_symbolic.scenarios.hide_seek.world import TIE_EPS, World
 
 _TOP_KEYS = ("strategies", "evasion", "cdp")
@@ -98,8 +98,13 @@ def resolve(ref: str, grid: GridMap, vis: VisibilityTable) -> Cell | None:
     return min(sides, key=vis.score) if sides else None
 
 
-def load_strategy_spec(path: Path | str, grid: GridMap, vis: VisibilityTable) -> StrategySpec:
-    """Read and check a strategy YAML; every error names ``path:line:col``."""
+def load_strategy_spec(
+    path: Path | str, grid: GridMap, vis: VisibilityTable | None = None
+) -> StrategySpec:
+    """Read and check a strategy YAML; every error names ``path:line:col``.
+
+    ``vis`` (default: ``visibility_table(grid)``) resolves object references.
+    """
     try:
         text = Path(path).read_text(encoding="utf-8")
         data = yaml.safe_load(text)
@@ -108,15 +113,20 @@ def load_strategy_spec(path: Path | str, grid: GridMap, vis: VisibilityTable) ->
         raise CdpInputError(f"cannot read strategies: {err.strerror}", path=path) from err
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
-        raise CdpInputError(f"not valid YAML: {getattr(err, 'problem', err)}", path=path,
-                            line=mark.line + 1 if mark else None,
-                            col=mark.column + 1 if mark else None) from err
+        raise CdpInputError(
+            f"not valid YAML: {getattr(err, 'problem', err)}",
+            path=path,
+            line=mark.line + 1 if mark else None,
+            col=mark.column + 1 if mark else None,
+        ) from err
 
     def fail(msg: str, *keys: str | int, hint: str | None = None) -> CdpInputError:
         line, col = _locate(root, keys)
-        return CdpInputError(msg, path=path, line=line, col=col, hint=hint,
-                             trail=tuple(str(k) for k in keys))
+        return CdpInputError(
+            msg, path=path, line=line, col=col, hint=hint, trail=tuple(str(k) for k in keys)
+        )
 
+    vis = vis or visibility_table(grid)
     if not isinstance(data, dict):
         raise fail("the top level must be a mapping with 'strategies' (and 'evasion')")
     for key in data:
@@ -131,8 +141,13 @@ def load_strategy_spec(path: Path | str, grid: GridMap, vis: VisibilityTable) ->
             raise fail("a strategy needs a 'name' string", "strategies", i)
         for key in item:
             if key not in ("name", "waypoints", "hide_at", "note"):
-                raise fail(f"unknown key {key!r}", "strategies", i, key,
-                           hint=suggest(str(key), ["name", "waypoints", "hide_at", "note"]))
+                raise fail(
+                    f"unknown key {key!r}",
+                    "strategies",
+                    i,
+                    key,
+                    hint=suggest(str(key), ["name", "waypoints", "hide_at", "note"]),
+                )
         if item["name"] in {s.name for s in out}:
             raise fail(f"strategy {item['name']!r} defined twice", "strategies", i, "name")
         refs = item.get("waypoints") or []
@@ -145,8 +160,13 @@ def load_strategy_spec(path: Path | str, grid: GridMap, vis: VisibilityTable) ->
             cell = resolve(ref, grid, vis)
             if cell is None:
                 where = ("waypoints", j) if j < len(refs) else ("hide_at",)
-                raise fail(f"{ref!r} is no free cell, spot or object of map {grid.name}",
-                           "strategies", i, *where, hint=suggest(ref, grid.names()))
+                raise fail(
+                    f"{ref!r} is no free cell, spot or object of map {grid.name}",
+                    "strategies",
+                    i,
+                    *where,
+                    hint=suggest(ref, grid.names()),
+                )
             cells.append(cell)
         out.append(Strategy(item["name"], tuple(cells[:-1]), cells[-1], (*refs, item["hide_at"])))
     ev = data.get("evasion", {}) or {}
@@ -160,7 +180,9 @@ def load_strategy_spec(path: Path | str, grid: GridMap, vis: VisibilityTable) ->
     return StrategySpec(tuple(out), Evasion(steps), float(theta), str(path))
 
 
-def load_strategies(path: Path | str, grid: GridMap, vis: VisibilityTable) -> list[Strategy]:
+def load_strategies(
+    path: Path | str, grid: GridMap, vis: VisibilityTable | None = None
+) -> list[Strategy]:
     """The strategies of a spec file (see ``load_strategy_spec`` for the evasion too)."""
     return list(load_strategy_spec(path, grid, vis).strategies)
 
@@ -206,7 +228,7 @@ def compile_policy(strategy: Strategy, world: World) -> HiderPolicy:
             value[c], phase[c] = dist[c][b] + togo[i], i
     route = frozenset(value)
     moves: dict[Cell, tuple[Cell, ...]] = {}
-    for c in route:
+    for c in sorted(route):
         if c == targets[-1]:
             moves[c] = (c,)
         else:
@@ -216,7 +238,8 @@ def compile_policy(strategy: Strategy, world: World) -> HiderPolicy:
         if c in route:
             continue
         moves[c] = tuple(
-            n for n in world.grid.neighbours(c)
+            n
+            for n in world.grid.neighbours(c)
             if abs(world.grid.step_cost(c, n) + join[n] - join[c]) <= TIE_EPS
         )
         phase[c] = -1

@@ -6,7 +6,7 @@ proportionately in path computations", Sec. 5). Distances are symmetric.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import networkx as nx
 
@@ -51,13 +51,19 @@ class World:
     graph: nx.Graph
     dist: dict[Cell, dict[Cell, float]]
     vis: VisibilityTable
+    _moves: dict[Cell, tuple[Cell, ...]] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        moves = {c: self.grid.neighbours(c) + (c,) for c in self.grid.free}
+        object.__setattr__(self, "_moves", moves)
 
     def moves(self, cell: Cell) -> tuple[Cell, ...]:
         """Legal destinations from ``cell``: its free neighbours, then staying put."""
-        return self.grid.neighbours(cell) + (cell,)
+        return self._moves[cell]
 
     def sees(self, viewer: Pose, target: Cell) -> bool:
-        return self.vis.sees(viewer.cell, viewer.heading, target)
+        index = self.vis.index
+        return bool(self.vis.masks[index[viewer.cell]][viewer.heading] >> index[target] & 1)
 
     def step_towards(self, src: Cell, dst: Cell) -> tuple[Cell, ...]:
         """Neighbours of ``src`` on a shortest path to ``dst`` (``(src,)`` when there)."""
@@ -66,7 +72,8 @@ class World:
         row = self.dist[dst]
         best = row[src]
         return tuple(
-            n for n in self.grid.neighbours(src)
+            n
+            for n in self._moves[src][:-1]
             if abs(self.grid.step_cost(src, n) + row[n] - best) <= TIE_EPS
         )
 

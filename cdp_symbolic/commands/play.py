@@ -1,0 +1,61 @@
+"""``cdp play DOMAIN_DIR --goal G --method cdp``: one episode, turn by turn."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from cdp_symbolic.commands.output import console, table
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("domain_dir")
+    p.add_argument("--goal", help="the human's true goal (collaborative; default: the first)")
+    p.add_argument("--method", default="cdp")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--trial", type=int, default=0)
+    p.add_argument("--epsilon", type=float, default=0.0)
+    p.add_argument("--specs")
+    p.add_argument("--gif", help="hide-and-seek: also write an animated GIF here")
+    p.add_argument("--json", action="store_true", help="print the trace as JSON")
+
+
+def run(args: argparse.Namespace) -> int:
+    from cdp_symbolic.commands.evaluate import _is_hide_and_seek
+
+    if _is_hide_and_seek(args.domain_dir):
+        from cdp_symbolic.commands.hide_seek_eval import play_hide_and_seek
+
+        return play_hide_and_seek(args)
+    from cdp_symbolic.baselines.registry import METHODS
+    from cdp_symbolic.compiler.pipeline import load
+    from cdp_symbolic.errors import CdpInputError, suggest
+    from cdp_symbolic.evaluation.metrics import episode_metrics
+    from cdp_symbolic.evaluation.runner import Job, _run_chunk
+
+    if args.method not in METHODS:
+        raise CdpInputError(f"unknown method {args.method!r}", path="--method",
+                            hint=suggest(args.method, list(METHODS)))
+    dom = load(args.domain_dir, args.specs)
+    goal = args.goal or dom.bank.names[0]
+    if goal not in dom.bank.names:
+        raise CdpInputError(f"unknown goal {goal!r}", path="--goal",
+                            hint=suggest(goal, dom.bank.names))
+    (ep,) = _run_chunk(dom.task, dom.bank, [Job(args.method, dom.bank.index(goal), args.trial)],
+                       args.seed, args.epsilon, None)
+    if args.json:
+        print(json.dumps(ep.to_json(), indent=2))
+        return 0
+    out = console()
+    out.print(f"[bold]{goal}[/bold] ({ep.goal_steps} steps) with [bold]{args.method}[/bold]: "
+              f"{METHODS[args.method].description}")
+    rows = []
+    for t in ep.turns:
+        top = ", ".join(f"{'*' if g == goal else ''}{g} {p:.2f}" for g, p in t.top3)
+        considered = "; ".join(f"{s} {v:.3g}" for s, v in t.considered[:4])
+        rows.append([t.t, t.agent, t.step or "(pass)", top, considered])
+    out.print(table(None, ["t", "agent", "step", "belief top 3 (* = true goal)",
+                           "robot considered (best cost first)"], rows))
+    m = episode_metrics(ep)
+    out.print(", ".join(f"{k} {v:g}" for k, v in m.items()))
+    return 0

@@ -1,0 +1,263 @@
+"""Training sequences for goal predictors (Sec. 4.3.1): ``cdp dataset``.
+
+Per goal, ``per_goal`` exactly uniform linearizations (the paper: 10,000 per recipe)
+with the exact Bayes posterior after every prefix as soft labels. The 80/20 split is
+made per goal by a seeded permutation of its samples, so it is by sequence and each
+goal has the same share in both splits. Goal ``i`` draws from its own stream
+``SeedSequence([seed, i])``, so the bytes do not depend on how many workers run: the
+goals are split among them and the parts concatenated in goal order.
+
+Records are streamed in chunks to part files and renamed into place at the end;
+memory stays flat as ``per_goal`` grows.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import tempfile
+import time
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from enum import Enum
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+
+from cdp_symbolic.compiler.artifacts import dumps, write_file_atomic
+from cdp_symbolic.errors import CdpInputError
+from cdp_symbolic.learning.posterior import PosteriorEngine
+from cdp_symbolic.learning.sampler import sample_batch
+from cdp_symbolic.policies.bank import PolicyBank
+
+CARD = "dataset.json"
+FORMAT_ID = "cdp-goal-dataset/1"
+DIGITS = 8  # significant digits of the stored posteriors (computed in float64)
+CHUNK = 2048
+SCHEMA = {
+    "goal": "string: the name of the goal the sequence was sampled from",
+    "steps": "list of strings: the steps, in order (s-expressions, agent removed)",
+    "posteriors": f"list of length len(steps) of lists of length len(goals): row k is the "
+                  f"exact Bayes belief b(g | steps[:k+1]) under a uniform prior, goals in "
+                  f"the card's order, rounded to {DIGITS} significant digits",
+}
+
+Progress = Callable[[str, int, int], None]
+
+
+class Format(Enum):
+    JSONL = "jsonl"
+    PARQUET = "parquet"
+
+
+@dataclass(frozen=True, slots=True)
+class GoalPart:
+    """What one goal contributed: its part files and counts."""
+
+    goal: int
+    train_path: Path
+    val_path: Path
+    n_train: int
+    n_val: int
+    steps_train: int
+    steps_val: int
+
+
+def split_val(n: int, val_fraction: float, rng: np.random.Generator) -> np.ndarray:
+    """A boolean mask of the ``round(val_fraction * n)`` validation samples."""
+    val = np.zeros(n, dtype=bool)
+    val[rng.permutation(n)[:round(val_fraction * n)]] = True
+    return val
+
+
+class JsonlRenderer:
+    """Renders records to bytes with numpy: each record is a row of *pieces* (ids into a
+    table of byte strings: separators, step names, formatted probabilities; the empty
+    piece pads short sequences), and the bytes are gathered in one pass."""
+
+    _FIXED = ["", ", ", ",", "], [", '], "posteriors": [[', "]]}\n"]
+    EMPTY, COMMA_SP, COMMA, ROW_SEP, MID, END = range(6)
+
+    def __init__(self, vocab: tuple[str, ...], goals: tuple[str, ...]) -> None:
+        heads = ['{"goal": ' + json.dumps(g, ensure_ascii=False) + ', "steps": [' for g in goals]
+        steps = [json.dumps(s, ensure_ascii=False) for s in vocab]
+        self.head0 = len(self._FIXED)
+        self.step0 = self.head0 + len(heads)
+        self.table = [p.encode() for p in self._FIXED + heads + steps]
+
+    def render(self, goal: int, seqs: np.ndarray, lengths: np.ndarray,
+               post: np.ndarray) -> bytes:
+        """The JSONL bytes of ``len(seqs)`` records of goal index ``goal``."""
+        b, t, g = post.shape
+        if b == 0:
+            return b""
+        live = np.arange(t) < lengths[:, None]                         # (B, T)
+        last = np.arange(t) == (lengths - 1)[:, None]
+        # A cell piece is a probability and what follows it: "," inside a row, "], ["
+        # after a row's last cell, nothing after the last row. Each distinct nonzero
+        # probability is formatted once.
+        nz = live[..., None] & (post > 0.0)
+        vals, inverse = np.unique(post[nz], return_inverse=True)
+        fmt = f"{{:.{DIGITS}g}}".format
+        texts = [b"0"] + [fmt(v).encode() for v in vals.tolist()]
+        base = len(self.table)
+        table = self.table + [x + sep for x in texts for sep in (b",", b"], [", b"")]
+        value = np.zeros((b, t, g), dtype=np.int64)
+        value[nz] = inverse + 1
+        kind = np.zeros((b, t, g), dtype=np.int64)
+        kind[:, :, -1] = np.where(last, 2, 1)
+        rows = np.where(live[..., None], base + 3 * value + kind, self.EMPTY).reshape(b, -1)
+        steps = np.where(live, seqs + self.step0, self.EMPTY)
+        step_sep = np.where(live & ~last, self.COMMA_SP, self.EMPTY)
+        ids = np.concatenate([np.full((b, 1), self.head0 + goal),
+                              np.stack([steps, step_sep], axis=2).reshape(b, -1),
+                              np.full((b, 1), self.MID), rows,
+                              np.full((b, 1), self.END)], axis=1).ravel()
+        return _gather(table, ids)
+
+
+def _gather(table: list[bytes], ids: np.ndarray) -> bytes:
+    """b"".join(table[i] for i in ids), vectorised."""
+    lens = np.fromiter((len(p) for p in table), np.int64, len(table))
+    starts = np.concatenate([[0], np.cumsum(lens)[:-1]])
+    buf = np.frombuffer(b"".join(table), dtype=np.uint8)
+    n = lens[ids]
+    ends = np.cumsum(n)
+    src = np.repeat(starts[ids] - (ends - n), n) + np.arange(int(ends[-1]) if len(ends) else 0)
+    return buf[src].tobytes()
+
+
+def build_goal_part(bank: PolicyBank, gi: int, per_goal: int, seed: int, val_fraction: float,
+                    tmp: Path, fmt: Format) -> GoalPart:
+    """Sample goal ``gi``, compute posteriors, write its train/val part files."""
+    sample_ss, split_ss = np.random.SeedSequence([seed, gi]).spawn(2)
+    rng = np.random.default_rng(sample_ss)
+    val = split_val(per_goal, val_fraction, np.random.default_rng(split_ss))
+    engine = PosteriorEngine(bank)
+    goal = bank.goals[gi]
+    paths = (tmp / f"part-{gi:05d}.train.{fmt.value}", tmp / f"part-{gi:05d}.val.{fmt.value}")
+    counts = [0, 0, 0, 0]
+    writers = [_writer(p, fmt, bank) for p in paths]
+    try:
+        for start in range(0, per_goal, CHUNK):
+            size = min(CHUNK, per_goal - start)
+            seqs, lens = sample_batch(goal, rng, size, engine.pad)
+            post = engine.posteriors(seqs, lens)
+            is_val = val[start:start + size]
+            for k, rows in enumerate((np.flatnonzero(~is_val), np.flatnonzero(is_val))):
+                writers[k].write(goal.name, seqs[rows], lens[rows], post[rows])
+                counts[k] += len(rows)
+                counts[2 + k] += int(lens[rows].sum())
+    finally:
+        for w in writers:
+            w.close()
+    return GoalPart(gi, paths[0], paths[1], *counts)
+
+
+class _JsonlWriter:
+    def __init__(self, path: Path, bank: PolicyBank) -> None:
+        self.fh = open(path, "wb")  # noqa: SIM115 - closed by close()
+        self.renderer = JsonlRenderer(bank.vocab.steps, bank.names)
+        self.goal_index = {n: i for i, n in enumerate(bank.names)}
+
+    def write(self, goal: str, seqs: np.ndarray, lens: np.ndarray, post: np.ndarray) -> None:
+        self.fh.write(self.renderer.render(self.goal_index[goal], seqs, lens, post))
+
+    def close(self) -> None:
+        self.fh.close()
+
+
+def _writer(path: Path, fmt: Format, bank: PolicyBank):  # noqa: ANN202
+    if fmt is Format.PARQUET:
+        from cdp_symbolic.learning.io import ParquetWriter
+
+        return ParquetWriter(path, bank.vocab.steps, len(bank), DIGITS)
+    return _JsonlWriter(path, bank)
+
+
+def _mp_context():  # noqa: ANN202
+    """fork where there is one (no re-import of ``__main__``, fast start), else spawn."""
+    import multiprocessing
+
+    methods = multiprocessing.get_all_start_methods()
+    return get_context("fork" if "fork" in methods else "spawn")
+
+
+def _run_goal(args: tuple) -> GoalPart:
+    return build_goal_part(*args)
+
+
+def build_dataset(bank: PolicyBank, out: Path, *, per_goal: int, seed: int, domain: str,
+                  domain_hash: str, fmt: Format = Format.JSONL, workers: int = 1,
+                  val_fraction: float = 0.2, progress: Progress | None = None) -> dict:
+    """Write ``out/{train,val}.<fmt>`` and ``out/dataset.json``; return the card."""
+    if per_goal < 1:
+        raise CdpInputError(f"expected --per-goal >= 1, found {per_goal}", path="--per-goal")
+    if workers < 1:
+        raise CdpInputError(f"expected --workers >= 1, found {workers}", path="--workers")
+    if fmt is Format.PARQUET:
+        from cdp_symbolic.learning.io import require_pyarrow
+
+        require_pyarrow()
+    t0 = time.perf_counter()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=".dataset.tmp-", dir=out))
+    n = len(bank)
+    try:
+        # the bank (~100 kB pickled) travels with each job: no per-process globals
+        jobs = [(bank, gi, per_goal, seed, val_fraction, tmp, fmt) for gi in range(n)]
+        parts: list[GoalPart] = []
+        if workers == 1 or n == 1:
+            for gi, job in enumerate(jobs):
+                parts.append(build_goal_part(*job))
+                if progress:
+                    progress("sampling", gi + 1, n)
+        else:
+            with ProcessPoolExecutor(min(workers, n), mp_context=_mp_context()) as pool:
+                for gi, part in enumerate(pool.map(_run_goal, jobs)):
+                    parts.append(part)
+                    if progress:
+                        progress("sampling", gi + 1, n)
+        files = {}
+        for split in ("train", "val"):
+            name = f"{split}.{fmt.value}"
+            _concatenate([p.train_path if split == "train" else p.val_path for p in parts],
+                         tmp / name, fmt)
+            files[split] = name
+        for name in files.values():
+            (tmp / name).replace(out / name)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    card = {
+        "format": FORMAT_ID, "file_format": fmt.value, "domain": domain,
+        "domain_hash": domain_hash, "seed": seed, "per_goal": per_goal,
+        "val_fraction": val_fraction, "files": files,
+        "counts": {
+            "train": sum(p.n_train for p in parts), "val": sum(p.n_val for p in parts),
+            "train_prefixes": sum(p.steps_train for p in parts),
+            "val_prefixes": sum(p.steps_val for p in parts),
+            "per_goal": {bank.names[p.goal]: {"train": p.n_train, "val": p.n_val}
+                         for p in parts},
+        },
+        "mean_length": sum(p.steps_train + p.steps_val for p in parts) / (n * per_goal),
+        "goals": list(bank.names), "vocab": list(bank.vocab.steps), "schema": SCHEMA,
+        "posterior_digits": DIGITS, "workers": workers,
+        "seconds": round(time.perf_counter() - t0, 3),
+    }
+    write_file_atomic(out / CARD, dumps(card))
+    return card
+
+
+def _concatenate(paths: list[Path], dest: Path, fmt: Format) -> None:
+    if fmt is Format.PARQUET:
+        from cdp_symbolic.learning.io import concat_parquet
+
+        concat_parquet(paths, dest)
+        return
+    with open(dest, "wb") as out:
+        for p in paths:
+            with open(p, "rb") as src:
+                shutil.copyfileobj(src, out, 1 << 22)

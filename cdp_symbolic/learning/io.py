@@ -1,0 +1,181 @@
+"""Reading datasets written by :mod:`cdp_symbolic.learning.dataset` (JSONL or Parquet).
+
+Every problem with a file is a :class:`CdpInputError` with ``path:line``. Parquet
+needs pyarrow, which is optional: without it, a clear error.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+
+from cdp_symbolic.errors import CdpInputError
+from cdp_symbolic.learning.sequences import SequenceSet
+
+CARD = "dataset.json"
+FORMAT_ID = "cdp-goal-dataset/1"
+_POST_KEY = ', "posteriors": [['
+
+
+def read_card(data_dir: Path | str) -> dict:
+    """The dataset card ``DIR/dataset.json``, checked for the fields readers need."""
+    path = Path(data_dir) / CARD
+    try:
+        card = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError as err:
+        raise CdpInputError("no dataset card here; run `cdp dataset` first", path=path) from err
+    except (OSError, json.JSONDecodeError) as err:
+        raise CdpInputError(f"unreadable dataset card: {err}", path=path) from err
+    if not isinstance(card, dict) or card.get("format") != FORMAT_ID:
+        raise CdpInputError(f"not a {FORMAT_ID} dataset card", path=path)
+    for key in ("domain_hash", "goals", "vocab", "files", "counts"):
+        if key not in card:
+            raise CdpInputError(f"dataset card lacks {key!r}", path=path)
+    return card
+
+
+def check_domain(found: str, expected: str, path: Path | str, what: str) -> None:
+    """Refuse a dataset or model made for another domain (different input files)."""
+    if found != expected:
+        raise CdpInputError(f"{what} was made for another domain (domain hash {found[:12]}..., "
+                            f"this domain has {expected[:12]}...); rebuild it for this domain",
+                            path=path)
+
+
+def read_split(data_dir: Path | str, split: str, *, posteriors: bool = True,
+               rows: np.ndarray | None = None, dtype: type = np.float32) -> SequenceSet:
+    """The ``split`` ("train" or "val") as a SequenceSet; ``rows``: only these records."""
+    card = read_card(data_dir)
+    name = card["files"].get(split)
+    if name is None:
+        raise CdpInputError(f"the dataset has no {split!r} split", path=Path(data_dir) / CARD)
+    path = Path(data_dir) / name
+    if not path.exists():
+        raise CdpInputError(f"missing {split} file", path=path)
+    goals, vocab = tuple(card["goals"]), tuple(card["vocab"])
+    keep = None if rows is None else set(np.asarray(rows).tolist())
+    reader = _parquet_records if path.suffix == ".parquet" else _jsonl_records
+    goal_index = {g: i for i, g in enumerate(goals)}
+    step_index = {s: i for i, s in enumerate(vocab)}
+    tokens: list[list[int]] = []
+    goal_ids: list[int] = []
+    posts: list[np.ndarray] = []
+    for line, goal, steps, post in reader(path, posteriors, keep):
+        try:
+            goal_ids.append(goal_index[goal])
+            tokens.append([step_index[s] for s in steps])
+        except KeyError as err:
+            raise CdpInputError(f"{err.args[0]!r} is not in the card's goals or vocab",
+                                path=path, line=line) from err
+        if posteriors:
+            p = np.asarray(post, dtype=dtype)
+            if p.shape != (len(steps), len(goals)):
+                raise CdpInputError(f"posteriors have shape {p.shape}, expected "
+                                    f"({len(steps)}, {len(goals)})", path=path, line=line)
+            posts.append(p)
+    lens = np.fromiter((len(t) for t in tokens), np.int64, len(tokens))
+    offsets = np.concatenate([[0], np.cumsum(lens)]).astype(np.int64)
+    flat = np.fromiter((s for t in tokens for s in t), np.int32, int(offsets[-1]))
+    post_arr = (np.concatenate(posts) if posts else np.empty((0, len(goals)), dtype)) \
+        if posteriors else None
+    return SequenceSet(goals, vocab, flat, offsets, np.array(goal_ids, dtype=np.int32), post_arr)
+
+
+def _jsonl_records(path: Path, posteriors: bool,
+                   keep: set[int] | None) -> Iterator[tuple[int, str, list, object]]:
+    with open(path, encoding="utf-8") as fh:
+        for k, text in enumerate(fh):
+            if keep is not None and k not in keep:
+                continue
+            line = k + 1
+            try:
+                cut = text.find(_POST_KEY)
+                if cut > 0:  # our own layout: parse the head as JSON, the numbers with numpy
+                    head = json.loads(text[:cut] + "}")
+                    post = _fast_rows(text[cut + len(_POST_KEY):]) if posteriors else None
+                else:
+                    head = json.loads(text)
+                    post = head.get("posteriors") if posteriors else None
+                goal, steps = head["goal"], head["steps"]
+            except (json.JSONDecodeError, KeyError, ValueError, TypeError) as err:
+                raise CdpInputError(f"bad record: {err}", path=path, line=line) from err
+            if not isinstance(steps, list) or (posteriors and post is None):
+                raise CdpInputError("bad record: expected steps and posteriors", path=path,
+                                    line=line)
+            if posteriors and isinstance(post, np.ndarray) and len(steps):
+                post = post.reshape(len(steps), -1) if post.size % len(steps) == 0 else post
+            yield line, goal, steps, post
+
+
+def _fast_rows(tail: str) -> np.ndarray:
+    """``0.5,0.5], [1,0]]}`` -> a flat float array (shape checked by the caller)."""
+    end = tail.rfind("]]")
+    if end < 0:
+        raise ValueError("unterminated posteriors")
+    body = tail[:end].replace("], [", ",")
+    out = np.array(body.split(","), dtype=float) if body else np.empty(0)
+    return out
+
+
+def _parquet_records(path: Path, posteriors: bool,
+                     keep: set[int] | None) -> Iterator[tuple[int, str, list, object]]:
+    pq = require_pyarrow()
+    k = 0
+    for batch in pq.ParquetFile(path).iter_batches(batch_size=4096):
+        cols = batch.to_pydict()
+        for i, goal in enumerate(cols["goal"]):
+            if keep is None or k in keep:
+                yield k + 1, goal, cols["steps"][i], cols["posteriors"][i] if posteriors else None
+            k += 1
+
+
+def require_pyarrow():  # noqa: ANN201
+    """pyarrow.parquet, or a clear input error when pyarrow is not installed."""
+    try:
+        import pyarrow.parquet as pq
+    except ImportError as err:
+        raise CdpInputError("--format parquet needs pyarrow (pip install pyarrow); "
+                            "use --format jsonl", path="--format") from err
+    return pq
+
+
+class ParquetWriter:
+    """Streams records to a Parquet file: goal, steps, posteriors (float64, full precision)."""
+
+    def __init__(self, path: Path, vocab: tuple[str, ...], n_goals: int, digits: int) -> None:
+        import pyarrow as pa
+
+        pq = require_pyarrow()
+        self.pa, self.vocab = pa, vocab
+        self.schema = pa.schema([("goal", pa.string()), ("steps", pa.list_(pa.string())),
+                                 ("posteriors", pa.list_(pa.list_(pa.float64())))])
+        self.writer = pq.ParquetWriter(path, self.schema)
+
+    def write(self, goal: str, seqs: np.ndarray, lens: np.ndarray, post: np.ndarray) -> None:
+        steps = [[self.vocab[b] for b in row[:n]] for row, n in zip(seqs.tolist(), lens.tolist(),
+                                                                    strict=True)]
+        rows = [p[:n].tolist() for p, n in zip(post, lens.tolist(), strict=True)]
+        table = self.pa.table({"goal": [goal] * len(steps), "steps": steps, "posteriors": rows},
+                              schema=self.schema)
+        self.writer.write_table(table)
+
+    def close(self) -> None:
+        self.writer.close()
+
+
+def concat_parquet(paths: list[Path], dest: Path) -> None:
+    pq = require_pyarrow()
+    writer = None
+    try:
+        for p in paths:
+            f = pq.ParquetFile(p)
+            if writer is None:
+                writer = pq.ParquetWriter(dest, f.schema_arrow)
+            for i in range(f.num_row_groups):
+                writer.write_table(f.read_row_group(i))
+    finally:
+        if writer is not None:
+            writer.close()

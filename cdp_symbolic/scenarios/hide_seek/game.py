@@ -1,0 +1,90 @@
+"""What a hide-and-seek game is made of, and the seeker's side of the interface.
+
+``Scenario`` bundles a map's world, its strategy bank (compiled), the evasive manoeuvre
+and the precomputed CDP map; ``SeekerPolicy`` is what the episode simulator drives.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+
+from cdp_symbolic.scenarios.hide_seek.cdp_map import cdp_map, cdp_set
+from cdp_symbolic.scenarios.hide_seek.grid import Cell
+from cdp_symbolic.scenarios.hide_seek.mapfile import load_map
+from cdp_symbolic.scenarios.hide_seek.strategies import (
+    HiderPolicy,
+    StrategySpec,
+    compile_policies,
+    load_strategy_spec,
+)
+from cdp_symbolic.scenarios.hide_seek.world import Pose, World, build_world
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Scenario:
+    """A map with its hider bank and precomputed CDPs (``S_CDP(empty)``, Alg. 3 input)."""
+
+    world: World
+    spec: StrategySpec
+    policies: tuple[HiderPolicy, ...]
+    m_values: dict[Cell, float]
+    cdp_cells: frozenset[Cell]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(p.name for p in self.policies)
+
+
+def default_spec_path(map_dir: Path | str) -> Path:
+    """``domains/<d>/<map>/`` -> ``htn_specs/<d>/<map>.yaml`` in the same checkout."""
+    folder = Path(map_dir)
+    return folder.parent.parent.parent / "htn_specs" / folder.parent.name / f"{folder.name}.yaml"
+
+
+def make_scenario(world: World, spec: StrategySpec, divergence: str = "count") -> Scenario:
+    policies = tuple(compile_policies(list(spec.strategies), world))
+    values = cdp_map(world.grid, policies, divergence)
+    return Scenario(world, spec, policies, values, cdp_set(values, spec.theta))
+
+
+def load_scenario(
+    map_dir: Path | str, spec_path: Path | str | None = None, divergence: str = "count"
+) -> Scenario:
+    """Load map, views, strategies (default: ``default_spec_path``) and the CDP map."""
+    world = build_world(load_map(map_dir))
+    spec = load_strategy_spec(spec_path or default_spec_path(map_dir), world.grid, world.vis)
+    return make_scenario(world, spec, divergence)
+
+
+@dataclass(frozen=True, slots=True)
+class Observation:
+    """What the seeker knows at its turn ``t``: its own pose and, if in view, the hider's."""
+
+    t: int
+    seeker: Pose
+    hider: Pose | None
+
+
+class SeekerPolicy(Protocol):
+    """A seeker: ``reset`` before an episode, then one ``choose`` per turn."""
+
+    name: str
+
+    def reset(self, start: Pose) -> None: ...
+
+    def choose(self, observation: Observation, rng: np.random.Generator) -> Cell:
+        """The next cell: a neighbour of ``observation.seeker.cell`` or that cell."""
+        ...
+
+
+def sample(dist: dict[Cell, float], rng: np.random.Generator) -> Cell:
+    """Draw a cell; keys are sorted first so the same seed gives the same draw."""
+    cells = sorted(dist)
+    if len(cells) == 1:
+        return cells[0]
+    probs = np.array([dist[c] for c in cells], dtype=float)
+    return cells[int(rng.choice(len(cells), p=probs / probs.sum()))]

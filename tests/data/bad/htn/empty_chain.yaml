@@ -1,0 +1,4 @@
+goals:
+  - name: Nothing
+    htn:
+      chain: []

@@ -1,0 +1,6 @@
+goals:
+  - name: Nothing
+    htn:
+      chain:
+        - "(gather oats)"
+        - clique: []

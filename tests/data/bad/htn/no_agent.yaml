@@ -1,0 +1,5 @@
+goals:
+  - name: Water
+    htn:
+      chain:
+        - "(gather water)"

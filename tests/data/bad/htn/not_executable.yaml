@@ -1,0 +1,7 @@
+goals:
+  - name: Backwards
+    htn:
+      chain:
+        - "(pour yogurt glass)"
+        - "(gather yogurt)"
+        - "(gather glass)"

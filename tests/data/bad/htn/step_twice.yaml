@@ -1,0 +1,6 @@
+goals:
+  - name: Double
+    htn:
+      clique:
+        - "(gather yogurt)"
+        - chain: ["(gather oats)", "(gather yogurt)"]

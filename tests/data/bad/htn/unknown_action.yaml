@@ -1,0 +1,6 @@
+goals:
+  - name: Toast
+    htn:
+      chain:
+        - "(gather oats)"
+        - "(toast oats)"

@@ -1,0 +1,5 @@
+goals:
+  - name: Berries
+    htn:
+      chain:
+        - "(gather strawberies)"

@@ -1,0 +1,6 @@
+goals:
+  - name: Yogurt
+    htn:
+      chain:
+        - "(gather yogurt)"
+        - "(pour yogurt oats)"

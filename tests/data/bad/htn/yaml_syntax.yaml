@@ -1,0 +1,4 @@
+goals:
+  - name: Oats
+    htn: {chain: ["(gather oats)"
+  - name: Salt

@@ -1,0 +1,115 @@
+"""Divergences, M(s,H), CDP sets and the precomputed table (SPEC §4)."""
+
+from __future__ import annotations
+
+from itertools import combinations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from cdp_symbolic.htn.model import Goal, GoalSet, chain, clique
+from cdp_symbolic.inference.cdp import (
+    History,
+    cdp_set,
+    decisive_steps,
+    dist_matrix,
+    informativeness,
+    score,
+)
+from cdp_symbolic.inference.divergence import DIVERGENCES, default_theta, divergence
+from cdp_symbolic.inference.precompute import precompute, reachable_done_sets
+from cdp_symbolic.policies import build_bank
+
+
+def direct(name: str, p: np.ndarray, q: np.ndarray) -> float:
+    """Textbook formulas, written independently of the vectorised registry."""
+    if name == "tv":
+        return 0.5 * sum(abs(a - b) for a, b in zip(p, q, strict=True))
+    if name == "l1":
+        return sum(abs(a - b) for a, b in zip(p, q, strict=True))
+    if name == "hellinger":
+        return float(np.sqrt(0.5 * sum((np.sqrt(a) - np.sqrt(b)) ** 2
+                                       for a, b in zip(p, q, strict=True))))
+    if name == "js":
+        from scipy.spatial.distance import jensenshannon
+
+        return float(jensenshannon(p, q, base=2) ** 2)
+    if name == "count":
+        return float(any((a > 0) != (b > 0) for a, b in zip(p, q, strict=True)))
+    raise KeyError(name)
+
+
+probs = st.lists(st.floats(0, 1), min_size=4, max_size=4).filter(lambda v: sum(v) > 1e-3)
+
+
+@pytest.mark.parametrize("name", sorted(DIVERGENCES))
+@settings(max_examples=30, deadline=None)
+@given(probs, probs, probs)
+def test_every_divergence_matches_its_formula(name, a, b, c) -> None:
+    mat = np.array([a, b, c], float)
+    mat /= mat.sum(axis=1, keepdims=True)
+    for i, j in combinations(range(3), 2):
+        got = divergence(name, mat[i], mat[j])
+        assert got == pytest.approx(direct(name, mat[i], mat[j]), abs=1e-9)
+        assert got == pytest.approx(divergence(name, mat[j], mat[i]), abs=1e-12)
+        assert divergence(name, mat[i], mat[i]) == pytest.approx(0.0, abs=1e-9)
+    total = sum(direct(name, mat[i], mat[j]) for i, j in combinations(range(3), 2))
+    assert informativeness(mat, name) == pytest.approx(total, abs=1e-9)
+    w = np.array([0.5, 0.3, 0.2])
+    wt = sum(w[i] * w[j] * direct(name, mat[i], mat[j]) for i, j in combinations(range(3), 2))
+    assert informativeness(mat, name, w) == pytest.approx(wt, abs=1e-9)
+
+
+def _bank():
+    goals = GoalSet((
+        Goal("oatmeal", chain(clique("(gather oats)", "(gather salt)"), "(cook oats)")),
+        Goal("parfait", chain(clique("(gather oats)", "(gather sugar)"), "(pour oats glass)")),
+        Goal("smoothie", chain("(gather sugar)", "(blend blender)")),
+    ))
+    return build_bank(goals)
+
+
+def test_m_conditioned_uses_only_live_goals() -> None:
+    bank = _bank()
+    done = bank.vocab.mask(["(gather oats)"])
+    # oatmeal: salt 1.0; parfait: sugar 1.0; smoothie: sugar 1.0 (projected)
+    agnostic = score(bank, done, None, "tv", History.AGNOSTIC)
+    assert agnostic == pytest.approx(2.0)
+    belief = np.array([0.5, 0.5, 0.0])
+    assert score(bank, done, belief, "tv", History.CONDITIONED) == pytest.approx(1.0)
+    assert score(bank, done, belief, "tv", History.CONDITIONED, weighted=True) == \
+        pytest.approx(0.25)
+    assert score(bank, done, belief, "count") == pytest.approx(1.0)
+    dec = decisive_steps(bank, done, [0, 1])
+    assert {d.step for d in dec} == {"(gather salt)", "(gather sugar)"}
+
+
+def test_cdp_set_and_threshold() -> None:
+    assert cdp_set({1: 0.5, 2: 2.0, 3: 1.0}, 1.0) == {2}
+    assert default_theta("count", 8) == 4.0
+    assert default_theta("tv", 4) == pytest.approx(3.0)
+
+
+def test_precompute_is_exact_over_the_reachable_done_sets() -> None:
+    bank = _bank()
+    states = reachable_done_sets(bank, 1000)
+    # brute force: every prefix set of every linearization of every goal
+    from brute import language
+
+    ref = {0}
+    for g in bank.goals:
+        for seq in language(g.goal.htn):
+            for k in range(1, len(seq) + 1):
+                ref.add(bank.vocab.mask(seq[:k]))
+    assert states == ref
+    table = precompute(bank, "tv", 1.0, 1000, np.random.default_rng(0), 10)
+    assert table.exact and set(table.scores) == ref
+    for d, m in table.scores.items():
+        mat, _ = dist_matrix(bank, d, [0, 1, 2])
+        ref_m = sum(direct("tv", mat[i], mat[j]) for i, j in combinations(range(3), 2))
+        assert m == pytest.approx(ref_m, abs=1e-12)
+    assert reachable_done_sets(bank, 3) is None  # over the limit -> the caller samples
+    sampled = precompute(bank, "tv", None, 3, np.random.default_rng(0), 20)
+    assert not sampled.exact and set(sampled.scores) <= ref
