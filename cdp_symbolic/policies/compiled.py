@@ -5,7 +5,9 @@ The done-set ``D`` is an ``int`` over the domain's step vocabulary. ``count(D)``
 in ``D``. Chains multiply, interleaving cliques multiply by a multinomial,
 non-interleaving cliques by the factorial of the blocks still to order (a block
 already started must be finished first), choices add over the alternatives still
-consistent with ``D`` (doing a step of one alternative commits to it).
+consistent with ``D``: doing a step of an alternative commits to it; if steps of
+several alternatives are done (a robot's doing), any of those may be completed and
+the others' steps count as extra.
 """
 
 from __future__ import annotations
@@ -99,8 +101,6 @@ def count_poly(n: CNode, done: int) -> Poly:
         return {ln: k}
     if n.kind is NodeKind.CHOICE:
         committed = [c for c in n.children if c.mask & done]
-        if len(committed) > 1:
-            return {}
         out: Poly = {}
         for c in committed or n.children:
             for ln, k in count_poly(c, done).items():
@@ -144,10 +144,7 @@ def enabled_bits(n: CNode, done: int) -> list[int]:
         return []
     kids = list(n.children)
     if n.kind is NodeKind.CHOICE:
-        committed = [c for c in kids if c.mask & done]
-        if len(committed) > 1:
-            return []
-        kids = committed or kids
+        kids = [c for c in kids if c.mask & done] or kids
     elif not n.interleave:
         started = [c for c in kids if _in_progress(c, done)]
         kids = started or kids
