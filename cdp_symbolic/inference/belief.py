@@ -33,7 +33,7 @@ def uniform(bank: PolicyBank) -> np.ndarray:
 def likelihoods(bank: PolicyBank, bit: int, done: int, epsilon: float = 0.0,
                 n_applicable: int = 0) -> np.ndarray:
     """pi_g(s | D) for every goal (with the optional epsilon mixture)."""
-    lik = np.fromiter((g.pi(bit, done) for g in bank.goals), float, len(bank))
+    lik = bank.likelihood(bit, done)
     if epsilon > 0.0:
         lik = (1.0 - epsilon) * lik + (epsilon / n_applicable if n_applicable else 0.0)
     return lik

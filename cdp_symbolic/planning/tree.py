@@ -83,7 +83,7 @@ class Expander:
         key = (bit, done)
         v = self._lik.get(key)
         if v is None:
-            v = np.fromiter((g.pi(bit, done) for g in self.bank.goals), float, len(self.bank))
+            v = self.bank.likelihood(bit, done)
             self._lik[key] = v
         return v
 
@@ -113,7 +113,7 @@ class Expander:
         if use_map:
             w = np.zeros_like(belief)
             w[int(np.argmax(belief))] = 1.0
-        return np.array([float(self.likelihood(m.bit, done) @ w) for m in moves])
+        return self.bank.mixture(done, w)[[m.bit for m in moves]]
 
     def robot_moves(self, node: Node) -> list[Move]:
         moves = self.moves(node.state, node.done, self.robot)

@@ -113,6 +113,18 @@ class GoalBank:
             self._count[key] = got
         return got
 
+    def realized_length(self, done: int) -> int:
+        """Steps of the branch that ``done`` completes (choices: the first complete one)."""
+        def need(n: CNode) -> int:
+            if n.kind is NodeKind.STEP:
+                return 1
+            if n.kind is NodeKind.CHOICE:
+                done_kids = [c for c in n.children if 0 in count_poly(c, done & c.mask)]
+                return need((done_kids or list(n.children))[0])
+            return sum(need(c) for c in n.children)
+
+        return need(self.root) if self.root.has_choice else len(self.bits)
+
     def remaining(self, done: int) -> int:
         """How many of g's steps are still to do (on the shortest consistent branch)."""
         lens = count_poly(self.root, done & self.mask)
@@ -199,6 +211,40 @@ class PolicyBank:
         self.vocab = vocab
         self.goals: tuple[GoalBank, ...] = tuple(GoalBank(g, vocab) for g in goals.goals)
         self.names: tuple[str, ...] = tuple(g.name for g in self.goals)
+        # step bit -> the goals that contain it (every other goal gives it pi = 0)
+        self._owners: dict[int, tuple[int, ...]] = {}
+        for i, g in enumerate(self.goals):
+            for b in g.bits:
+                self._owners[b] = self._owners.get(b, ()) + (i,)
+
+    def likelihood(self, bit: int, done: int) -> np.ndarray:
+        """pi_g(s | D) for every goal g, as one vector (Eq. 2's likelihood)."""
+        out = np.zeros(len(self.goals))
+        rem = ~done
+        if not (rem >> bit) & 1:
+            return out
+        for i in self._owners.get(bit, ()):
+            g = self.goals[i]
+            fast = g._fast
+            if fast is None:
+                out[i] = g.pi(bit, done)
+                continue
+            pred, ratios = fast[bit]
+            if pred & rem:
+                continue
+            p = 1.0
+            for child, clique in ratios:
+                p *= (child & rem).bit_count() / (clique & rem).bit_count()
+            out[i] = p
+        return out
+
+    def mixture(self, done: int, weights: np.ndarray) -> np.ndarray:
+        """sum_g w_g pi_g(. | D) as a dense vector over the step vocabulary."""
+        out = np.zeros(len(self.vocab))
+        for i in np.flatnonzero(weights):
+            bits, probs = self.goals[i].support(done)
+            out[bits] += weights[i] * probs
+        return out
 
     def __len__(self) -> int:
         return len(self.goals)

@@ -129,4 +129,4 @@ def run_episode(ctx: Context, policy: RobotPolicy, goal: int, rng: np.random.Gen
                                     tuple(top_k(bank, tr.belief, 3)),
                                     true_rank(tr.belief, goal), dec.terms, dec.considered))
         human_turn = not human_turn
-    return Episode(g.name, method, trial, len(g.bits), tuple(turns))
+    return Episode(g.name, method, trial, g.realized_length(tr.done), tuple(turns))
