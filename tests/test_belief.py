@@ -6,14 +6,14 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
+from brute import language, restricted
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from strategies import networks
 
-from brute import language, restricted
 from cdp_symbolic.htn.model import Goal, GoalSet, chain, clique
 from cdp_symbolic.inference.belief import uniform, update, update_exact
 from cdp_symbolic.policies import build_bank, sample_sequence
-from strategies import networks
 
 
 def brute_posterior(langs, turns):

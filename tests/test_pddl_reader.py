@@ -22,8 +22,11 @@ MINI = DATA / "good" / "mini"
 # case -> (file at fault, expected line or None, words the message must contain)
 BAD_CASES: dict[str, tuple[str | None, int | None, tuple[str, ...]]] = {
     "missing_paren": ("domain.pddl", 17, ("(and", "never closed", "expected ')'")),
-    "undeclared_predicate": ("domain.pddl", 22, ("undeclared predicate", "on-countr",
-                                                 "did you mean on-counter")),
+    "undeclared_predicate": (
+        "domain.pddl",
+        22,
+        ("undeclared predicate", "on-countr", "did you mean on-counter"),
+    ),
     "wrong_arity": ("domain.pddl", 27, ("hand-free/1", "2 arguments", "action blend")),
     "unknown_type": ("domain.pddl", 26, ("unknown type", "contaner", "did you mean container")),
     "two_agents": ("domain.pddl", 25, ("hand-over", "agent parameters", "?giver", "?taker")),
@@ -110,8 +113,9 @@ def test_reading_leaves_up_environment_as_it_was() -> None:
 
 def test_import_is_cheap() -> None:
     code = "import sys, cdp_symbolic.pddl; print('unified_planning' in sys.modules)"
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         cwd=REPO, check=True)
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, check=True
+    )
     assert out.stdout.strip() == "False"
 
 
@@ -137,8 +141,11 @@ def test_pddlgym_domains_load(domain: str, problem: str | None, actions: int) ->
 
 def test_pddlgym_out_of_fragment_refused() -> None:
     root = _pddlgym_dir()
-    cases = {"derivedblocks": "derived predicates", "quantifiedblocks": "forall",
-             "explodingblocks": "probabilistic"}
+    cases = {
+        "derivedblocks": "derived predicates",
+        "quantifiedblocks": "forall",
+        "explodingblocks": "probabilistic",
+    }
     for name, word in cases.items():
         problem = sorted((root / name).glob("*.pddl"))[0] if (root / name).is_dir() else None
         problem = problem or sorted((root / f"{name}_test").glob("*.pddl"))[0]
@@ -151,8 +158,10 @@ def test_problem_files_and_choice(tmp_path: Path) -> None:
     (tmp_path / "problems").mkdir()
     for stem in ("hard", "easy"):
         (tmp_path / "problems" / f"{stem}.pddl").write_text((MINI / "problem.pddl").read_text())
-    assert problem_files(tmp_path) == [tmp_path / "problems" / "easy.pddl",
-                                       tmp_path / "problems" / "hard.pddl"]
+    assert problem_files(tmp_path) == [
+        tmp_path / "problems" / "easy.pddl",
+        tmp_path / "problems" / "hard.pddl",
+    ]
     assert load_domain(tmp_path).problem_path.name == "easy.pddl"
     assert load_domain(tmp_path, "hard").problem_path.name == "hard.pddl"
     assert load_domain(tmp_path, "hard.pddl").problem_path.name == "hard.pddl"
@@ -188,8 +197,9 @@ def _variant(tmp_path: Path, domain: str | None = None, problem: str | None = No
         ("bowl - container", "bowl yogurt - container", "problem.pddl:6:", ("declared twice",)),
     ],
 )
-def test_problem_defects(tmp_path: Path, old: str, new: str, where: str,
-                         words: tuple[str, ...]) -> None:
+def test_problem_defects(
+    tmp_path: Path, old: str, new: str, where: str, words: tuple[str, ...]
+) -> None:
     text = (MINI / "problem.pddl").read_text()
     assert text.count(old) == 1
     folder = _variant(tmp_path, problem=text.replace(old, new))
@@ -204,22 +214,32 @@ def test_problem_defects(tmp_path: Path, old: str, new: str, where: str,
     ("old", "new", "words"),
     [
         ("(hand-free ?a) (not (blended", "(or (hand-free ?a)) (not (blended", ("disjunctive",)),
-        ("(hand-free ?a) (not (blended", "(exists (?x - item) (on-counter ?x)) (not (blended",
-         ("exists",)),
-        ("(hand-free ?a) (not (blended", "(not (and (hand-free ?a))) (not (blended",
-         ("negated compound",)),
+        (
+            "(hand-free ?a) (not (blended",
+            "(exists (?x - item) (on-counter ?x)) (not (blended",
+            ("exists",),
+        ),
+        (
+            "(hand-free ?a) (not (blended",
+            "(not (and (hand-free ?a))) (not (blended",
+            ("negated compound",),
+        ),
         (":effect (blended ?c)))", ":effect (forall (?x - item) (blended ?c))))", ("forall",)),
         ("(:action blend", "(:durative-action blend", ("durative",)),
-        (":negative-preconditions", ":negative-preconditions :derived-predicates",
-         ("derived",)),
-        ("(:action pick", "(:functions (level ?c - container))\n  (:action pick",
-         ("numeric fluents",)),
-        (":effect (blended ?c)))", ":effect (and (blended ?c) (increase (level ?c) 1))))",
-         ("numeric effects",)),
+        (":negative-preconditions", ":negative-preconditions :derived-predicates", ("derived",)),
+        (
+            "(:action pick",
+            "(:functions (level ?c - container))\n  (:action pick",
+            ("numeric fluents",),
+        ),
+        (
+            ":effect (blended ?c)))",
+            ":effect (and (blended ?c) (increase (level ?c) 1))))",
+            ("numeric effects",),
+        ),
     ],
 )
-def test_unsupported_constructs(tmp_path: Path, old: str, new: str,
-                                words: tuple[str, ...]) -> None:
+def test_unsupported_constructs(tmp_path: Path, old: str, new: str, words: tuple[str, ...]) -> None:
     text = (MINI / "domain.pddl").read_text()
     assert text.count(old) == 1
     folder = _variant(tmp_path, domain=text.replace(old, new))
@@ -236,8 +256,10 @@ def _with_costs(cost_of_blend: str) -> str:
     edits = [
         ("(not (on-counter ?i))))", "(not (on-counter ?i)) (increase (total-cost) 1)))"),
         ("(not (holding ?a ?i))))", "(not (holding ?a ?i)) (increase (total-cost) 1)))"),
-        (":effect (blended ?c)))",
-         f":effect (and (blended ?c) (increase (total-cost) {cost_of_blend}))))"),
+        (
+            ":effect (blended ?c)))",
+            f":effect (and (blended ?c) (increase (total-cost) {cost_of_blend}))))",
+        ),
         ("(:action pick", "(:functions (total-cost) - number)\n  (:action pick"),
     ]
     for old, new in edits:
@@ -278,10 +300,79 @@ def test_syntax_errors_point_at_the_paren(tmp_path: Path) -> None:
 def test_cli_reports_bad_input(case: str, command: str) -> None:
     folder = BAD / case
     env = {**os.environ, "PYTHONPATH": str(REPO)}
-    out = subprocess.run([sys.executable, "-m", "cdp_symbolic.cli", command, str(folder)],
-                         capture_output=True, text=True, cwd=REPO, env=env, timeout=300)
+    out = subprocess.run(
+        [sys.executable, "-m", "cdp_symbolic.cli", command, str(folder)],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        env=env,
+        timeout=300,
+    )
     assert out.returncode == 2, out.stderr
     assert "Traceback" not in out.stderr + out.stdout
     lines = [line for line in out.stderr.splitlines() if line.strip()]
     assert len(lines) == 1, out.stderr
     assert str(folder) in lines[0]
+
+
+@pytest.mark.parametrize(
+    ("file", "old", "new", "words"),
+    [
+        ("domain", ":parameters (?i - item ?a - agent)\n    :precondition (and (on-counter",
+         ":precondition (and (on-counter", ("expected ':parameters",)),
+        ("domain", ":precondition (and (= ?c blender) (hand-free ?a) (not (blended ?c)))\n"
+         "    :effect (blended ?c)", ":effect (blended ?c)\n    :precondition (and (= ?c blender)"
+         " (hand-free ?a) (not (blended ?c)))", ("out of place",)),
+        ("domain", "(:constants blender - container)", "(:constants 9lives - container)",
+         ("not a valid PDDL name",)),
+        ("domain", "(:constants blender - container)", "(:constants blender - container)\n"
+         "  (:types spare)", ("must come before",)),
+        ("problem", "bowl - container)", "bowl - container\n    hand-free - item)",
+         ("name of a predicate",)),
+        ("problem", "(:goal", "(:goal (on-counter bowl))\n  (:goal", ("appears twice",)),
+    ],
+)
+def test_structure_defects(tmp_path: Path, file: str, old: str, new: str,
+                           words: tuple[str, ...]) -> None:
+    text = (MINI / f"{file}.pddl").read_text()
+    assert text.count(old) == 1, old
+    folder = _variant(tmp_path, **{file: text.replace(old, new)})
+    with pytest.raises(CdpInputError) as info:
+        load_domain(folder)
+    assert str(info.value).startswith(str(folder / f"{file}.pddl"))
+    assert info.value.line is not None
+    for word in words:
+        assert word in str(info.value)
+
+
+def test_glued_type_dash_is_read_as_up_reads_it(tmp_path: Path) -> None:
+    text = (MINI / "domain.pddl").read_text()
+    glued = text.replace("(?i - item ?a - agent)", "(?i -item ?a -agent)")
+    model = load_domain(_variant(tmp_path, domain=glued))
+    pick = model.problem.action("pick")
+    assert [p.type.name for p in pick.parameters] == ["item", "agent"]
+
+
+@pytest.mark.parametrize(
+    ("check", "file", "old", "new"),
+    [
+        ("check_domain", "domain", "(on-counter ?c) (not", "(on-countr ?c) (not"),
+        ("check_problem", "problem", "(on-counter bowl)", "(on-counter bwl)"),
+    ],
+)
+def test_errors_unified_planning_finds_are_mapped(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, check: str, file: str, old: str, new: str
+) -> None:
+    """With our own check switched off, UP's error still comes out located, in the right file."""
+    import cdp_symbolic.pddl.reader as reader
+
+    monkeypatch.setattr(reader, check, lambda *args: None)
+    text = (MINI / f"{file}.pddl").read_text()
+    folder = _variant(tmp_path, **{file: text.replace(old, new)})
+    with pytest.raises(CdpInputError) as info:
+        load_domain(folder)
+    err = info.value
+    assert Path(err.path) == folder / f"{file}.pddl"  # type: ignore[arg-type]
+    assert err.line == text[: text.index(old)].count("\n") + 1
+    assert "unified-planning" in str(err)
+    assert isinstance(err.__cause__, Exception)

@@ -8,12 +8,12 @@ from itertools import combinations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-
 from brute import completions, language, restricted
+from hypothesis import given, settings
+from strategies import networks
+
 from cdp_symbolic.htn.model import Goal, GoalSet, Node, chain, choice, clique
 from cdp_symbolic.policies import build_bank, enumerate_sequences, randbelow, sample_sequence
-from strategies import networks
 
 
 def bank_of(net: Node):

@@ -21,7 +21,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--cdp-limit", type=int, default=150_000,
                    help="done-sets below which M(s,{}) is computed over the whole space")
     p.add_argument("--divergence", choices=sorted(DIVERGENCES), default="tv")
-    p.add_argument("--theta", type=float, help="CDP threshold (default: the 95th percentile of M(s,{}))")
+    p.add_argument("--theta", type=float,
+                   help="CDP threshold (default: the 95th percentile of M(s,{}))")
     p.add_argument("--no-fd", action="store_true", help="skip the Fast Downward reachability")
     p.add_argument("--json", action="store_true", help="print the manifest as JSON")
 

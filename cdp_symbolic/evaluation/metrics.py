@@ -2,8 +2,9 @@
 
 Timesteps are joint turns, 1-based; the robot's guess at turn t is the belief's
 ranking after turn t. A top-k guess is correct when the true goal's pessimistic rank
-(1 + the goals at least as likely) is at most k, so ties never count as correct. A goal never guessed correctly has ``first_correct = T + 1``;
-a goal never guessed wrongly has ``last_incorrect = 0``. Nothing here returns NaN.
+(1 + the goals at least as likely) is at most k, so ties never count as correct.
+A goal never guessed correctly has ``first_correct = T + 1``; a goal never guessed
+wrongly has ``last_incorrect = 0``. Nothing here returns NaN.
 """
 
 from __future__ import annotations

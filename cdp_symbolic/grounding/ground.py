@@ -111,12 +111,10 @@ def _atom(pred: str, args: tuple[Term, ...], binding: list[str]) -> str:
     return format_step(pred, (_resolve(t, binding) for t in args))
 
 
-def _bindings(schema: _Schema, static_true: set[str], static_preds: set[str]) -> Iterator[list[str]]:
+def _bindings(schema: _Schema, static_true: set[str],
+              static_preds: set[str]) -> Iterator[list[str]]:
     """Parameter bindings consistent with static preconditions and equality tests."""
     n = len(schema.params)
-
-    def bound_upto(term: Term, k: int) -> bool:
-        return term[0] == "o" or term[1] < k
 
     # checks that become decidable once parameter k-1 is bound
     checks: list[list[tuple[str, Any]]] = [[] for _ in range(n + 1)]
@@ -154,7 +152,6 @@ def _bindings(schema: _Schema, static_true: set[str], static_preds: set[str]) ->
             binding[k] = obj
             yield from rec(k + 1)
 
-    del bound_upto
     yield from rec(0)
 
 

@@ -40,8 +40,9 @@ def find_specs(domain_dir: Path | str) -> Path:
         for cand in (root / "htn_specs" / rel, (root / "htn_specs" / rel).with_suffix(".yaml")):
             if cand.exists():
                 return cand
-        raise CdpInputError(f"no CC-HTN specs for this domain: expected {root / 'htn_specs' / rel}/ "
-                            f"or {root / 'htn_specs' / rel}.yaml", path=domain_dir,
+        want = root / "htn_specs" / rel
+        raise CdpInputError(f"no CC-HTN specs for this domain: expected {want}/ or {want}.yaml",
+                            path=domain_dir,
                             hint="or pass --specs PATH")
     raise CdpInputError("cannot locate the specs: the domain is not inside a domains/ folder",
                         path=domain_dir, hint="pass --specs PATH")

@@ -54,16 +54,29 @@ def count_matrix(p: np.ndarray) -> np.ndarray:
     return (a != b).any(-1).astype(float)
 
 
+def disjoint_matrix(p: np.ndarray) -> np.ndarray:
+    """The count form for set-valued policies: 1 when two goals share no step at all.
+
+    A policy with tied best steps (a grid route with several shortest moves) prescribes
+    a set; two such policies disagree for sure only when their sets are disjoint. For
+    deterministic policies this equals ``count``.
+    """
+    s = (p > 0).astype(float)
+    return (s @ s.T == 0).astype(float)
+
+
 DIVERGENCES: dict[str, Callable[[np.ndarray], np.ndarray]] = {
     "tv": tv_matrix,
     "l1": l1_matrix,
     "js": js_matrix,
     "hellinger": hellinger_matrix,
     "count": count_matrix,
+    "disjoint": disjoint_matrix,
 }
 
 # Largest value one pair can contribute, to scale default thresholds.
-PAIR_MAX: dict[str, float] = {"tv": 1.0, "l1": 2.0, "js": 1.0, "hellinger": 1.0, "count": 1.0}
+PAIR_MAX: dict[str, float] = {"tv": 1.0, "l1": 2.0, "js": 1.0, "hellinger": 1.0, "count": 1.0,
+                             "disjoint": 1.0}
 
 
 def divergence(name: str, p: np.ndarray, q: np.ndarray) -> float:
@@ -74,8 +87,8 @@ def divergence(name: str, p: np.ndarray, q: np.ndarray) -> float:
 def default_theta(name: str, n_goals: int) -> float:
     """A documented default CDP threshold: half the largest possible M for ``n_goals``.
 
-    For ``count`` the paper's theta = 4 is used instead.
+    For ``count`` (and its set form ``disjoint``) the paper's theta = 4 is used instead.
     """
-    if name == "count":
+    if name in ("count", "disjoint"):
         return 4.0
     return 0.5 * PAIR_MAX[name] * n_goals * (n_goals - 1) / 2

@@ -22,7 +22,8 @@ class NGramModel:
 
     n: int = 3
     backoff: bool = True
-    counts: dict[tuple[str, ...], Counter[str]] = field(default_factory=lambda: defaultdict(Counter))
+    counts: dict[tuple[str, ...], Counter[str]] = field(
+        default_factory=lambda: defaultdict(Counter))
 
     def fit(self, sequences: Iterable[Sequence[str]]) -> NGramModel:
         """Count every (context of k <= n previous steps, next step) pair.

@@ -28,12 +28,11 @@ import numpy as np
 
 from cdp_symbolic.compiler.artifacts import dumps, write_file_atomic
 from cdp_symbolic.errors import CdpInputError
+from cdp_symbolic.learning.io import CARD, FORMAT_ID
 from cdp_symbolic.learning.posterior import PosteriorEngine
 from cdp_symbolic.learning.sampler import sample_batch
 from cdp_symbolic.policies.bank import PolicyBank
 
-CARD = "dataset.json"
-FORMAT_ID = "cdp-goal-dataset/1"
 DIGITS = 8  # significant digits of the stored posteriors (computed in float64)
 CHUNK = 2048
 SCHEMA = {
@@ -173,7 +172,7 @@ def _writer(path: Path, fmt: Format, bank: PolicyBank):  # noqa: ANN202
     if fmt is Format.PARQUET:
         from cdp_symbolic.learning.io import ParquetWriter
 
-        return ParquetWriter(path, bank.vocab.steps, len(bank), DIGITS)
+        return ParquetWriter(path, bank.vocab.steps)
     return _JsonlWriter(path, bank)
 
 
@@ -248,6 +247,7 @@ def build_dataset(bank: PolicyBank, out: Path, *, per_goal: int, seed: int, doma
         "seconds": round(time.perf_counter() - t0, 3),
     }
     write_file_atomic(out / CARD, dumps(card))
+    (out / CARD).chmod(0o644)
     return card
 
 

@@ -72,6 +72,8 @@ def read_split(data_dir: Path | str, split: str, *, posteriors: bool = True,
                                 path=path, line=line) from err
         if posteriors:
             p = np.asarray(post, dtype=dtype)
+            if p.ndim == 1 and len(steps) and p.size == len(steps) * len(goals):
+                p = p.reshape(len(steps), len(goals))
             if p.shape != (len(steps), len(goals)):
                 raise CdpInputError(f"posteriors have shape {p.shape}, expected "
                                     f"({len(steps)}, {len(goals)})", path=path, line=line)
@@ -86,37 +88,73 @@ def read_split(data_dir: Path | str, split: str, *, posteriors: bool = True,
 
 def _jsonl_records(path: Path, posteriors: bool,
                    keep: set[int] | None) -> Iterator[tuple[int, str, list, object]]:
+    """(line, goal, steps, flat posteriors) per record, the numbers parsed in blocks."""
+    block: list[tuple[int, str, list, str]] = []
     with open(path, encoding="utf-8") as fh:
         for k, text in enumerate(fh):
             if keep is not None and k not in keep:
                 continue
-            line = k + 1
-            try:
-                cut = text.find(_POST_KEY)
-                if cut > 0:  # our own layout: parse the head as JSON, the numbers with numpy
-                    head = json.loads(text[:cut] + "}")
-                    post = _fast_rows(text[cut + len(_POST_KEY):]) if posteriors else None
-                else:
-                    head = json.loads(text)
-                    post = head.get("posteriors") if posteriors else None
-                goal, steps = head["goal"], head["steps"]
-            except (json.JSONDecodeError, KeyError, ValueError, TypeError) as err:
-                raise CdpInputError(f"bad record: {err}", path=path, line=line) from err
-            if not isinstance(steps, list) or (posteriors and post is None):
-                raise CdpInputError("bad record: expected steps and posteriors", path=path,
-                                    line=line)
-            if posteriors and isinstance(post, np.ndarray) and len(steps):
-                post = post.reshape(len(steps), -1) if post.size % len(steps) == 0 else post
-            yield line, goal, steps, post
+            block.append(_split_record(text, k + 1, path, posteriors))
+            if len(block) == 4096:
+                yield from _parse_block(block, path, posteriors)
+                block = []
+    yield from _parse_block(block, path, posteriors)
 
 
-def _fast_rows(tail: str) -> np.ndarray:
-    """``0.5,0.5], [1,0]]}`` -> a flat float array (shape checked by the caller)."""
-    end = tail.rfind("]]")
-    if end < 0:
-        raise ValueError("unterminated posteriors")
-    body = tail[:end].replace("], [", ",")
-    out = np.array(body.split(","), dtype=float) if body else np.empty(0)
+def _split_record(text: str, line: int, path: Path, posteriors: bool) -> tuple:
+    try:
+        cut = text.find(_POST_KEY)
+        if cut > 0:  # our own layout: the head as JSON, the numbers later, in bulk
+            head = json.loads(text[:cut] + "}")
+            end = text.rfind("]]")
+            body = text[cut + len(_POST_KEY):end] if posteriors and end > cut else None
+        else:
+            head = json.loads(text)
+            body = head.get("posteriors") if posteriors else None
+        goal, steps = head["goal"], head["steps"]
+    except (json.JSONDecodeError, KeyError, TypeError, AttributeError) as err:
+        raise CdpInputError(f"bad record: {err}", path=path, line=line) from err
+    if not isinstance(steps, list) or (posteriors and body is None):
+        raise CdpInputError("bad record: expected goal, steps and posteriors", path=path,
+                            line=line)
+    return line, goal, steps, body
+
+
+def _parse_block(block: list[tuple], path: Path,
+                 posteriors: bool) -> Iterator[tuple[int, str, list, object]]:
+    if not posteriors or not block:
+        yield from block
+        return
+    texts = [b for *_, b in block if isinstance(b, str)]
+    flat = _parse_numbers(",".join(t.replace("], [", ",") for t in texts)) if texts else None
+    pos = 0
+    for line, goal, steps, body in block:
+        if isinstance(body, str):
+            n = body.count(",") + 1 if body else 0
+            if flat is None or pos + n > len(flat):
+                raise CdpInputError("bad record: malformed posteriors", path=path, line=line)
+            yield line, goal, steps, flat[pos:pos + n]
+            pos += n
+        else:
+            yield line, goal, steps, body
+
+
+def _parse_numbers(text: str) -> np.ndarray:
+    """Comma-separated decimals -> floats; the many "0" tokens are found with numpy and
+    only the others go through ``float``."""
+    raw = text.encode("ascii", errors="replace")
+    arr = np.frombuffer(raw, dtype=np.uint8)
+    commas = np.flatnonzero(arr == ord(","))
+    starts = np.concatenate([[0], commas + 1])
+    ends = np.concatenate([commas, [len(arr)]])
+    zero = (ends - starts == 1) & (arr[np.minimum(starts, len(arr) - 1)] == ord("0"))
+    out = np.zeros(len(starts))
+    idx = np.flatnonzero(~zero)
+    try:
+        out[idx] = [float(raw[s:e]) for s, e in zip(starts[idx].tolist(), ends[idx].tolist(),
+                                                     strict=True)]
+    except ValueError as err:
+        raise CdpInputError(f"bad number in posteriors: {err}") from err
     return out
 
 
@@ -145,7 +183,7 @@ def require_pyarrow():  # noqa: ANN201
 class ParquetWriter:
     """Streams records to a Parquet file: goal, steps, posteriors (float64, full precision)."""
 
-    def __init__(self, path: Path, vocab: tuple[str, ...], n_goals: int, digits: int) -> None:
+    def __init__(self, path: Path, vocab: tuple[str, ...]) -> None:
         import pyarrow as pa
 
         pq = require_pyarrow()

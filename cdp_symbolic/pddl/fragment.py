@@ -1,9 +1,9 @@
 """The supported PDDL fragment, and a refusal with a location for anything beyond it.
 
 Supported: STRIPS with typing (type hierarchies), constants, negative preconditions,
-equality in preconditions and goals, and unit action costs (``(increase (total-cost)
-1)`` with ``(:metric minimize (total-cost))``, which is plain plan length). The
-grounded task is a set of bitmask states, so conditional or quantified effects,
+equality in preconditions and goals, and unit action costs (every action has
+``(increase (total-cost) 1)``, with ``(:metric minimize (total-cost))``). The grounded
+task is a set of bitmask states, so conditional or quantified effects,
 disjunction, numbers and time are refused rather than approximated.
 """
 
@@ -12,7 +12,6 @@ from __future__ import annotations
 import re
 from collections.abc import Iterable
 from pathlib import Path
-from typing import Any
 
 from cdp_symbolic.errors import CdpInputError, UnsupportedError, line_col_of, suggest
 from cdp_symbolic.pddl.outline import DomainOutline, Node, ProblemOutline
@@ -70,6 +69,7 @@ class _Walk:
         self.text, self.path = text, path
 
     def refuse(self, what: str, node: Node, trail: tuple[str, ...] = ()) -> UnsupportedError:
+        """Refuse ``what``, located at ``node``."""
         line, col = line_col_of(self.text, node.start)
         return UnsupportedError(
             f"unsupported construct: {what}; the supported fragment is STRIPS with typing,"
@@ -80,9 +80,9 @@ class _Walk:
             trail=trail,
         )
 
-    def malformed(self, expected: str, node: Node, trail: tuple[str, ...]) -> UnsupportedError:
+    def malformed(self, expected: str, node: Node, trail: tuple[str, ...]) -> CdpInputError:
         line, col = line_col_of(self.text, node.start)
-        return UnsupportedError(f"expected {expected}", self.path, line, col, trail=trail)
+        return CdpInputError(f"expected {expected}", self.path, line, col, trail=trail)
 
     def terms(self, node: SList, trail: tuple[str, ...]) -> None:
         for arg in node.items[1:]:
@@ -240,32 +240,3 @@ def check_problem_fragment(problem: ProblemOutline, text: str, path: Path) -> No
             and sec.items[2].head == "total-cost"
         ):
             raise walk.refuse("metrics other than (minimize (total-cost))", sec, ("metric",))
-
-
-# unified-planning's problem-kind features that the bitmask task can represent. UP 1.3
-# never turns unit costs into PLAN_LENGTH (it compares an FNode with 1), so the cost
-# features are allowed: the fragment check has already made every cost the constant 1.
-SUPPORTED_FEATURES = frozenset(
-    "ACTION_BASED FLAT_TYPING HIERARCHICAL_TYPING NEGATIVE_CONDITIONS EQUALITIES"
-    " PLAN_LENGTH ACTIONS_COST INT_NUMBERS_IN_ACTIONS_COST".split()
-)
-
-
-def check_kind(problem: Any, domain_text: str, domain_path: Path) -> None:
-    """Safety net after parsing: refuse any problem-kind feature the checks above missed."""
-    extra = sorted(set(problem.kind.features) - SUPPORTED_FEATURES)
-    if not extra:
-        return
-    what = extra[0].lower().replace("_", " ")
-    match = re.search(r"\(\s*(increase|when|forall|exists|or|imply)\b", domain_text.lower())
-    line, col = line_col_of(domain_text, match.start()) if match else (None, None)
-    raise UnsupportedError(
-        f"unified-planning classifies this problem as using {what} ({', '.join(extra)}),"
-        " which is outside the supported STRIPS fragment",
-        domain_path,
-        line,
-        col,
-        hint="action costs need '(:metric minimize (total-cost))' in the problem"
-        if any("NUMERIC" in f or "FLUENTS" in f for f in extra)
-        else None,
-    )

@@ -28,6 +28,7 @@ PROBLEM_ORDER = {
     for i, k in enumerate(":domain :requirements :objects :init :goal :constraints :metric".split())
 }
 ONCE = frozenset(DOMAIN_ORDER) | frozenset(PROBLEM_ORDER)
+ACTION_FIELDS = (":parameters", ":precondition", ":effect")
 
 
 @dataclass(frozen=True, slots=True)
@@ -188,6 +189,7 @@ class _Lift:
         return Signature(name, node.items[0].start, self.typed_list(node.items[1:], trail))
 
     def action(self, node: SList) -> ActionOutline:
+        """``(:action NAME :parameters (...) [:precondition F] [:effect E])``, in that order."""
         if len(node.items) < 2 or not isinstance(node.items[1], Atom):
             raise self.error("expected '(:action NAME :parameters (...) ...)'", node.start)
         name = node.items[1]
@@ -196,15 +198,19 @@ class _Lift:
         fields: dict[str, Node] = {}
         rest = node.items[2:]
         for key, value in zip(rest[::2], rest[1::2], strict=False):
-            if not isinstance(key, Atom) or key.text not in (
-                ":parameters",
-                ":precondition",
-                ":effect",
-            ):
-                word = key.text if isinstance(key, Atom) else "(...)"
-                hint = suggest(word, (":parameters", ":precondition", ":effect"))
+            word = key.text if isinstance(key, Atom) else "(...)"
+            if word not in ACTION_FIELDS:
+                hint = suggest(word, ACTION_FIELDS)
                 raise self.error(f"unexpected '{word}' in an action", key.start, hint, trail)
-            fields[key.text] = value
+            later = [k for k in fields if ACTION_FIELDS.index(k) > ACTION_FIELDS.index(word)]
+            if later or word in fields:
+                raise self.error(
+                    f"'{word}' is out of place: expected the order"
+                    f" {' '.join(ACTION_FIELDS)}, each once",
+                    key.start,
+                    trail=trail,
+                )
+            fields[word] = value
         if len(rest) % 2:
             raise self.error(
                 f"'{rest[-1].text if isinstance(rest[-1], Atom) else '(...)'}' has no value",
@@ -212,13 +218,13 @@ class _Lift:
                 trail=trail,
             )
         params = fields.get(":parameters")
-        if params is not None and not isinstance(params, SList):
+        if not isinstance(params, SList):
             raise self.error(
-                "expected a parameter list '(?x - type ...)'",
-                params.start,
+                "expected ':parameters (?x - type ...)' after the action name",
+                (params or name).start,
                 trail=trail + ("parameters",),
             )
-        typed = self.typed_list(params.items, trail + ("parameters",)) if params else ()
+        typed = self.typed_list(params.items, trail + ("parameters",))
         sig = Signature(name.text, name.start, typed)
         return ActionOutline(sig, node.start, fields.get(":precondition"), fields.get(":effect"))
 

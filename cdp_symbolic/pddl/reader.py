@@ -15,9 +15,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from cdp_symbolic.errors import CdpInputError, line_col_of, suggest
+from cdp_symbolic.errors import CdpInputError, UnsupportedError, line_col_of, suggest
 from cdp_symbolic.pddl.checks import check_domain, check_problem
-from cdp_symbolic.pddl.fragment import check_domain_fragment, check_kind, check_problem_fragment
+from cdp_symbolic.pddl.fragment import check_domain_fragment, check_problem_fragment
 from cdp_symbolic.pddl.outline import outline_domain, outline_problem
 from cdp_symbolic.pddl.sexpr import parse_sexpr, read_text
 
@@ -161,3 +161,32 @@ def _located(
         line, col = int(match[1]), int(match[2])
     first = _LINE_COL.sub("", first).rstrip(" .,:").removesuffix(" found at").strip()
     return CdpInputError(f"unified-planning could not read this file: {first}", path, line, col)
+
+
+# unified-planning's problem-kind features that the bitmask task can represent. UP 1.3
+# never turns unit costs into PLAN_LENGTH (it compares an FNode with 1), so the cost
+# features are allowed: the fragment check has already made every cost the constant 1.
+SUPPORTED_FEATURES = frozenset(
+    "ACTION_BASED FLAT_TYPING HIERARCHICAL_TYPING NEGATIVE_CONDITIONS EQUALITIES"
+    " PLAN_LENGTH ACTIONS_COST INT_NUMBERS_IN_ACTIONS_COST".split()
+)
+
+
+def check_kind(problem: Any, domain_text: str, domain_path: Path) -> None:
+    """Safety net after parsing: refuse any problem-kind feature the checks above missed."""
+    extra = sorted(set(problem.kind.features) - SUPPORTED_FEATURES)
+    if not extra:
+        return
+    what = extra[0].lower().replace("_", " ")
+    match = re.search(r"\(\s*(increase|when|forall|exists|or|imply)\b", domain_text.lower())
+    line, col = line_col_of(domain_text, match.start()) if match else (None, None)
+    raise UnsupportedError(
+        f"unified-planning classifies this problem as using {what} ({', '.join(extra)}),"
+        " which is outside the supported STRIPS fragment",
+        domain_path,
+        line,
+        col,
+        hint="action costs need '(:metric minimize (total-cost))' in the problem"
+        if any("NUMERIC" in f or "FLUENTS" in f for f in extra)
+        else None,
+    )

@@ -57,12 +57,14 @@ def sample_sequence(bank: GoalBank, rng: np.random.Generator, done: int = 0) -> 
         en = bank.enabled(done)
         counts = [bank.count(done | (1 << b)) for b in en]
         r = randbelow(rng, sum(counts))
-        for b, c in zip(en, counts, strict=True):
+        pick = en[-1]
+        for bit, c in zip(en, counts, strict=True):
             if r < c:
+                pick = bit
                 break
             r -= c
-        out.append(b)
-        done |= 1 << b
+        out.append(pick)
+        done |= 1 << pick
     return out
 
 
