@@ -38,6 +38,8 @@ def direct(name: str, p: np.ndarray, q: np.ndarray) -> float:
         return float(jensenshannon(p, q, base=2) ** 2)
     if name == "count":
         return float(any((a > 0) != (b > 0) for a, b in zip(p, q, strict=True)))
+    if name == "disjoint":
+        return float(not any(a > 0 and b > 0 for a, b in zip(p, q, strict=True)))
     raise KeyError(name)
 
 

@@ -246,7 +246,7 @@ def test_unsupported_constructs(tmp_path: Path, old: str, new: str, words: tuple
     with pytest.raises(UnsupportedError) as info:
         load_domain(folder)
     line = text.replace(old, new)[: text.index(old)].count("\n") + 1
-    assert f"domain.pddl:{line}:" in str(info.value) or info.value.line is not None
+    assert f"domain.pddl:{line}:" in str(info.value)
     for word in words:
         assert word in str(info.value)
 
@@ -318,22 +318,44 @@ def test_cli_reports_bad_input(case: str, command: str) -> None:
 @pytest.mark.parametrize(
     ("file", "old", "new", "words"),
     [
-        ("domain", ":parameters (?i - item ?a - agent)\n    :precondition (and (on-counter",
-         ":precondition (and (on-counter", ("expected ':parameters",)),
-        ("domain", ":precondition (and (= ?c blender) (hand-free ?a) (not (blended ?c)))\n"
-         "    :effect (blended ?c)", ":effect (blended ?c)\n    :precondition (and (= ?c blender)"
-         " (hand-free ?a) (not (blended ?c)))", ("out of place",)),
-        ("domain", "(:constants blender - container)", "(:constants 9lives - container)",
-         ("not a valid PDDL name",)),
-        ("domain", "(:constants blender - container)", "(:constants blender - container)\n"
-         "  (:types spare)", ("must come before",)),
-        ("problem", "bowl - container)", "bowl - container\n    hand-free - item)",
-         ("name of a predicate",)),
+        (
+            "domain",
+            ":parameters (?i - item ?a - agent)\n    :precondition (and (on-counter",
+            ":precondition (and (on-counter",
+            ("expected ':parameters",),
+        ),
+        (
+            "domain",
+            ":precondition (and (= ?c blender) (hand-free ?a) (not (blended ?c)))\n"
+            "    :effect (blended ?c)",
+            ":effect (blended ?c)\n    :precondition (and (= ?c blender)"
+            " (hand-free ?a) (not (blended ?c)))",
+            ("out of place",),
+        ),
+        (
+            "domain",
+            "(:constants blender - container)",
+            "(:constants 9lives - container)",
+            ("not a valid PDDL name",),
+        ),
+        (
+            "domain",
+            "(:constants blender - container)",
+            "(:constants blender - container)\n  (:types spare)",
+            ("must come before",),
+        ),
+        (
+            "problem",
+            "bowl - container)",
+            "bowl - container\n    hand-free - item)",
+            ("name of a predicate",),
+        ),
         ("problem", "(:goal", "(:goal (on-counter bowl))\n  (:goal", ("appears twice",)),
     ],
 )
-def test_structure_defects(tmp_path: Path, file: str, old: str, new: str,
-                           words: tuple[str, ...]) -> None:
+def test_structure_defects(
+    tmp_path: Path, file: str, old: str, new: str, words: tuple[str, ...]
+) -> None:
     text = (MINI / f"{file}.pddl").read_text()
     assert text.count(old) == 1, old
     folder = _variant(tmp_path, **{file: text.replace(old, new)})
@@ -376,3 +398,11 @@ def test_errors_unified_planning_finds_are_mapped(
     assert err.line == text[: text.index(old)].count("\n") + 1
     assert "unified-planning" in str(err)
     assert isinstance(err.__cause__, Exception)
+
+
+def test_problem_without_init(tmp_path: Path) -> None:
+    text = (MINI / "problem.pddl").read_text()
+    start, end = text.index("  (:init"), text.index("  (:goal")
+    folder = _variant(tmp_path, problem=text[:start] + text[end:])
+    with pytest.raises(CdpInputError, match=r"no '\(:init \.\.\.\)' section"):
+        load_domain(folder)

@@ -216,8 +216,9 @@ def ground_problem(problem: Any) -> GroundTask:
     static_mask = mask(sorted(static_true))
     goal_pos = mask([a for (v, _, _), a in zip(goal_lits, goal_atoms, strict=True) if v])
     goal_neg = mask([a for (v, _, _), a in zip(goal_lits, goal_atoms, strict=True) if not v])
-    if any(lit[1] == "__false__" for lit in goal_lits):
-        goal_pos |= 1 << len(atoms)  # unsatisfiable
+    eq_false = any((_resolve(a, []) == _resolve(b, [])) != positive for positive, a, b in goal_eqs)
+    if eq_false or any(lit[1] == "__false__" for lit in goal_lits):
+        goal_pos |= 1 << len(atoms)  # unsatisfiable: a bit that no state has
     objects = tuple(sorted((o.name, o.type.name) for o in problem.all_objects))
     agents = tuple(sorted(ob.name for ob in problem.all_objects if _is_agent_type(ob.type)))
     signatures = tuple(

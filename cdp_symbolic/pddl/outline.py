@@ -28,6 +28,11 @@ PROBLEM_ORDER = {
     for i, k in enumerate(":domain :requirements :objects :init :goal :constraints :metric".split())
 }
 ONCE = frozenset(DOMAIN_ORDER) | frozenset(PROBLEM_ORDER)
+BELONGS = {
+    "domain": frozenset(DOMAIN_ORDER)
+    | {":action", ":durative-action", ":derived", ":process", ":event", ":task", ":method"},
+    "problem": frozenset(PROBLEM_ORDER) | {":htn"},
+}
 ACTION_FIELDS = (":parameters", ":precondition", ":effect")
 
 
@@ -118,6 +123,11 @@ class _Lift:
                 hint = suggest(word or "", SECTIONS)
                 raise self.error(
                     f"expected a section like '(:action ...)', found '{word}'", item.start, hint
+                )
+            if item.head not in BELONGS[kind]:
+                other = "problem" if kind == "domain" else "domain"
+                raise self.error(
+                    f"'({item.head}' belongs in a {other} file, not in a {kind} file", item.start
                 )
             rank = order.get(item.head or "", len(order))
             later = [s for s in sections if order.get(s.head or "", len(order)) > rank]
