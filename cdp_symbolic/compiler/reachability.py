@@ -4,7 +4,6 @@ goal condition is reachable from the problem's initial state."""
 from __future__ import annotations
 
 from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 from cdp_symbolic.errors import CdpError
@@ -24,11 +23,13 @@ def _goal_problem(problem: Any, condition: Sequence[tuple[bool, str]]) -> Any:
     return q
 
 
-def fd_reachable(problem: Any, conditions: dict[str, Sequence[tuple[bool, str]]],
-                 workers: int = 2) -> dict[str, tuple[bool, int | None]]:
+def fd_reachable(problem: Any, conditions: dict[str, Sequence[tuple[bool, str]]]
+                 ) -> dict[str, tuple[bool, int | None]]:
     """{goal: (solved?, plan length)} for every non-empty condition, via Fast Downward.
 
-    Fast Downward runs as a subprocess, so the threads overlap with Python work.
+    One goal at a time: unified-planning's expression manager is not thread-safe.
+    Fast Downward itself runs as a subprocess, so a caller may run this whole function
+    in one background thread while it does work that does not touch unified-planning.
     """
     try:
         from unified_planning.engines import PlanGenerationResultStatus as Status
@@ -47,6 +48,4 @@ def fd_reachable(problem: Any, conditions: dict[str, Sequence[tuple[bool, str]]]
         plan = res.plan
         return name, (res.status in ok, len(plan.actions) if plan is not None else None)
 
-    items = [(n, c) for n, c in conditions.items() if c]
-    with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
-        return dict(pool.map(solve, items))
+    return dict(solve(item) for item in conditions.items() if item[1])
