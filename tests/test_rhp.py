@@ -102,3 +102,12 @@ def test_runner_is_deterministic_and_independent_of_workers(furniture) -> None:
     two = run_jobs(furniture.task, furniture.bank, jobs, seed=3, workers=2)
     dump = [json.dumps(e.to_json(), sort_keys=True) for e in one]
     assert dump == [json.dumps(e.to_json(), sort_keys=True) for e in two]
+
+
+def test_ngram_human_model_runs_and_is_deterministic(furniture) -> None:
+    from cdp_symbolic.planning.tree import HumanModel
+
+    jobs = plan_jobs(["cdp"], len(furniture.bank), 1)
+    a = run_jobs(furniture.task, furniture.bank, jobs, 4, human_model=HumanModel.NGRAM)
+    b = run_jobs(furniture.task, furniture.bank, jobs, 4, human_model=HumanModel.NGRAM)
+    assert [e.to_json() for e in a] == [e.to_json() for e in b]

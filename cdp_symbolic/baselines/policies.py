@@ -26,6 +26,7 @@ class RhpPolicy:
 
     def decide(self, ctx: Context, rng: np.random.Generator) -> Decision:
         tr = ctx.tracker
+        ctx.expander.history = [t.step for t in tr.history]
         plan = search(ctx.expander, Root(tr.state, tr.done, tr.belief), self.cost, rng)
         return Decision(plan.move, dict(plan.terms, leaves=plan.leaves), plan.by_first[:8])
 

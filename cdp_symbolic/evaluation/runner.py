@@ -30,10 +30,31 @@ def episode_rng(seed: int, goal: int, trial: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence([seed, goal, trial]))
 
 
+NGRAM_N = 4
+NGRAM_SAMPLES = 300
+
+
+def fit_ngram(bank: PolicyBank, seed: int, samples: int = NGRAM_SAMPLES,
+              n: int = NGRAM_N) -> Callable[[list[str], set[str]], dict[str, float]]:
+    """The paper's n-gram next-step model, fitted offline on uniform samples per goal."""
+    from cdp_symbolic.inference.ngram import NGramModel
+    from cdp_symbolic.policies.sampling import sample_steps
+
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 0x9E3779B9]))
+    model = NGramModel(n=n, backoff=False).fit(
+        s for g in bank.goals for s in sample_steps(g, rng, samples))
+
+    def predict(history: list[str], done: set[str]) -> dict[str, float]:
+        return model.next_steps(history, exclude=done)[0]
+
+    return predict
+
+
 def _run_chunk(task: GroundTask, bank: PolicyBank, jobs: Sequence[Job], seed: int,
                epsilon: float, human_model: HumanModel | None) -> list[Episode]:
     out = []
     expanders: dict[str, Expander] = {}
+    ngram = None
     for job in jobs:
         method = METHODS[job.method]
         tree = method.tree
@@ -41,7 +62,9 @@ def _run_chunk(task: GroundTask, bank: PolicyBank, jobs: Sequence[Job], seed: in
             from dataclasses import replace
 
             tree = replace(tree, human_model=human_model)
-        ex = expanders.setdefault(job.method, Expander(task, bank, tree))
+        if tree.human_model is HumanModel.NGRAM and ngram is None:
+            ngram = fit_ngram(bank, seed)
+        ex = expanders.setdefault(job.method, Expander(task, bank, tree, ngram=ngram))
         ctx = Context(Tracker(task, bank), ex, job.goal)
         out.append(run_episode(ctx, method.build(bank), job.goal,
                                episode_rng(seed, job.goal, job.trial), job.method, job.trial,

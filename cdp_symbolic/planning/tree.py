@@ -75,6 +75,7 @@ class Expander:
     robot: str = "robot"
     human: str = "human"
     ngram: Callable[[list[str], set[str]], dict[str, float]] | None = None
+    history: list[str] = field(default_factory=list)  # the real joint history (n-gram context)
     _lik: dict[tuple[int, int], np.ndarray] = field(default_factory=dict)
     _cands: dict[tuple[int, int, str], list[Move]] = field(default_factory=dict)
 
@@ -129,8 +130,10 @@ class Expander:
     def human_moves(self, node: Node, rng: np.random.Generator | None) -> list[Move]:
         moves = self.moves(node.state, node.done, self.human)
         cfg = self.config
-        if cfg.human_model is HumanModel.NGRAM and self.ngram is not None:
-            hist = [m.step for m in node.path]
+        if cfg.human_model is HumanModel.NGRAM:
+            if self.ngram is None:
+                raise ValueError("HumanModel.NGRAM needs an n-gram model (Expander.ngram)")
+            hist = self.history + [m.step for m in node.path]
             done_steps = set(self.bank.vocab.names(node.done))
             dist = self.ngram(hist, done_steps)
             score = np.array([dist.get(m.step, 0.0) for m in moves])

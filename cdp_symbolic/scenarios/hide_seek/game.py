@@ -1,12 +1,13 @@
 """What a hide-and-seek game is made of, and the seeker's side of the interface.
 
-``Scenario`` bundles a map's world, its strategy bank (compiled), the evasive manoeuvre
-and the precomputed CDP map; ``SeekerPolicy`` is what the episode simulator drives.
+``Scenario`` bundles a map's world (grounded PDDL task, graph, views), its strategy
+bank (compiled), the evasive manoeuvre and the precomputed CDP map; ``SeekerPolicy`` is
+what the episode simulator drives.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
 
@@ -14,9 +15,11 @@ import numpy as np
 
 from cdp_symbolic.scenarios.hide_seek.cdp_map import cdp_map, cdp_set
 from cdp_symbolic.scenarios.hide_seek.grid import Cell
+from cdp_symbolic.scenarios.hide_seek.grounded import ground_map
 from cdp_symbolic.scenarios.hide_seek.mapfile import load_map
 from cdp_symbolic.scenarios.hide_seek.strategies import (
     HiderPolicy,
+    StrategyBank,
     StrategySpec,
     compile_policies,
     load_strategy_spec,
@@ -33,6 +36,10 @@ class Scenario:
     policies: tuple[HiderPolicy, ...]
     m_values: dict[Cell, float]
     cdp_cells: frozenset[Cell]
+    bank: StrategyBank = field(init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "bank", StrategyBank(self.policies, self.world.vis.cells))
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -45,19 +52,24 @@ def default_spec_path(map_dir: Path | str) -> Path:
     return folder.parent.parent.parent / "htn_specs" / folder.parent.name / f"{folder.name}.yaml"
 
 
-def make_scenario(world: World, spec: StrategySpec, divergence: str = "count") -> Scenario:
+def make_scenario(world: World, spec: StrategySpec) -> Scenario:
+    """Compile the strategies; the CDP map with the spec's divergence and theta."""
     policies = tuple(compile_policies(list(spec.strategies), world))
-    values = cdp_map(world.grid, policies, divergence)
+    values = cdp_map(world, policies, spec.divergence)
     return Scenario(world, spec, policies, values, cdp_set(values, spec.theta))
 
 
-def load_scenario(
-    map_dir: Path | str, spec_path: Path | str | None = None, divergence: str = "count"
-) -> Scenario:
-    """Load map, views, strategies (default: ``default_spec_path``) and the CDP map."""
-    world = build_world(load_map(map_dir))
+def load_world(map_dir: Path | str) -> World:
+    """``map.txt`` plus the grounded ``domain.pddl`` / ``problem.pddl`` of the folder."""
+    grid = load_map(map_dir)
+    return build_world(grid, ground_map(map_dir, grid))
+
+
+def load_scenario(map_dir: Path | str, spec_path: Path | str | None = None) -> Scenario:
+    """Load map, PDDL, views, strategies (default: ``default_spec_path``) and the CDP map."""
+    world = load_world(map_dir)
     spec = load_strategy_spec(spec_path or default_spec_path(map_dir), world.grid, world.vis)
-    return make_scenario(world, spec, divergence)
+    return make_scenario(world, spec)
 
 
 @dataclass(frozen=True, slots=True)

@@ -8,7 +8,6 @@ movement, walls and tall furniture block sight, and beyond the border is wall.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from enum import IntEnum
 
@@ -97,7 +96,11 @@ class GridMap:
         return not self.in_bounds(cell) or cell in self.opaque
 
     def neighbours(self, cell: Cell) -> tuple[Cell, ...]:
-        """Free 8-neighbours, in Heading order; a diagonal needs both orthogonals free."""
+        """Free 8-neighbours, in Heading order; a diagonal needs both orthogonals free.
+
+        The map generator's adjacency rule (``pddl_export``); the game itself moves by
+        the ground PDDL actions (``grounded.GridTask``).
+        """
         out = []
         r, c = cell
         for dr, dc in _DELTAS:
@@ -108,11 +111,6 @@ class GridMap:
                 continue  # no corner cutting past walls or furniture
             out.append(nxt)
         return tuple(out)
-
-    @staticmethod
-    def step_cost(src: Cell, dst: Cell) -> float:
-        """Path weight of a move: diagonals are weighted proportionately (sqrt 2)."""
-        return math.sqrt(2.0) if src[0] != dst[0] and src[1] != dst[1] else 1.0
 
     @staticmethod
     def cell_name(cell: Cell) -> str:

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cdp_symbolic.scenarios.hide_seek.belief import Belief
+from cdp_symbolic.scenarios.hide_seek.belief import live
 from cdp_symbolic.scenarios.hide_seek.game import Scenario, sample
 from cdp_symbolic.scenarios.hide_seek.grid import Cell
 from cdp_symbolic.scenarios.hide_seek.hider import HiderState, advance, move_distribution, perceive
@@ -77,7 +77,7 @@ def plan(
     scenario: Scenario,
     seeker: Pose,
     hider: Pose,
-    belief: Belief,
+    belief: np.ndarray,
     rng: np.random.Generator,
     config: RhpConfig = RhpConfig(),  # noqa: B008 - frozen value
     use_cdp: bool = True,
@@ -96,11 +96,11 @@ def plan(
 
     best: _Best | None = None
     evasive: dict[HiderState, HiderState] = {}  # the manoeuvre is the same under every g
-    for g in belief.live(config.prune):
+    for g in live(belief, config.prune):
         found = _grow(
             scenario,
             g,
-            belief.probs[g],
+            float(belief[g]),
             seeker,
             HiderState(hider),
             config.depth,

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cdp_symbolic.errors import CdpInputError
-from cdp_symbolic.scenarios.hide_seek.belief import DEFAULT_EPSILON, Belief, SightingFilter
+from cdp_symbolic.scenarios.hide_seek.belief import DEFAULT_EPSILON, SightingFilter
 from cdp_symbolic.scenarios.hide_seek.game import Observation, Scenario
 from cdp_symbolic.scenarios.hide_seek.grid import Cell
 from cdp_symbolic.scenarios.hide_seek.rhp import RhpConfig, plan
@@ -44,7 +44,8 @@ class _Seeker:
         self.reset(None)
 
     @property
-    def belief(self) -> Belief:
+    def belief(self) -> np.ndarray:
+        """The current posterior over the bank's strategies (bank order)."""
         return self.filter.belief
 
     def reset(self, start: Pose | None) -> None:
@@ -136,7 +137,7 @@ class CdpSeeker(_Seeker):
         self.queue = []
         return self._explore(observation.seeker, belief, rng)
 
-    def _explore(self, seeker: Pose, belief: Belief, rng: np.random.Generator) -> Cell:
+    def _explore(self, seeker: Pose, belief: np.ndarray, rng: np.random.Generator) -> Cell:
         """Head for the hiding place of a strategy drawn from the belief."""
         world, policies = self.scenario.world, self.scenario.policies
         for p in policies:
@@ -148,7 +149,7 @@ class CdpSeeker(_Seeker):
             open_ = [i for i, p in enumerate(policies) if p.hide_cell not in self.checked]
             if not open_:
                 self.checked, open_ = set(), list(range(len(policies)))
-            weights = np.array([belief.probs[i] for i in open_], dtype=float)
+            weights = np.array([belief[i] for i in open_], dtype=float)
             weights = weights / weights.sum() if weights.sum() > 0 else None
             self.target = policies[open_[int(rng.choice(len(open_), p=weights))]].hide_cell
         if self.target == seeker.cell:

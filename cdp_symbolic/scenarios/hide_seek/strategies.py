@@ -21,9 +21,11 @@ from pathlib import Path
 from typing import Any
 
 import networkx as nx
+import numpy as np
 import yaml
 
 from cdp_symbolic.errors import CdpInputError, suggest
+from cdp_symbolic.inference.divergence import DIVERGENCES
 from cdp_symbolic.scenarios.hide_seek.grid import Cell, GridMap
 from cdp_symbolic.scenarios.hide_seek.visibility import VisibilityTable, visibility_table
 from cdp_symbolic.scenarios.hide_seek.world import TIE_EPS, World
@@ -31,6 +33,9 @@ from cdp_symbolic.scenarios.hide_seek.world import TIE_EPS, World
 _TOP_KEYS = ("strategies", "evasion", "cdp")
 DEFAULT_EVASION_STEPS = 2
 DEFAULT_THETA = 4.0  # paper: theta >= 4 with the count divergence
+#: The count form for tied (set-valued) moves: a pair counts when it shares no move.
+DEFAULT_DIVERGENCE = "disjoint"
+COUNT_FORMS = ("count", "disjoint")
 
 
 @dataclass(frozen=True, slots=True)
@@ -52,12 +57,14 @@ class Evasion:
 
 @dataclass(frozen=True, slots=True)
 class StrategySpec:
-    """A whole spec file; ``theta`` is the CDP threshold chosen for the map (Eq. 9)."""
+    """A whole spec file; ``theta`` is the CDP threshold chosen for the map (Eq. 9),
+    for the ``divergence`` named in the spec (a key of the core ``DIVERGENCES``)."""
 
     strategies: tuple[Strategy, ...]
     evasion: Evasion
     theta: float = DEFAULT_THETA
     source: str | None = None
+    divergence: str = DEFAULT_DIVERGENCE
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -174,10 +181,23 @@ def load_strategy_spec(
     if not isinstance(steps, int) or isinstance(steps, bool) or steps < 1:
         raise fail("'evasion' must be a mapping with an integer 'steps' >= 1", "evasion")
     cdp = data.get("cdp", {}) or {}
-    theta = cdp.get("theta", DEFAULT_THETA) if isinstance(cdp, dict) else None
+    if not isinstance(cdp, dict):
+        raise fail("'cdp' must be a mapping with 'theta' (and 'divergence')", "cdp")
+    for key in cdp:
+        if key not in ("theta", "divergence"):
+            raise fail(f"unknown key {key!r}", "cdp", key,
+                       hint=suggest(str(key), ["theta", "divergence"]))
+    divergence = cdp.get("divergence", DEFAULT_DIVERGENCE)
+    if divergence not in DIVERGENCES:
+        raise fail(f"unknown divergence {divergence!r}", "cdp", "divergence",
+                   hint="choose one of " + ", ".join(DIVERGENCES))
+    theta = cdp.get("theta", DEFAULT_THETA)
     if not isinstance(theta, int | float) or isinstance(theta, bool):
-        raise fail("'cdp' must be a mapping with a number 'theta'", "cdp")
-    return StrategySpec(tuple(out), Evasion(steps), float(theta), str(path))
+        raise fail("'theta' must be a number", "cdp", "theta")
+    if divergence in COUNT_FORMS and theta < DEFAULT_THETA:
+        raise fail(f"theta {theta} is below 4, the paper's least for the count divergence",
+                   "cdp", "theta")
+    return StrategySpec(tuple(out), Evasion(steps), float(theta), str(path), divergence)
 
 
 def load_strategies(
@@ -239,8 +259,8 @@ def compile_policy(strategy: Strategy, world: World) -> HiderPolicy:
             continue
         moves[c] = tuple(
             n
-            for n in world.grid.neighbours(c)
-            if abs(world.grid.step_cost(c, n) + join[n] - join[c]) <= TIE_EPS
+            for n in world.pddl.edges[c]
+            if abs(world.step_cost(c, n) + join[n] - join[c]) <= TIE_EPS
         )
         phase[c] = -1
     return HiderPolicy(strategy.name, targets[-1], tuple(targets), route, phase, moves)
@@ -248,3 +268,48 @@ def compile_policy(strategy: Strategy, world: World) -> HiderPolicy:
 
 def compile_policies(strategies: list[Strategy], world: World) -> list[HiderPolicy]:
     return [compile_policy(s, world) for s in strategies]
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class _CellPolicy:
+    """One strategy as the core filter reads a goal: ``pi(step, done)``."""
+
+    policy: HiderPolicy
+    cells: tuple[Cell, ...]
+
+    def pi(self, bit: int, done: int) -> float:
+        """pi_g(move to ``cells[bit]`` | hider on ``cells[done]``), hider unobserved."""
+        return self.policy.probability(self.cells[done], self.cells[bit])
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class StrategyBank:
+    """The compiled strategies in the shape of the core ``PolicyBank`` that the Bayes filter
+    (``cdp_symbolic.inference.belief``) reads: ``len``, ``names``, ``likelihood(bit, done)``
+    and ``goals[g].pi(bit, done)``.
+
+    The policies are Markov in the hider's cell, so the cell plays the done-set's part:
+    ``done`` is the index of the hider's cell and ``bit`` that of the cell it moves to,
+    in ``cells`` (the world's free cells) order.
+    """
+
+    policies: tuple[HiderPolicy, ...]
+    cells: tuple[Cell, ...]
+    goals: tuple[_CellPolicy, ...] = field(init=False)
+    index: dict[Cell, int] = field(init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "goals", tuple(_CellPolicy(p, self.cells) for p in self.policies))
+        object.__setattr__(self, "index", {c: i for i, c in enumerate(self.cells)})
+
+    def __len__(self) -> int:
+        return len(self.policies)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(p.name for p in self.policies)
+
+    def likelihood(self, bit: int, done: int) -> np.ndarray:
+        """``pi_g(cells[bit] | cells[done])`` for every strategy g, as one vector."""
+        src, dst = self.cells[done], self.cells[bit]
+        return np.array([p.probability(src, dst) for p in self.policies], dtype=float)

@@ -1,29 +1,31 @@
 """The grid as a weighted graph, shortest-path distances, and a bundle of both.
 
-Orthogonal moves cost 1 and diagonal moves sqrt(2) ("diagonal transitions are weighted
-proportionately in path computations", Sec. 5). Distances are symmetric.
+The graph is the move graph of the grounded PDDL task (``grounded.GridTask``): one
+edge per ground ``move`` action, orthogonal moves weight 1 and ``(diagonal a b)``
+moves sqrt(2) ("diagonal transitions are weighted proportionately in path
+computations", Sec. 5). Distances are symmetric.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import networkx as nx
 
 from cdp_symbolic.scenarios.hide_seek.grid import Cell, GridMap, Heading
+from cdp_symbolic.scenarios.hide_seek.grounded import GridTask
 from cdp_symbolic.scenarios.hide_seek.visibility import VisibilityTable, visibility_table
 
 #: Tolerance when comparing path lengths made of 1s and sqrt(2)s.
 TIE_EPS = 1e-9
 
 
-def grid_graph(grid: GridMap) -> nx.Graph:
-    """Undirected graph over the free cells; edge attribute ``weight``."""
+def move_graph(gt: GridTask) -> nx.Graph:
+    """Undirected graph over the free cells from the ground moves; edge attribute ``weight``."""
     graph = nx.Graph()
-    graph.add_nodes_from(grid.free)
-    for cell in grid.free:
-        for nxt in grid.neighbours(cell):
-            graph.add_edge(cell, nxt, weight=grid.step_cost(cell, nxt))
+    graph.add_nodes_from(gt.cells)
+    for (a, b), w in gt.weights.items():
+        graph.add_edge(a, b, weight=w)
     return graph
 
 
@@ -42,24 +44,24 @@ class Pose:
 
 @dataclass(frozen=True, slots=True, eq=False)
 class World:
-    """A map with its graph, distances and views: what every hide-and-seek piece needs.
+    """A map with its grounded task, graph, distances and views: what every piece needs.
 
     Treat ``graph`` and ``dist`` as read-only; ``World`` is shared between agents.
     """
 
     grid: GridMap
+    pddl: GridTask
     graph: nx.Graph
     dist: dict[Cell, dict[Cell, float]]
     vis: VisibilityTable
-    _moves: dict[Cell, tuple[Cell, ...]] = field(init=False, repr=False)
-
-    def __post_init__(self) -> None:
-        moves = {c: self.grid.neighbours(c) + (c,) for c in self.grid.free}
-        object.__setattr__(self, "_moves", moves)
 
     def moves(self, cell: Cell) -> tuple[Cell, ...]:
-        """Legal destinations from ``cell``: its free neighbours, then staying put."""
-        return self._moves[cell]
+        """Legal destinations from ``cell`` (the ground moves, Heading order), then staying."""
+        return self.pddl.edges[cell] + (cell,)
+
+    def step_cost(self, src: Cell, dst: Cell) -> float:
+        """Path weight of one move (0 for staying)."""
+        return 0.0 if src == dst else self.pddl.weights[(src, dst)]
 
     def sees(self, viewer: Pose, target: Cell) -> bool:
         index = self.vis.index
@@ -73,15 +75,15 @@ class World:
         best = row[src]
         return tuple(
             n
-            for n in self._moves[src][:-1]
-            if abs(self.grid.step_cost(src, n) + row[n] - best) <= TIE_EPS
+            for n in self.pddl.edges[src]
+            if abs(self.pddl.weights[(src, n)] + row[n] - best) <= TIE_EPS
         )
 
 
-def build_world(grid: GridMap, vis: VisibilityTable | None = None) -> World:
-    """Graph, all-pairs distances and (unless given) the default visibility table."""
-    graph = grid_graph(grid)
-    return World(grid, graph, distance_table(graph), vis or visibility_table(grid))
+def build_world(grid: GridMap, pddl: GridTask, vis: VisibilityTable | None = None) -> World:
+    """Graph and all-pairs distances from the ground moves; the default visibility table."""
+    graph = move_graph(pddl)
+    return World(grid, pddl, graph, distance_table(graph), vis or visibility_table(grid))
 
 
 def turn(pose: Pose, dst: Cell) -> Pose:
