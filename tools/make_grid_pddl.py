@@ -21,7 +21,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from cdp_symbolic.errors import CdpInputError  # noqa: E402
-from cdp_symbolic.scenarios.hide_seek.grid import load_map  # noqa: E402
+from cdp_symbolic.scenarios.hide_seek.mapfile import load_map  # noqa: E402
 from cdp_symbolic.scenarios.hide_seek.pddl_export import problem_pddl  # noqa: E402
 
 

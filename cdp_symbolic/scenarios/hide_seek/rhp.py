@@ -1,6 +1,7 @@
 """Receding-horizon seeker planning for hide-and-seek (Alg. 3, Eq. 12-13).
 
-For every live hider policy g a tree alternates seeker levels (every legal move) and
+For every live hider policy g a tree alternates seeker levels (every ground move
+action applicable to the seeker, ``World.moves``) and
 hider levels (one move sampled from g's behaviour, including the evasive manoeuvre
 when the imagined seeker is in the hider's view), ``depth`` rounds deep. A leaf costs
 
