@@ -98,3 +98,12 @@ def test_play_prints_the_episode(capsys, root) -> None:
     code, out, _ = _out(capsys, ["play", str(root / "domains" / "furniture"), "--goal",
                                  "Stool", "--method", "cdp"])
     assert code == 0 and "Stool" in out and "human" in out and "robot" in out
+
+
+def test_compile_a_hide_and_seek_map(capsys, root, tmp_path) -> None:
+    code, out, err = _out(capsys, ["compile", str(root / "domains" / "hide_and_seek" /
+                                                "small-dense-room"), "--out", str(tmp_path)])
+    assert code == 0, err
+    assert "CDP map" in out
+    for f in ("manifest.json", "cdp_map.json", "cdp_heatmap.png"):
+        assert (tmp_path / f).is_file()
