@@ -28,6 +28,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--human-model", choices=["mixture", "map", "sampled", "ngram"],
                    help="override the tree's human expansion")
     p.add_argument("--specs")
+    p.add_argument("--belief", metavar="MODEL",
+                   help="a trained goal predictor (cdp train) in place of the exact belief "
+                        "b(.|H); 'bayes' is the exact one through the same interface")
 
 
 def _is_hide_and_seek(domain_dir: str) -> bool:
@@ -76,12 +79,18 @@ def run_collaborative(args: argparse.Namespace) -> int:
             goals.append(dom.bank.index(name))
     jobs = plan_jobs(methods, len(dom.bank), args.trials, goals)
     hm = HumanModel(args.human_model) if args.human_model else None
+    predictor = None
+    if args.belief:
+        from cdp_symbolic.learning.predictor import load_predictor
+
+        predictor = load_predictor(args.belief, dom)
     with progress_bar() as prog:
         episodes = run_jobs(dom.task, dom.bank, jobs, args.seed, args.workers, args.epsilon, hm,
-                            lambda k, n: prog("episodes", k, n))
+                            lambda k, n: prog("episodes", k, n), predictor)
     config = {"domain": dom.name, "methods": methods, "trials": args.trials, "seed": args.seed,
               "epsilon": args.epsilon, "human_model": args.human_model or "per method",
-              "goals": [dom.bank.names[g] for g in goals] if goals else "all"}
+              "goals": [dom.bank.names[g] for g in goals] if goals else "all",
+              "belief": args.belief or "exact Bayes filter"}
     res = results(episodes, methods, config)
     files: dict[str, str | bytes] = {
         "results.json": dumps(res),

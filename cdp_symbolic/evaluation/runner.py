@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -51,8 +52,14 @@ def fit_ngram(bank: PolicyBank, seed: int, samples: int = NGRAM_SAMPLES,
 
 
 def _run_chunk(task: GroundTask, bank: PolicyBank, jobs: Sequence[Job], seed: int,
-               epsilon: float, human_model: HumanModel | None) -> list[Episode]:
+               epsilon: float, human_model: HumanModel | None,
+               predictor: Any = None) -> list[Episode]:
     out = []
+    belief_fn = None
+    if predictor is not None:
+        def belief_fn(steps: list[str]) -> np.ndarray:
+            return predictor.predict_proba([steps])[0]
+
     expanders: dict[str, Expander] = {}
     ngram = None
     for job in jobs:
@@ -65,7 +72,7 @@ def _run_chunk(task: GroundTask, bank: PolicyBank, jobs: Sequence[Job], seed: in
         if tree.human_model is HumanModel.NGRAM and ngram is None:
             ngram = fit_ngram(bank, seed)
         ex = expanders.setdefault(job.method, Expander(task, bank, tree, ngram=ngram))
-        ctx = Context(Tracker(task, bank), ex, job.goal)
+        ctx = Context(Tracker(task, bank, predictor=belief_fn), ex, job.goal)
         out.append(run_episode(ctx, method.build(bank), job.goal,
                                episode_rng(seed, job.goal, job.trial), job.method, job.trial,
                                epsilon))
@@ -80,21 +87,23 @@ def plan_jobs(methods: Sequence[str], n_goals: int, trials: int,
 
 def run_jobs(task: GroundTask, bank: PolicyBank, jobs: Sequence[Job], seed: int,
              workers: int = 1, epsilon: float = 0.0, human_model: HumanModel | None = None,
-             progress: Callable[[int, int], None] | None = None) -> list[Episode]:
-    """Every job's episode, in job order."""
+             progress: Callable[[int, int], None] | None = None,
+             predictor: Any = None) -> list[Episode]:
+    """Every job's episode, in job order. ``predictor`` (a learned goal predictor with
+    ``predict_proba``) replaces the exact belief b(.|H) of the robot."""
     chunks = [list(jobs[i:i + 4]) for i in range(0, len(jobs), 4)]
     results: list[Episode] = []
 
     def gen() -> Iterator[list[Episode]]:
         if workers <= 1:
             for c in chunks:
-                yield _run_chunk(task, bank, c, seed, epsilon, human_model)
+                yield _run_chunk(task, bank, c, seed, epsilon, human_model, predictor)
             return
         from joblib import Parallel, delayed
 
         par = Parallel(n_jobs=workers, return_as="generator")
-        yield from par(delayed(_run_chunk)(task, bank, c, seed, epsilon, human_model)
-                       for c in chunks)
+        yield from par(delayed(_run_chunk)(task, bank, c, seed, epsilon, human_model,
+                                           predictor) for c in chunks)
 
     for eps in gen():
         results.extend(eps)

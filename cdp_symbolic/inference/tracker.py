@@ -7,6 +7,7 @@ is unknown, already done, or not applicable, naming the first bad step.
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -29,6 +30,12 @@ class Turn:
 
     def __str__(self) -> str:
         return f"{self.agent}:{self.step}"
+
+
+def _normalised(p: np.ndarray, fallback: np.ndarray) -> np.ndarray:
+    p = np.clip(np.nan_to_num(np.asarray(p, float), nan=0.0), 0.0, None)
+    z = p.sum()
+    return p / z if z > 0 else fallback
 
 
 def parse_history(text: str) -> list[Turn]:
@@ -63,6 +70,9 @@ class Tracker:
     belief: np.ndarray = field(default_factory=lambda: np.zeros(0))
     history: list[Turn] = field(default_factory=list)
     inconsistent: int = 0
+    # A learned goal predictor standing in for the exact filter (Sec. 4.3.1): maps the
+    # joint step sequence so far to b(.|H). None: the exact Bayes filter.
+    predictor: Callable[[list[str]], np.ndarray] | None = None
 
     def __post_init__(self) -> None:
         if not self.history:
@@ -71,7 +81,8 @@ class Tracker:
 
     def copy(self) -> Tracker:
         return Tracker(self.task, self.bank, self.human, self.epsilon, self.state, self.done,
-                       self.belief.copy(), list(self.history), self.inconsistent)
+                       self.belief.copy(), list(self.history), self.inconsistent,
+                       self.predictor)
 
     def human_steps(self) -> list[int]:
         """Action indices the human can do now (applicable, step not yet done)."""
@@ -105,6 +116,9 @@ class Tracker:
         if bit is not None:
             self.done |= 1 << bit
         self.history.append(Turn(agent, step))
+        if self.predictor is not None:
+            self.belief = _normalised(self.predictor([t.step for t in self.history]),
+                                      self.belief)
         return result
 
     def replay(self, turns: list[Turn]) -> Tracker:
