@@ -41,7 +41,6 @@ class CompileReport:
     manifest: dict[str, Any]
     out: Path
     written: bool
-    failures: tuple[CheckResult, ...]
 
 
 def _summary(table: CdpTable, dom: Domain, top: int, theta_given: bool) -> dict[str, Any]:
@@ -94,7 +93,7 @@ def _failure(dom: Domain, failures: tuple[CheckResult, ...], fd_fail: list[str])
 def compile_domain(domain_dir: Path | str, out: Path | str | None = None,
                    specs: Path | str | None = None, opts: Options = Options(),
                    progress: Progress | None = None) -> CompileReport:
-    """Run every stage; write the artifacts only if every check passed."""
+    """Run every stage; a failed check raises (CdpInputError) and nothing is written."""
     if opts.divergence not in DIVERGENCES:
         raise CdpInputError(f"unknown divergence {opts.divergence!r}; expected one of "
                             f"{sorted(DIVERGENCES)}", path="--divergence")
@@ -114,6 +113,9 @@ def compile_domain(domain_dir: Path | str, out: Path | str | None = None,
         dead = [check_no_dead_ends(dom.task, g, rng, opts.samples // 4 or 1)
                 for g, r in zip(dom.bank.goals, results, strict=True)
                 if r.ok] if "robot" in dom.task.agents else []
+    failures = tuple(r for r in (*results, *dead) if not r.ok)
+    if failures:
+        raise _failure(dom, failures, [])
     # Fast Downward runs in subprocesses: start it, compute the CDP table meanwhile.
     from concurrent.futures import ThreadPoolExecutor
 
@@ -132,8 +134,9 @@ def compile_domain(domain_dir: Path | str, out: Path | str | None = None,
         fd: dict[str, tuple[bool, int | None]] = fd_job.result() if fd_job else {}
     pool.shutdown()
 
-    failures = tuple(r for r in (*results, *dead) if not r.ok)
     fd_fail = [name for name, (ok, _) in fd.items() if not ok]
+    if fd_fail:
+        raise _failure(dom, (), fd_fail)
     goals = []
     for g, res in zip(dom.bank.goals, results, strict=True):
         entry: dict[str, Any] = {
@@ -157,20 +160,16 @@ def compile_domain(domain_dir: Path | str, out: Path | str | None = None,
         "mean_length": statistics.fmean(g.mean_length for g in dom.bank.goals),
         "checks": {
             "static": "passed",
-            "executable": "passed" if all(r.ok for r in results) else "FAILED",
+            "executable": "passed",
             "executable_mode": "exact" if all(r.exact for r in results) else "sampled",
-            "dead_ends": ("passed" if all(r.ok for r in dead) else "FAILED") if dead
+            "dead_ends": f"passed ({opts.samples // 4 or 1} samples per goal)" if dead
             else "skipped (no robot agent)",
-            "fast_downward": ("passed" if not fd_fail else f"FAILED: {fd_fail}") if opts.fd
-            else "disabled (--no-fd)",
+            "fast_downward": "passed" if opts.fd else "disabled (--no-fd)",
         },
         "cdp": _summary(table, dom, opts.top, opts.theta is not None),
         "timings": dict(timer.timings),
         "files": ["manifest.json", "cdp_table.json"],
     }
-    if failures or fd_fail:
-        raise _failure(dom, failures, fd_fail)
-    written = False
     old = out_dir / "manifest.json"
     if old.exists():
         try:
@@ -178,8 +177,7 @@ def compile_domain(domain_dir: Path | str, out: Path | str | None = None,
         except (OSError, ValueError):
             prev = {}
         if prev.get("input_hash") == manifest["input_hash"] and prev.get("format") == FORMAT:
-            return CompileReport(manifest, out_dir, False, failures)
+            return CompileReport(manifest, out_dir, False)
     write_dir_atomic(out_dir, {"manifest.json": dumps(manifest),
                                "cdp_table.json": _table_json(table, dom)})
-    written = True
-    return CompileReport(manifest, out_dir, written, failures)
+    return CompileReport(manifest, out_dir, True)
