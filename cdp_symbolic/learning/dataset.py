@@ -13,7 +13,6 @@ memory stays flat as ``per_goal`` grows.
 
 from __future__ import annotations
 
-import json
 import shutil
 import tempfile
 import time
@@ -29,11 +28,11 @@ import numpy as np
 from cdp_symbolic.compiler.artifacts import dumps, write_file_atomic
 from cdp_symbolic.errors import CdpInputError
 from cdp_symbolic.learning.io import CARD, FORMAT_ID
+from cdp_symbolic.learning.jsonl import DIGITS, JsonlRenderer
 from cdp_symbolic.learning.posterior import PosteriorEngine
 from cdp_symbolic.learning.sampler import sample_batch
 from cdp_symbolic.policies.bank import PolicyBank
 
-DIGITS = 8  # significant digits of the stored posteriors (computed in float64)
 CHUNK = 2048
 SCHEMA = {
     "goal": "string: the name of the goal the sequence was sampled from",
@@ -69,63 +68,6 @@ def split_val(n: int, val_fraction: float, rng: np.random.Generator) -> np.ndarr
     val = np.zeros(n, dtype=bool)
     val[rng.permutation(n)[:round(val_fraction * n)]] = True
     return val
-
-
-class JsonlRenderer:
-    """Renders records to bytes with numpy: each record is a row of *pieces* (ids into a
-    table of byte strings: separators, step names, formatted probabilities; the empty
-    piece pads short sequences), and the bytes are gathered in one pass."""
-
-    _FIXED = ["", ", ", ",", "], [", '], "posteriors": [[', "]]}\n"]
-    EMPTY, COMMA_SP, COMMA, ROW_SEP, MID, END = range(6)
-
-    def __init__(self, vocab: tuple[str, ...], goals: tuple[str, ...]) -> None:
-        heads = ['{"goal": ' + json.dumps(g, ensure_ascii=False) + ', "steps": [' for g in goals]
-        steps = [json.dumps(s, ensure_ascii=False) for s in vocab]
-        self.head0 = len(self._FIXED)
-        self.step0 = self.head0 + len(heads)
-        self.table = [p.encode() for p in self._FIXED + heads + steps]
-
-    def render(self, goal: int, seqs: np.ndarray, lengths: np.ndarray,
-               post: np.ndarray) -> bytes:
-        """The JSONL bytes of ``len(seqs)`` records of goal index ``goal``."""
-        b, t, g = post.shape
-        if b == 0:
-            return b""
-        live = np.arange(t) < lengths[:, None]                         # (B, T)
-        last = np.arange(t) == (lengths - 1)[:, None]
-        # A cell piece is a probability and what follows it: "," inside a row, "], ["
-        # after a row's last cell, nothing after the last row. Each distinct nonzero
-        # probability is formatted once.
-        nz = live[..., None] & (post > 0.0)
-        vals, inverse = np.unique(post[nz], return_inverse=True)
-        fmt = f"{{:.{DIGITS}g}}".format
-        texts = [b"0"] + [fmt(v).encode() for v in vals.tolist()]
-        base = len(self.table)
-        table = self.table + [x + sep for x in texts for sep in (b",", b"], [", b"")]
-        value = np.zeros((b, t, g), dtype=np.int64)
-        value[nz] = inverse + 1
-        kind = np.zeros((b, t, g), dtype=np.int64)
-        kind[:, :, -1] = np.where(last, 2, 1)
-        rows = np.where(live[..., None], base + 3 * value + kind, self.EMPTY).reshape(b, -1)
-        steps = np.where(live, seqs + self.step0, self.EMPTY)
-        step_sep = np.where(live & ~last, self.COMMA_SP, self.EMPTY)
-        ids = np.concatenate([np.full((b, 1), self.head0 + goal),
-                              np.stack([steps, step_sep], axis=2).reshape(b, -1),
-                              np.full((b, 1), self.MID), rows,
-                              np.full((b, 1), self.END)], axis=1).ravel()
-        return _gather(table, ids)
-
-
-def _gather(table: list[bytes], ids: np.ndarray) -> bytes:
-    """b"".join(table[i] for i in ids), vectorised."""
-    lens = np.fromiter((len(p) for p in table), np.int64, len(table))
-    starts = np.concatenate([[0], np.cumsum(lens)[:-1]])
-    buf = np.frombuffer(b"".join(table), dtype=np.uint8)
-    n = lens[ids]
-    ends = np.cumsum(n)
-    src = np.repeat(starts[ids] - (ends - n), n) + np.arange(int(ends[-1]) if len(ends) else 0)
-    return buf[src].tobytes()
 
 
 def build_goal_part(bank: PolicyBank, gi: int, per_goal: int, seed: int, val_fraction: float,

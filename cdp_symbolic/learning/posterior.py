@@ -132,10 +132,10 @@ class PosteriorEngine:
                     prune: bool = False) -> np.ndarray:
         """(G, T, B) pi_g(s_t | s_<t), goal- and time-major; 1 at padding.
 
-        ``prune`` computes each goal only up to the last step (over the batch) at which
-        some sequence is still inside g's steps, leaving 0 after it: exact for the
-        posterior as long as no update is inconsistent (every goal 0), which
-        :meth:`posteriors` checks, recomputing such rows unpruned.
+        ``prune`` computes each goal for each sequence only up to its first step outside
+        g (likelihood 0), leaving 0 after it: exact for the posterior as long as no
+        update is inconsistent (every goal 0), which :meth:`posteriors` checks,
+        recomputing such rows unpruned.
         """
         seqs = np.asarray(seqs, dtype=np.intp)
         lengths = np.asarray(lengths, dtype=np.intp)
@@ -158,7 +158,7 @@ class PosteriorEngine:
 
     def _groups(self, goal: GoalBank, table: GoalTable | None, seqs: np.ndarray,
                 valid: np.ndarray, prune: bool) -> list[tuple[np.ndarray | slice, int]]:
-        """Row groups and how far in time to compute them (all rows, all steps unpruned)."""
+        """Rows grouped by how far in time to compute them (unpruned: all rows, all steps)."""
         b, t = seqs.shape
         if not prune or not t:
             return [(slice(None), t)] if t else []
@@ -166,14 +166,8 @@ class PosteriorEngine:
         outside = ~member[seqs] & valid
         # the first step outside g has likelihood 0; nothing after it matters
         upto = np.where(outside.any(axis=1), outside.argmax(axis=1) + 1, t)
-        upto[upto == 1] = 0
-        order = np.argsort(upto, kind="stable")
-        ends = np.unique(upto[order][upto[order] > 0])
-        out = []
-        for e in ends:
-            rows = order[upto[order] == e]
-            out.append((rows, int(e)))
-        return out
+        upto[upto == 1] = 0  # the first step is outside g: nothing to compute
+        return [(np.flatnonzero(upto == e), int(e)) for e in np.unique(upto[upto > 0])]
 
     def posteriors(self, seqs: np.ndarray, lengths: np.ndarray,
                    prune: bool = True) -> np.ndarray:

@@ -1,0 +1,87 @@
+"""Goal-prediction metrics over prefixes, as pure functions of probability arrays.
+
+Top-k accuracy counts ties fairly: when the true goal ties with others at the k-th
+place, it scores the chance that a uniformly random tie-break keeps it in the top k
+(the exact posterior often ties goals early in a sequence; first-index tie-breaking
+would make the ceiling depend on goal order).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+EPS = 1e-12
+TIE = 1e-9  # relative: probabilities this close to the true goal's count as a tie
+
+
+def topk_credit(proba: np.ndarray, truth: np.ndarray, k: int) -> np.ndarray:
+    """(N,) the probability that ``truth`` is in the top ``k`` under random tie-breaking."""
+    p_true = proba[np.arange(len(truth)), truth][:, None]
+    tol = TIE * np.maximum(p_true, EPS)
+    higher = (proba > p_true + tol).sum(axis=1)
+    ties = (np.abs(proba - p_true) <= tol).sum(axis=1)          # includes the true goal
+    return np.clip((k - higher) / ties, 0.0, 1.0)
+
+
+def nll(proba: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    return -np.log(np.maximum(proba[np.arange(len(truth)), truth], EPS))
+
+
+def kl(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """(N,) KL(p || q) in nats, 0 log 0 = 0, q clipped at EPS."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        terms = np.where(p > 0, p * (np.log(np.maximum(p, EPS)) - np.log(np.maximum(q, EPS))),
+                         0.0)
+    return terms.sum(axis=1)
+
+
+def ece(proba: np.ndarray, truth: np.ndarray, bins: int = 15) -> float:
+    """Expected calibration error of the top-1 confidence (equal-width bins; a tie for
+    the top counts as the chance of a random tie-break picking the true goal)."""
+    if not len(truth):
+        return 0.0
+    conf = proba.max(axis=1)
+    correct = topk_credit(proba, truth, 1)
+    which = np.minimum((conf * bins).astype(int), bins - 1)
+    total = 0.0
+    for b in range(bins):
+        m = which == b
+        if m.any():
+            total += m.sum() * abs(correct[m].mean() - conf[m].mean())
+    return float(total / len(truth))
+
+
+def evaluate(proba: np.ndarray, truth: np.ndarray, bayes: np.ndarray,
+             length: np.ndarray) -> dict[str, Any]:
+    """Every figure of ``cdp eval-predictor`` for one predictor on a set of prefixes.
+
+    ``proba`` and ``bayes`` are (N, G): the predictor's and the exact belief after each
+    prefix; ``truth`` (N,) the sampled goal; ``length`` (N,) the prefix length.
+    """
+    top1, top3 = topk_credit(proba, truth, 1), topk_credit(proba, truth, 3)
+    b1, b3 = topk_credit(bayes, truth, 1), topk_credit(bayes, truth, 3)
+    lengths = np.unique(length)
+    by_len = []
+    for k in lengths.tolist():
+        m = length == k
+        by_len.append({"prefix_length": int(k), "prefixes": int(m.sum()),
+                       "accuracy_top1": float(top1[m].mean()),
+                       "bayes_accuracy_top1": float(b1[m].mean()),
+                       "accuracy_top3": float(top3[m].mean()),
+                       "bayes_accuracy_top3": float(b3[m].mean())})
+    return {
+        "prefixes": int(len(truth)),
+        "accuracy_top1": _mean(top1), "accuracy_top3": _mean(top3),
+        "nll": _mean(nll(proba, truth)), "ece": ece(proba, truth),
+        "bayes_accuracy_top1": _mean(b1), "bayes_accuracy_top3": _mean(b3),
+        "bayes_nll": _mean(nll(bayes, truth)), "bayes_ece": ece(bayes, truth),
+        "kl_to_bayes": _mean(kl(bayes, proba)),
+        "agreement_with_bayes_top1": _mean(proba.argmax(axis=1) == bayes.argmax(axis=1)),
+        "by_prefix_length": by_len,
+    }
+
+
+def _mean(x: np.ndarray) -> float:
+    return float(np.mean(x)) if len(x) else 0.0
