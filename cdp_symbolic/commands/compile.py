@@ -84,7 +84,9 @@ def run(args: argparse.Namespace) -> int:
         for t in c["top"][:5]:
             dec = "; ".join(f"{d['step']} -> {', '.join(d['goals'][:3])}"
                             f"{'...' if len(d['goals']) > 3 else ''}" for d in t["decisive"][:3])
-            out.print(f"  M={t['M']:.3g} after {{{', '.join(t['done']) or 'nothing'}}}: {dec}")
+            done = t["done"]
+            shown = ", ".join(done[:4]) + (f", ... ({len(done)} steps)" if len(done) > 4 else "")
+            out.print(f"  M={t['M']:.3g} after {{{shown or 'nothing'}}}: {dec}")
         total = sum(m["timings"].values())
         out.print(f"time {total:.2f} s; artifacts "
                   f"{'written to' if rep.written else 'unchanged in'} {rep.out}")

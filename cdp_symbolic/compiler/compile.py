@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from cdp_symbolic import __version__
 from cdp_symbolic.compiler.artifacts import dumps, input_hash, write_dir_atomic
 from cdp_symbolic.compiler.pipeline import Domain, Progress, Timer, default_out, load, rng_for
 from cdp_symbolic.errors import CdpInputError
@@ -151,7 +152,8 @@ def compile_domain(domain_dir: Path | str, out: Path | str | None = None,
     manifest: dict[str, Any] = {
         "format": FORMAT,
         "domain": dom.name,
-        "input_hash": input_hash(files, options),
+        "input_hash": input_hash(files, {**options, "toolkit": __version__, "format": FORMAT}),
+        "toolkit_version": __version__,
         "inputs": [f.name for f in files],
         "options": options,
         "grounding": {"objects": len(dom.task.objects), "atoms": len(dom.task.atoms),

@@ -10,10 +10,23 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from fractions import Fraction
+from typing import Protocol
 
 import numpy as np
 
 from cdp_symbolic.policies.bank import PolicyBank
+
+
+class GoalModels(Protocol):
+    """What the filter needs of a bank: how many goals, and pi_g(s | D) for all of them.
+
+    :class:`~cdp_symbolic.policies.bank.PolicyBank` is one; hide-and-seek's strategy
+    bank is another (its "done-set" is the hider's cell).
+    """
+
+    def __len__(self) -> int: ...
+
+    def likelihood(self, bit: int, done: int) -> np.ndarray: ...
 
 
 @dataclass(frozen=True, slots=True)
@@ -25,12 +38,12 @@ class Update:
     inconsistent: bool
 
 
-def uniform(bank: PolicyBank) -> np.ndarray:
+def uniform(bank: GoalModels) -> np.ndarray:
     """The uniform prior over goals."""
     return np.full(len(bank), 1.0 / len(bank))
 
 
-def likelihoods(bank: PolicyBank, bit: int, done: int, epsilon: float = 0.0,
+def likelihoods(bank: GoalModels, bit: int, done: int, epsilon: float = 0.0,
                 n_applicable: int = 0) -> np.ndarray:
     """pi_g(s | D) for every goal (with the optional epsilon mixture)."""
     lik = bank.likelihood(bit, done)
@@ -39,7 +52,7 @@ def likelihoods(bank: PolicyBank, bit: int, done: int, epsilon: float = 0.0,
     return lik
 
 
-def update(bank: PolicyBank, belief: np.ndarray, bit: int, done: int,
+def update(bank: GoalModels, belief: np.ndarray, bit: int, done: int,
            epsilon: float = 0.0, n_applicable: int = 0) -> Update:
     """One Bayes step after the human does step ``bit`` at done-set ``done``."""
     lik = likelihoods(bank, bit, done, epsilon, n_applicable)

@@ -71,6 +71,7 @@ def precompute(bank: PolicyBank, divergence: str, theta: float | None, limit: in
 
     ``theta=None`` picks the 95th percentile of the scores: the top 5 % of states are
     the CDPs (the history-agnostic M is high almost everywhere once goals are many).
+    When ties at the maximum leave nothing above it, theta drops to the next value.
     """
     states = reachable_done_sets(bank, limit)
     exact = states is not None
@@ -85,4 +86,7 @@ def precompute(bank: PolicyBank, divergence: str, theta: float | None, limit: in
     if theta is None:
         vals = np.fromiter(scores.values(), float, len(scores))
         theta = float(np.quantile(vals, QUANTILE, method="lower"))
+        below = vals[vals < vals.max()]
+        if not (vals > theta).any() and below.size:  # ties at the top: keep the maxima
+            theta = float(below.max())
     return CdpTable(divergence, theta, exact, scores, 0 if exact else samples)

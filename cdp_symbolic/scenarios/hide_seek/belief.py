@@ -41,7 +41,7 @@ def move_likelihoods(
 ) -> np.ndarray:
     """``(1 - eps) pi_g(dst | src) + eps / |legal moves|`` for every strategy g (core)."""
     return likelihoods(
-        bank,  # type: ignore[arg-type]  # read as a PolicyBank: len, goals[g].pi
+        bank,
         bank.index[dst],
         bank.index[src],
         epsilon,
@@ -66,7 +66,7 @@ class SightingFilter:
     _evading_until: int = field(default=-1, init=False)
 
     def __post_init__(self) -> None:
-        self.belief = uniform(self.scenario.bank)  # type: ignore[arg-type]
+        self.belief = uniform(self.scenario.bank)
 
     def observe(self, obs: Observation) -> np.ndarray:
         """Update on ``obs`` if it and the previous turn both showed the hider."""
@@ -81,7 +81,7 @@ class SightingFilter:
             return self.belief
         src, dst = prev.hider.cell, obs.hider.cell
         step = update(
-            bank,  # type: ignore[arg-type]  # read as a PolicyBank: len, goals[g].pi
+            bank,
             self.belief,
             bank.index[dst],
             bank.index[src],
