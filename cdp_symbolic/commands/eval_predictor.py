@@ -31,7 +31,7 @@ def run(args: argparse.Namespace) -> int:
 
     from cdp_symbolic.compiler.pipeline import load
     from cdp_symbolic.errors import CdpInputError
-    from cdp_symbolic.learning.io import check_domain, read_card, read_split
+    from cdp_symbolic.learning.io import check_domain, read_card, read_split, subsample_rows
     from cdp_symbolic.learning.metrics import evaluate
     from cdp_symbolic.learning.predictor import domain_hash, load_predictor
 
@@ -40,13 +40,7 @@ def run(args: argparse.Namespace) -> int:
     check_domain(card["domain_hash"], domain_hash(dom), Path(args.data) / "dataset.json",
                  "the dataset")
     predictor = load_predictor(args.model, dom)
-    rows = None
-    if args.max_sequences is not None:
-        if args.max_sequences < 1:
-            raise CdpInputError("expected --max-sequences >= 1", path="--max-sequences")
-        n = int(card["counts"]["val"])
-        rng = np.random.default_rng(args.seed)
-        rows = np.sort(rng.choice(n, size=min(n, args.max_sequences), replace=False))
+    rows = subsample_rows(card, "val", args.max_sequences, args.seed, "--max-sequences")
     val = read_split(args.data, "val", posteriors=True, rows=rows, dtype=np.float64)
     if args.min_length < 1:
         raise CdpInputError("expected --min-length >= 1", path="--min-length")

@@ -61,11 +61,8 @@ def run(args: argparse.Namespace) -> int:
     import time
     from pathlib import Path
 
-    import numpy as np
-
     from cdp_symbolic.compiler.pipeline import load
-    from cdp_symbolic.errors import CdpInputError
-    from cdp_symbolic.learning.io import check_domain, read_card, read_split
+    from cdp_symbolic.learning.io import check_domain, read_card, read_split, subsample_rows
     from cdp_symbolic.learning.predictor import domain_hash, predictor_class
 
     dom = load(args.domain_dir, args.specs)
@@ -76,13 +73,7 @@ def run(args: argparse.Namespace) -> int:
         import torch
 
         torch.set_num_threads(args.threads)
-    rows = None
-    if args.max_train is not None:
-        if args.max_train < 1:
-            raise CdpInputError("expected --max-train >= 1", path="--max-train")
-        n = int(card["counts"]["train"])
-        rng = np.random.default_rng(args.seed)
-        rows = np.sort(rng.choice(n, size=min(n, args.max_train), replace=False))
+    rows = subsample_rows(card, "train", args.max_train, args.seed, "--max-train")
     soft = args.model == "transformer" and (args.labels or "soft") == "soft"
     t0 = time.perf_counter()
     train = read_split(args.data, "train", posteriors=soft, rows=rows)

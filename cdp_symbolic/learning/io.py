@@ -217,3 +217,16 @@ def concat_parquet(paths: list[Path], dest: Path) -> None:
     finally:
         if writer is not None:
             writer.close()
+
+
+def subsample_rows(card: dict, split: str, limit: int | None, seed: int,
+                   option: str) -> np.ndarray | None:
+    """Sorted row indices of at most ``limit`` sequences of ``split``, drawn by ``seed``
+    (None: every row). ``option`` names the CLI flag in the error for ``limit < 1``."""
+    if limit is None:
+        return None
+    if limit < 1:
+        raise CdpInputError(f"expected {option} >= 1, found {limit}", path=option)
+    n = int(card["counts"][split])
+    rng = np.random.default_rng(seed)
+    return np.sort(rng.choice(n, size=min(n, limit), replace=False))
