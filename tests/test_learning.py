@@ -148,6 +148,7 @@ def test_dataset_is_deterministic_split_and_readable(kitchen, kitchen_data, tmp_
 
 def test_parquet_roundtrip(furniture, tmp_path):
     import pyarrow  # noqa: F401 - a dev dependency: the parquet path is always tested
+
     from cdp_symbolic.learning import Format
 
     build_dataset(furniture.bank, tmp_path / "pq", per_goal=10, seed=0, domain="furniture",
