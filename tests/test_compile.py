@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -63,8 +64,11 @@ def test_bad_specs_exit_2_with_file_and_line(spec, tmp_path, root, capsys) -> No
 
 
 def test_bad_spec_from_the_shell_has_no_traceback(tmp_path, root) -> None:
+    # the console script beside this interpreter (PATH may hold stale pyenv shims)
+    script = Path(sys.executable).parent / "cdp-compile"
+    assert script.is_file(), "pip install -e . installs the cdp-compile console script"
     proc = subprocess.run(
-        ["cdp-compile", str(root / "domains" / "kitchen"), "--specs",
+        [str(script), str(root / "domains" / "kitchen"), "--specs",
          str(BAD / "unknown_object.yaml"), "--out", str(tmp_path / "o"), "--no-fd"],
         capture_output=True, text=True, timeout=300)
     assert proc.returncode == 2
