@@ -233,7 +233,7 @@ def _build(raw: _Raw, raws: dict[str, _Raw], done: dict[str, Goal], stack: tuple
     if "condition" in m:
         cond = _condition(ctx, m["condition"][1])
     if "add_condition" in m:
-        cond = cond + _condition(ctx, m["add_condition"][1])
+        cond = cond + tuple(c for c in _condition(ctx, m["add_condition"][1]) if c not in cond)
     goal = Goal(raw.name, htn, cond, ctx.loc(raw.name_node))
     done[raw.name] = goal
     return goal
