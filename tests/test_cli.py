@@ -107,3 +107,13 @@ def test_compile_a_hide_and_seek_map(capsys, root, tmp_path) -> None:
     assert "CDP map" in out
     for f in ("manifest.json", "cdp_map.json", "cdp_heatmap.png"):
         assert (tmp_path / f).is_file()
+
+
+def test_ground_summary_json(capsys, root) -> None:
+    code, out, _ = _out(capsys, ["ground", str(root / "domains" / "kitchen"), "--json"])
+    assert code == 0
+    data = json.loads(out)
+    assert data["agents"] == ["human", "robot"]
+    by = {(r["schema"], r["agent"]): r["actions"] for r in data["by_schema"]}
+    assert by[("pour", "human")] == by[("pour", "robot")] > 0
+    assert sum(by.values()) == data["ground_actions"]
