@@ -35,9 +35,23 @@ def progress_bar() -> Iterator[Any]:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     err = Console(file=sys.stderr)
+    if not err.is_terminal:  # logs and pipes: one plain line per tenth of the work
+        import time
+
+        start, shown = time.perf_counter(), {}
+
+        def plain(stage: str, done: int, total: int) -> None:
+            tenth = 10 * done // max(total, 1)
+            if total >= 10 and tenth > shown.get(stage, 0):
+                shown[stage] = tenth
+                sys.stderr.write(f"{stage}: {done}/{total} ({10 * tenth}%), "
+                                 f"{time.perf_counter() - start:.0f} s\n")
+                sys.stderr.flush()
+
+        yield plain
+        return
     with Progress(TextColumn("{task.description:<14}"), BarColumn(), MofNCompleteColumn(),
-                  TimeElapsedColumn(), console=err, transient=True,
-                  disable=not err.is_terminal) as prog:
+                  TimeElapsedColumn(), console=err, transient=True) as prog:
         tasks: dict[str, Any] = {}
 
         def update(stage: str, done: int, total: int) -> None:
