@@ -72,7 +72,7 @@ def _run_chunk(task: GroundTask, bank: PolicyBank, jobs: Sequence[Job], seed: in
         if tree.human_model is HumanModel.NGRAM and ngram is None:
             ngram = fit_ngram(bank, seed)
         ex = expanders.setdefault(job.method, Expander(task, bank, tree, ngram=ngram))
-        ctx = Context(Tracker(task, bank, predictor=belief_fn), ex, job.goal)
+        ctx = Context(Tracker(task, bank, epsilon=epsilon, predictor=belief_fn), ex, job.goal)
         out.append(run_episode(ctx, method.build(bank), job.goal,
                                episode_rng(seed, job.goal, job.trial), job.method, job.trial,
                                epsilon))
