@@ -108,7 +108,9 @@ def run_episode(ctx: Context, policy: RobotPolicy, goal: int, rng: np.random.Gen
     tr, bank = ctx.tracker, ctx.expander.bank
     g = bank.goals[goal]
     turns: list[TurnRecord] = []
-    limit = 4 * len(g.bits) + 8
+    # every human turn does a new step and a step is done at most once, so this bound
+    # can only be reached by a bug: it turns a would-be endless loop into an error
+    limit = 2 * len(bank.vocab) + 2
     human_turn = True
     while not g.is_complete(tr.done):
         if len(turns) >= limit:
