@@ -87,10 +87,13 @@ class Tracker:
     def human_steps(self) -> list[int]:
         """Action indices the human can do now (applicable, step not yet done)."""
         vocab = self.bank.vocab.index
-        return [i for i in self.task.applicable(self.state)
-                if self.task.actions[i].agent == self.human
-                and not (self.done >> vocab.get(self.task.actions[i].step, -1)) & 1
-                ] if self.task.actions else []
+        out = []
+        for i in self.task.applicable(self.state):
+            act = self.task.actions[i]
+            bit = vocab.get(act.step)
+            if act.agent == self.human and (bit is None or not (self.done >> bit) & 1):
+                out.append(i)
+        return out
 
     def apply(self, agent: str, step: str) -> Update | None:
         """Do one turn; returns the belief update for a human step, None for others."""
