@@ -111,3 +111,23 @@ def test_ngram_human_model_runs_and_is_deterministic(furniture) -> None:
     a = run_jobs(furniture.task, furniture.bank, jobs, 4, human_model=HumanModel.NGRAM)
     b = run_jobs(furniture.task, furniture.bank, jobs, 4, human_model=HumanModel.NGRAM)
     assert [e.to_json() for e in a] == [e.to_json() for e in b]
+
+
+@pytest.mark.parametrize("model", ["mixture", "map", "sampled", "ngram"])
+def test_every_human_model_expands_live_replies(kitchen, model) -> None:
+    from cdp_symbolic.evaluation.runner import fit_ngram
+    from cdp_symbolic.planning.tree import HumanModel
+
+    tr = _root(kitchen, [("human", "(gather oats)"), ("robot", "(gather yogurt)")])
+    cfg = TreeConfig(depth=2, robot_top=3, human_top=3, human_model=HumanModel(model))
+    ex = Expander(kitchen.task, kitchen.bank, cfg,
+                  ngram=fit_ngram(kitchen.bank, 0, samples=50) if model == "ngram" else None)
+    ex.history = [t.step for t in tr.history]
+    node = _start(Root(tr.state, tr.done, tr.belief), len(kitchen.bank))
+    replies = ex.human_moves(node, np.random.default_rng(0))
+    assert 0 < len(replies) <= 3
+    live = tr.belief > 0
+    for m in replies:
+        assert m.agent == "human" and not (tr.done >> m.bit) & 1
+        if model != "ngram":  # exact models: a step some live goal would take next
+            assert (kitchen.bank.likelihood(m.bit, tr.done)[live] > 0).any()
