@@ -6,7 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from cdp_symbolic.commands.output import console, progress_bar
+from cdp_symbolic.commands.output import console, parse_methods, progress_bar
 
 MAIN = ("cdp", "igm", "vanilla-cdp", "bayesian-delegation")
 ABLATION = ("cdp", "generality-only", "similarity-only")
@@ -45,17 +45,6 @@ def run(args: argparse.Namespace) -> int:
     return run_collaborative(args)
 
 
-def _parse_methods(text: str | None, registry: dict, default: tuple[str, ...]) -> list[str]:
-    from cdp_symbolic.errors import CdpInputError, suggest
-
-    names = [m.strip() for m in text.split(",") if m.strip()] if text else list(default)
-    for m in names:
-        if m not in registry:
-            raise CdpInputError(f"unknown method {m!r}; expected one of {sorted(registry)}",
-                                path="--methods", hint=suggest(m, list(registry)))
-    return names
-
-
 def run_collaborative(args: argparse.Namespace) -> int:
     from cdp_symbolic.baselines.registry import METHODS
     from cdp_symbolic.compiler.artifacts import dumps, write_dir_atomic
@@ -65,7 +54,7 @@ def run_collaborative(args: argparse.Namespace) -> int:
     from cdp_symbolic.evaluation.runner import plan_jobs, run_jobs
     from cdp_symbolic.planning.tree import HumanModel
 
-    methods = _parse_methods(args.methods, METHODS, tuple(METHODS))
+    methods = parse_methods(args.methods, METHODS, METHODS)
     if args.trials < 1:
         raise CdpInputError(f"expected --trials >= 1, found {args.trials}", path="--trials")
     dom = load(args.domain_dir, args.specs)

@@ -22,20 +22,11 @@ def _scenario(args: argparse.Namespace):  # noqa: ANN202 - Scenario, imported la
 
 
 def _methods(text: str | None) -> list[str]:
-    from cdp_symbolic.errors import CdpInputError, suggest
+    from cdp_symbolic.commands.output import parse_methods
     from cdp_symbolic.scenarios.hide_seek.experiment import METHODS
     from cdp_symbolic.scenarios.hide_seek.seekers import SEEKERS
 
-    names = [m.strip() for m in text.split(",") if m.strip()] if text else list(METHODS)
-    if not names:
-        raise CdpInputError("no method given", path="--methods")
-    for m in names:
-        if m not in SEEKERS:
-            raise CdpInputError(f"unknown method {m!r}; expected one of {sorted(SEEKERS)}",
-                                path="--methods", hint=suggest(m, list(SEEKERS)))
-    if len(set(names)) != len(names):
-        raise CdpInputError("a method is named twice", path="--methods")
-    return names
+    return parse_methods(text, SEEKERS, METHODS)
 
 
 def _config(scenario, args: argparse.Namespace, methods: list[str]) -> dict:  # noqa: ANN001

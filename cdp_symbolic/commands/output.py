@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from typing import Any
 
@@ -68,3 +68,21 @@ def sci(n: int) -> str:
         return str(n)
     s = str(n)
     return f"{s[0]}.{s[1:3]}e+{len(s) - 1}"
+
+
+def parse_methods(text: str | None, registry: Iterable[str], default: Iterable[str],
+                  option: str = "--methods") -> list[str]:
+    """A comma-separated method list checked against ``registry`` (input errors, exit 2)."""
+    from cdp_symbolic.errors import CdpInputError, suggest
+
+    known = list(registry)
+    names = [m.strip() for m in text.split(",") if m.strip()] if text else list(default)
+    if not names:
+        raise CdpInputError("no method given", path=option)
+    for m in names:
+        if m not in known:
+            raise CdpInputError(f"unknown method {m!r}; expected one of {sorted(known)}",
+                                path=option, hint=suggest(m, known))
+    if len(set(names)) != len(names):
+        raise CdpInputError("a method is named twice", path=option)
+    return names

@@ -7,7 +7,7 @@ method faces the same human draws, and the results do not depend on ``workers``.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -66,8 +66,6 @@ def _run_chunk(task: GroundTask, bank: PolicyBank, jobs: Sequence[Job], seed: in
         method = METHODS[job.method]
         tree = method.tree
         if human_model is not None:
-            from dataclasses import replace
-
             tree = replace(tree, human_model=human_model)
         if tree.human_model is HumanModel.NGRAM and ngram is None:
             ngram = fit_ngram(bank, seed)

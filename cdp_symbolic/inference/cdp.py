@@ -97,11 +97,11 @@ def decisive_steps(bank: PolicyBank, done: int, goals: Sequence[int],
             continue
         who = [i for i in range(n) if mat[i, c] > 0]
         if 0 < len(who) < n:
-            out.append((abs(len(who) - n / 2), bit, who))
+            out.append((abs(len(who) - n / 2), bit, c, who))
     out.sort(key=lambda t: (t[0], t[1]))
     return [Decisive(bank.vocab.steps[bit], tuple(bank.names[goals[i]] for i in who),
-                     tuple(float(mat[i, support.index(bit)]) for i in who))
-            for _, bit, who in out[:limit]]
+                     tuple(float(mat[i, c]) for i in who))
+            for _, bit, c, who in out[:limit]]
 
 
 def cdp_set(scores: dict[int, float], theta: float) -> set[int]:

@@ -67,8 +67,7 @@ def check_executable(task: GroundTask, goal: GoalBank, limit: int, samples: int,
             out.append(turn)
         return tuple(reversed(out))
 
-    acts_of = {b: _actions(task, names[b]) for b in goal.bits}
-    masks = {b: [(ag, a, task.actions[a]) for ag, a in acts] for b, acts in acts_of.items()}
+    masks = {b: [(ag, task.actions[a]) for ag, a in _actions(task, names[b])] for b in goal.bits}
     while queue:
         node = queue.popleft()
         done, state = node
@@ -82,7 +81,7 @@ def check_executable(task: GroundTask, goal: GoalBank, limit: int, samples: int,
                 return CheckResult(goal.name, False, True, len(parent),
                                    trail(node, ("?", names[b])), "no agent can perform the step")
             nd = done | (1 << b)
-            for agent, _a, act in masks[b]:
+            for agent, act in masks[b]:
                 if state & act.pre_pos != act.pre_pos or state & act.pre_neg:
                     return CheckResult(goal.name, False, True, len(parent),
                                        trail(node, (agent, names[b])), "step not applicable")
