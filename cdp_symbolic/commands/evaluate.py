@@ -47,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
 
 def run_collaborative(args: argparse.Namespace) -> int:
     from cdp_symbolic.baselines.registry import METHODS
-    from cdp_symbolic.compiler.artifacts import dumps, write_dir_atomic
+    from cdp_symbolic.artifacts import dumps, write_dir_atomic
     from cdp_symbolic.compiler.pipeline import load
     from cdp_symbolic.errors import CdpInputError, suggest
     from cdp_symbolic.evaluation.report import bar_chart, markdown, results

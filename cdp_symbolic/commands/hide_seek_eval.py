@@ -56,7 +56,7 @@ def _config(scenario, args: argparse.Namespace, methods: list[str]) -> dict:  # 
 
 def run_hide_and_seek(args: argparse.Namespace) -> int:
     """Every method on the same ``--episodes`` draws of ``--seed``; write the four files."""
-    from cdp_symbolic.compiler.artifacts import dumps, write_dir_atomic
+    from cdp_symbolic.artifacts import dumps, write_dir_atomic
     from cdp_symbolic.errors import CdpInputError
     from cdp_symbolic.scenarios.hide_seek import experiment as ex
 
@@ -86,7 +86,7 @@ def run_hide_and_seek(args: argparse.Namespace) -> int:
 
 def play_hide_and_seek(args: argparse.Namespace) -> int:
     """Episode ``--trial`` of ``--seed`` (as in ``cdp eval``) with ``--method``."""
-    from cdp_symbolic.compiler.artifacts import write_file_atomic
+    from cdp_symbolic.artifacts import write_file_atomic
     from cdp_symbolic.errors import CdpInputError
     from cdp_symbolic.scenarios.hide_seek import experiment as ex
     from cdp_symbolic.scenarios.hide_seek.render import ascii_frames, gif_bytes, render_all

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from cdp_symbolic import __version__
-from cdp_symbolic.compiler.artifacts import dumps, input_hash, write_dir_atomic
+from cdp_symbolic.artifacts import dumps, input_hash, write_dir_atomic
 from cdp_symbolic.compiler.pipeline import Domain, Progress, Timer, default_out, load, rng_for
 from cdp_symbolic.errors import CdpInputError
 from cdp_symbolic.inference.cdp import decisive_steps

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cdp_symbolic.compiler.artifacts import dumps, write_file_atomic
+from cdp_symbolic.artifacts import dumps, write_file_atomic
 from cdp_symbolic.errors import CdpInputError
 from cdp_symbolic.learning.io import CARD, FORMAT_ID
 from cdp_symbolic.learning.jsonl import DIGITS, JsonlRenderer

@@ -21,7 +21,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from cdp_symbolic.compiler.artifacts import dumps, input_hash, write_dir_atomic
+from cdp_symbolic.artifacts import dumps, input_hash, write_dir_atomic
 from cdp_symbolic.errors import CdpInputError, suggest
 from cdp_symbolic.learning.sequences import SequenceSet, encode, last_rows
 

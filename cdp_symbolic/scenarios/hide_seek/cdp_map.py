@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cdp_symbolic.compiler.artifacts import write_file_atomic
+from cdp_symbolic.artifacts import write_file_atomic
 from cdp_symbolic.errors import CdpInputError
 from cdp_symbolic.inference.cdp import cdp_set as core_cdp_set
 from cdp_symbolic.inference.cdp import informativeness

@@ -13,7 +13,7 @@ import statistics
 from pathlib import Path
 from typing import Any
 
-from cdp_symbolic.compiler.artifacts import dumps, input_hash, write_dir_atomic
+from cdp_symbolic.artifacts import dumps, input_hash, write_dir_atomic
 from cdp_symbolic.compiler.pipeline import Timer, default_out
 from cdp_symbolic.errors import CdpInputError
 from cdp_symbolic.inference.divergence import DIVERGENCES
