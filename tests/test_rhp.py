@@ -108,8 +108,11 @@ def test_ngram_human_model_runs_and_is_deterministic(furniture) -> None:
     from cdp_symbolic.planning.tree import HumanModel
 
     jobs = plan_jobs(["cdp"], len(furniture.bank), 1)
-    a = run_jobs(furniture.task, furniture.bank, jobs, 4, human_model=HumanModel.NGRAM)
-    b = run_jobs(furniture.task, furniture.bank, jobs, 4, human_model=HumanModel.NGRAM)
+    from cdp_symbolic.evaluation.options import EvalOptions
+
+    opts = EvalOptions(human_model=HumanModel.NGRAM)
+    a = run_jobs(furniture.task, furniture.bank, jobs, 4, options=opts)
+    b = run_jobs(furniture.task, furniture.bank, jobs, 4, options=opts)
     assert [e.to_json() for e in a] == [e.to_json() for e in b]
 
 

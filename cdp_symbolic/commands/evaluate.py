@@ -51,6 +51,7 @@ def run_collaborative(args: argparse.Namespace) -> int:
     from cdp_symbolic.compiler.pipeline import load
     from cdp_symbolic.errors import CdpInputError, suggest
     from cdp_symbolic.evaluation.report import bar_chart, markdown, results
+    from cdp_symbolic.evaluation.options import EvalOptions
     from cdp_symbolic.evaluation.runner import plan_jobs, run_jobs
     from cdp_symbolic.planning.tree import HumanModel
 
@@ -74,7 +75,8 @@ def run_collaborative(args: argparse.Namespace) -> int:
 
         predictor = load_predictor(args.belief, dom)
     with progress_bar() as prog:
-        episodes = run_jobs(dom.task, dom.bank, jobs, args.seed, args.workers, args.epsilon, hm,
+        episodes = run_jobs(dom.task, dom.bank, jobs, args.seed, args.workers,
+                            EvalOptions(epsilon=args.epsilon, human_model=hm),
                             lambda k, n: prog("episodes", k, n), predictor)
     config = {"domain": dom.name, "methods": methods, "trials": args.trials, "seed": args.seed,
               "epsilon": args.epsilon, "human_model": args.human_model or "per method",

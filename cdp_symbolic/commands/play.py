@@ -31,6 +31,7 @@ def run(args: argparse.Namespace) -> int:
     from cdp_symbolic.compiler.pipeline import load
     from cdp_symbolic.errors import CdpInputError, suggest
     from cdp_symbolic.evaluation.metrics import episode_metrics
+    from cdp_symbolic.evaluation.options import EvalOptions
     from cdp_symbolic.evaluation.runner import Job, _run_chunk
 
     if args.method not in METHODS:
@@ -42,7 +43,7 @@ def run(args: argparse.Namespace) -> int:
         raise CdpInputError(f"unknown goal {goal!r}", path="--goal",
                             hint=suggest(goal, dom.bank.names))
     (ep,) = _run_chunk(dom.task, dom.bank, [Job(args.method, dom.bank.index(goal), args.trial)],
-                       args.seed, args.epsilon, None)
+                       args.seed, EvalOptions(epsilon=args.epsilon))
     if args.json:
         print(json.dumps(ep.to_json(), indent=2))
         return 0

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from cdp_symbolic.baselines.registry import METHODS
+from cdp_symbolic.evaluation.options import EvalOptions
 from cdp_symbolic.grounding.task import GroundTask
 from cdp_symbolic.inference.tracker import Tracker
 from cdp_symbolic.planning.tree import Expander, HumanModel
@@ -52,8 +53,9 @@ def fit_ngram(bank: PolicyBank, seed: int, samples: int = NGRAM_SAMPLES,
 
 
 def _run_chunk(task: GroundTask, bank: PolicyBank, jobs: Sequence[Job], seed: int,
-               epsilon: float, human_model: HumanModel | None,
+               options: EvalOptions = EvalOptions(),
                predictor: Any = None) -> list[Episode]:
+    epsilon, human_model = options.epsilon, options.human_model
     out = []
     belief_fn = None
     if predictor is not None:
@@ -84,24 +86,25 @@ def plan_jobs(methods: Sequence[str], n_goals: int, trials: int,
 
 
 def run_jobs(task: GroundTask, bank: PolicyBank, jobs: Sequence[Job], seed: int,
-             workers: int = 1, epsilon: float = 0.0, human_model: HumanModel | None = None,
+             workers: int = 1, options: EvalOptions = EvalOptions(),
              progress: Callable[[int, int], None] | None = None,
              predictor: Any = None) -> list[Episode]:
-    """Every job's episode, in job order. ``predictor`` (a learned goal predictor with
-    ``predict_proba``) replaces the exact belief b(.|H) of the robot."""
+    """Every job's episode, in job order, under one study configuration ``options``.
+    ``predictor`` (a learned goal predictor with ``predict_proba``) replaces the exact
+    belief b(.|H) of the robot."""
     chunks = [list(jobs[i:i + 4]) for i in range(0, len(jobs), 4)]
     results: list[Episode] = []
 
     def gen() -> Iterator[list[Episode]]:
         if workers <= 1:
             for c in chunks:
-                yield _run_chunk(task, bank, c, seed, epsilon, human_model, predictor)
+                yield _run_chunk(task, bank, c, seed, options, predictor)
             return
         from joblib import Parallel, delayed
 
         par = Parallel(n_jobs=workers, return_as="generator")
-        yield from par(delayed(_run_chunk)(task, bank, c, seed, epsilon, human_model,
-                                           predictor) for c in chunks)
+        yield from par(delayed(_run_chunk)(task, bank, c, seed, options, predictor)
+                       for c in chunks)
 
     for eps in gen():
         results.extend(eps)

@@ -1,0 +1,125 @@
+"""The collaborative study's factors as one value (issue 15, item 1).
+
+Every open choice of the paper that changes what the robot does is a named field
+here, with today's behaviour as the default, so that ``cdp eval``, ``cdp sweep`` and
+the Python API pass one frozen ``EvalOptions`` instead of loose keyword arguments.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from enum import Enum
+from typing import Any
+
+from cdp_symbolic.errors import CdpInputError, suggest
+from cdp_symbolic.planning.tree import HumanModel
+
+
+class Informativeness(Enum):
+    """Sign of Eq. 11's second term: ``similarity`` minimises l2 (1 - cos(bel(H), bel(F)))
+    (today), ``change`` rewards dissimilarity, l2 cos(bel(H), bel(F))."""
+
+    SIMILARITY = "similarity"
+    CHANGE = "change"
+
+
+class GScale(Enum):
+    """Scale of G(F): ``probability`` (the product of next-step probabilities, today),
+    ``per-step`` (its geometric mean over the steps of F), ``goals`` (the belief mass
+    of the live goals with which F is compatible)."""
+
+    PROBABILITY = "probability"
+    PER_STEP = "per-step"
+    GOALS = "goals"
+
+
+class Ties(Enum):
+    """Among equal-cost first moves: the candidate order (today) or a seeded draw."""
+
+    ORDER = "order"
+    RANDOM = "random"
+
+
+class Width(Enum):
+    """Robot candidates per ply: top-B by the belief mixture (today), top-B by the
+    n-gram model (the paper's ``get_actions``), or every applicable action."""
+
+    BELIEF = "belief"
+    NGRAM = "ngram"
+    FULL = "full"
+
+
+_ENUMS: dict[str, type[Enum]] = {"informativeness": Informativeness, "g_scale": GScale,
+                                 "ties": Ties, "width": Width, "human_model": HumanModel}
+
+
+@dataclass(frozen=True, slots=True)
+class EvalOptions:
+    """One configuration of the collaborative study; the defaults are today's behaviour.
+
+    ``lambda1``/``lambda2`` = None and ``human_model`` = None keep each method's own
+    weights and tree.
+    """
+
+    informativeness: Informativeness = Informativeness.SIMILARITY
+    g_scale: GScale = GScale.PROBABILITY
+    ties: Ties = Ties.ORDER
+    width: Width = Width.BELIEF
+    epsilon: float = 0.0
+    lambda1: float | None = None
+    lambda2: float | None = None
+    human_model: HumanModel | None = None
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.epsilon <= 1.0:
+            raise CdpInputError(f"epsilon must lie in [0, 1], got {self.epsilon}")
+        for name in ("lambda1", "lambda2"):
+            v = getattr(self, name)
+            if v is not None and v < 0:
+                raise CdpInputError(f"{name} must be >= 0, got {v}")
+
+    @classmethod
+    def from_mapping(cls, d: Mapping[str, Any]) -> EvalOptions:
+        """Options from plain keys and values (a study file's cell, JSON); keys may use
+        ``-`` or ``_``. Unknown keys or values raise CdpInputError with a hint."""
+        names = [f.name for f in fields(cls)]
+        kwargs: dict[str, Any] = {}
+        for raw_key, value in d.items():
+            key = str(raw_key).replace("-", "_")
+            if key not in names:
+                raise CdpInputError(f"unknown option {raw_key!r}; known: {', '.join(names)}",
+                                    hint=suggest(key, names))
+            kwargs[key] = _coerce(key, value)
+        return cls(**kwargs)
+
+    def to_json(self) -> dict[str, Any]:
+        """Plain values, the inverse of ``from_mapping``."""
+        out: dict[str, Any] = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            out[f.name] = v.value if isinstance(v, Enum) else v
+        return out
+
+
+def _coerce(key: str, value: Any) -> Any:
+    enum = _ENUMS.get(key)
+    if enum is not None:
+        if value is None and key == "human_model":
+            return None
+        if isinstance(value, enum):
+            return value
+        allowed = [e.value for e in enum]
+        if str(value) not in allowed:
+            raise CdpInputError(f"option {key}: unknown value {value!r}; "
+                                f"choose from {', '.join(allowed)}",
+                                hint=suggest(str(value), allowed))
+        return enum(str(value))
+    if value is None and key in ("lambda1", "lambda2"):
+        return None
+    if isinstance(value, bool):
+        raise CdpInputError(f"option {key}: expected a number, got {value!r}")
+    try:
+        return float(value)
+    except (TypeError, ValueError) as err:
+        raise CdpInputError(f"option {key}: expected a number, got {value!r}") from err
