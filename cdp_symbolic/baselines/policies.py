@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cdp_symbolic.inference.cdp import History, score
-from cdp_symbolic.planning.rhp import CostFn, Root, search
+from cdp_symbolic.planning.rhp import CostFn, Plan, Root, search
 from cdp_symbolic.scenarios.collab import Context, Decision, RobotPolicy
 
 __all__ = ["Context", "Decision", "OraclePolicy", "PassivePolicy", "RhpPolicy", "RobotPolicy",
@@ -27,8 +27,20 @@ class RhpPolicy:
     def decide(self, ctx: Context, rng: np.random.Generator) -> Decision:
         tr = ctx.tracker
         ctx.expander.history = [t.step for t in tr.history]
-        plan = search(ctx.expander, Root(tr.state, tr.done, tr.belief), self.cost, rng)
-        return Decision(plan.move, dict(plan.terms, leaves=plan.leaves), plan.by_first[:8])
+        plan = search(ctx.expander, Root(tr.state, tr.done, tr.belief), self.cost, rng,
+                      ctx.tie_rng)
+        return Decision(plan.move, dict(plan.terms, leaves=plan.leaves, ties=plan.ties),
+                        _considered(plan))
+
+
+def _considered(plan: Plan, k: int = 8) -> tuple[tuple[str, float], ...]:
+    """The k best first moves, always including the chosen one (``cdp play``)."""
+    top = plan.by_first[:k]
+    if plan.move is not None and all(s != plan.move.step for s, _ in top):
+        chosen = next((t for t in plan.by_first if t[0] == plan.move.step), None)
+        if chosen is not None:
+            top = top[: k - 1] + (chosen,)
+    return top
 
 
 @dataclass(frozen=True, slots=True)

@@ -13,41 +13,10 @@ from enum import Enum
 from typing import Any
 
 from cdp_symbolic.errors import CdpInputError, suggest
-from cdp_symbolic.planning.tree import HumanModel
+from cdp_symbolic.planning.costs import GScale, Informativeness
+from cdp_symbolic.planning.tree import HumanModel, Ties, Width
 
-
-class Informativeness(Enum):
-    """Sign of Eq. 11's second term: ``similarity`` minimises l2 (1 - cos(bel(H), bel(F)))
-    (today), ``change`` rewards dissimilarity, l2 cos(bel(H), bel(F))."""
-
-    SIMILARITY = "similarity"
-    CHANGE = "change"
-
-
-class GScale(Enum):
-    """Scale of G(F): ``probability`` (the product of next-step probabilities, today),
-    ``per-step`` (its geometric mean over the steps of F), ``goals`` (the belief mass
-    of the live goals with which F is compatible)."""
-
-    PROBABILITY = "probability"
-    PER_STEP = "per-step"
-    GOALS = "goals"
-
-
-class Ties(Enum):
-    """Among equal-cost first moves: the candidate order (today) or a seeded draw."""
-
-    ORDER = "order"
-    RANDOM = "random"
-
-
-class Width(Enum):
-    """Robot candidates per ply: top-B by the belief mixture (today), top-B by the
-    n-gram model (the paper's ``get_actions``), or every applicable action."""
-
-    BELIEF = "belief"
-    NGRAM = "ngram"
-    FULL = "full"
+__all__ = ["EvalOptions", "GScale", "HumanModel", "Informativeness", "Ties", "Width"]
 
 
 _ENUMS: dict[str, type[Enum]] = {"informativeness": Informativeness, "g_scale": GScale,

@@ -8,19 +8,46 @@ transposition table, so a state reached by different orders is scored once.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import Enum
 
 import numpy as np
 
 from cdp_symbolic.inference.cdp import History, score
 from cdp_symbolic.planning.rhp import Root
 from cdp_symbolic.planning.tree import Node
-from cdp_symbolic.policies.bank import PolicyBank
+from cdp_symbolic.policies.bank import GoalBank, PolicyBank
+
+
+class Informativeness(Enum):
+    """Sign of Eq. 11's second term (SPEC §10)."""
+
+    SIMILARITY = "similarity"  # minimise l2 (1 - cos(bel(H), bel(F))) (default)
+    CHANGE = "change"          # minimise l2 cos(bel(H), bel(F)): reward a changed belief
+
+
+class GScale(Enum):
+    """Scale of G(F) in Eq. 11 (SPEC §10)."""
+
+    PROBABILITY = "probability"  # sum_g b(g|H) P_g(F) (default)
+    PER_STEP = "per-step"        # its geometric mean over the |F| steps of F
+    GOALS = "goals"              # sum_g b(g|H) [P_g(F) > 0]: belief mass compatible with F
 
 
 def generality(root: Root, leaf: Node) -> float:
     """G(F): P(the joint sequence continues with F | it reached H) under the bank with
     equal weights = sum_g b(g|H) prod_{s in F} pi_g(s | D)."""
     return float(np.clip(root.belief @ leaf.lik, 0.0, 1.0))
+
+
+def scaled_generality(root: Root, leaf: Node, scale: GScale) -> float:
+    """G(F) on the chosen scale; F's length counts the virtual done moves of a done-leaf."""
+    if scale is GScale.GOALS:
+        return float(np.clip(root.belief @ (leaf.lik > 0), 0.0, 1.0))
+    g = generality(root, leaf)
+    if scale is GScale.PER_STEP:
+        n = len(leaf.path) + len(leaf.tail)
+        return g ** (1.0 / n) if n > 0 and g > 0 else g
+    return g
 
 
 def future_belief(leaf: Node) -> np.ndarray:
@@ -44,15 +71,19 @@ class CdpCost:
     """Ours (Eq. 11): J = l1 (1 - G(F)) + l2 (1 - cos(bel(H), bel(F))).
 
     ``l2 = 0`` is the generality-only ablation, ``l1 = 0`` the similarity-only one.
+    ``informativeness = CHANGE`` uses l2 cos(...) instead; ``g_scale`` picks G's scale.
     """
 
     lambda1: float = 1.0
     lambda2: float = 10.0
+    informativeness: Informativeness = Informativeness.SIMILARITY
+    g_scale: GScale = GScale.PROBABILITY
 
     def __call__(self, root: Root, leaf: Node) -> tuple[float, dict[str, float]]:
-        g = generality(root, leaf)
+        g = scaled_generality(root, leaf, self.g_scale)
         sim = cosine(root.belief, future_belief(leaf))
-        j = self.lambda1 * (1.0 - g) + self.lambda2 * (1.0 - sim)
+        info = 1.0 - sim if self.informativeness is Informativeness.SIMILARITY else sim
+        j = self.lambda1 * (1.0 - g) + self.lambda2 * info
         return j, {"G": g, "cos": sim, "J": j}
 
 
@@ -92,6 +123,14 @@ def map_goal(belief: np.ndarray) -> int:
     return int(np.argmax(belief))
 
 
+def _done_fits(goal: GoalBank, leaf: Node, agent: str | None = None) -> int:
+    """A done-leaf's virtual done moves (of ``agent``, or of both) fit ``goal`` when the
+    leaf completes it: finishing is the goal's own last action, never a deviation."""
+    if not leaf.tail or not goal.is_complete(leaf.done):
+        return 0
+    return sum(1 for a in leaf.tail if agent is None or a == agent)
+
+
 @dataclass(frozen=True, slots=True)
 class IgmCost:
     """Information Gain Maximization (Sadigh et al. 2016), adapted as in Sec. 4.4:
@@ -105,9 +144,11 @@ class IgmCost:
 
     def __call__(self, root: Root, leaf: Node) -> tuple[float, dict[str, float]]:
         gain = entropy(root.belief) - entropy(leaf.belief)
-        mask = self.bank.goals[map_goal(root.belief)].mask
+        goal = self.bank.goals[map_goal(root.belief)]
+        mask = goal.mask
         fit = sum(1 for m in leaf.path if m.agent == self.robot and (mask >> m.bit) & 1)
         off = sum(1 for m in leaf.path if m.agent == self.robot and not (mask >> m.bit) & 1)
+        fit += _done_fits(goal, leaf, self.robot)
         j = -gain - self.reward * fit + self.penalty * off
         return j, {"info_gain": gain, "fit": fit, "off": off, "J": j}
 
@@ -120,6 +161,6 @@ class DelegationCost:
     bank: PolicyBank
 
     def __call__(self, root: Root, leaf: Node) -> tuple[float, dict[str, float]]:
-        mask = self.bank.goals[map_goal(root.belief)].mask
-        q = sum(1 for m in leaf.path if (mask >> m.bit) & 1)
+        goal = self.bank.goals[map_goal(root.belief)]
+        q = sum(1 for m in leaf.path if (goal.mask >> m.bit) & 1) + _done_fits(goal, leaf)
         return -float(q), {"Q": float(q), "J": -float(q)}

@@ -18,6 +18,21 @@ from cdp_symbolic.grounding.task import GroundTask
 from cdp_symbolic.policies.bank import PolicyBank
 
 
+class Width(Enum):
+    """Which robot actions a robot ply branches over (SPEC §10)."""
+
+    BELIEF = "belief"  # top-B by the belief mixture, then goal share, then name (default)
+    NGRAM = "ngram"    # top-B by the n-gram model (the paper's get_actions)
+    FULL = "full"      # every applicable robot action
+
+
+class Ties(Enum):
+    """How the planner picks among first moves whose best leaves cost the same."""
+
+    ORDER = "order"    # the earliest leaf in the name-sorted expansion order (default)
+    RANDOM = "random"  # uniformly, from the episode's tie generator
+
+
 class HumanModel(Enum):
     """How the tree expands the human's replies."""
 
@@ -35,6 +50,8 @@ class TreeConfig:
     robot_top: int | None = 5
     human_top: int = 5
     human_model: HumanModel = HumanModel.MIXTURE
+    width: Width = Width.BELIEF
+    ties: Ties = Ties.ORDER
 
 
 @dataclass(frozen=True, slots=True)
@@ -50,7 +67,10 @@ class Node:
     """A tree node: PDDL state, done-set, belief, and the likelihood of the future F.
 
     ``lik[g]`` = P_g(F | D_root): the product of pi_g over every step of F (both
-    agents), the quantity behind G(F) and bel(F).
+    agents), the quantity behind G(F) and bel(F). A goal that F completes continues
+    with a virtual "done" move of probability 1 (as in M(s, H)) and gives any real
+    step after that probability 0. ``tail`` lists the agents of those virtual moves
+    on a *done-leaf*: the path ended there, padded to the horizon.
     """
 
     state: int
@@ -58,6 +78,7 @@ class Node:
     belief: np.ndarray
     lik: np.ndarray
     path: tuple[Move, ...] = ()
+    tail: tuple[str, ...] = ()
 
     @property
     def future(self) -> tuple[Move, ...]:
@@ -78,6 +99,15 @@ class Expander:
     history: list[str] = field(default_factory=list)  # the real joint history (n-gram context)
     _lik: dict[tuple[int, int], np.ndarray] = field(default_factory=dict)
     _cands: dict[tuple[int, int, str], list[Move]] = field(default_factory=dict)
+    _open: dict[int, np.ndarray] = field(default_factory=dict)
+
+    def unfinished(self, done: int) -> np.ndarray:
+        """1.0 for every goal not complete at ``done``, 0.0 for the finished ones."""
+        v = self._open.get(done)
+        if v is None:
+            v = np.array([0.0 if g.is_complete(done) else 1.0 for g in self.bank.goals])
+            self._open[done] = v
+        return v
 
     def likelihood(self, bit: int, done: int) -> np.ndarray:
         """pi_g(s | D) for every goal, cached by (s, D)."""
@@ -119,24 +149,31 @@ class Expander:
     def robot_moves(self, node: Node) -> list[Move]:
         moves = self.moves(node.state, node.done, self.robot)
         top = self.config.robot_top
-        if top is None or len(moves) <= top:
+        if top is None or self.config.width is Width.FULL or len(moves) <= top:
             return moves
-        score = self.mixture(moves, node.done, node.belief)
+        score = None
+        if self.config.width is Width.NGRAM:
+            score = self._ngram_scores(moves, node)
+        if score is None or not score.any():
+            score = self.mixture(moves, node.done, node.belief)
         share = np.array([sum(1 for g in self.bank.goals if (g.mask >> m.bit) & 1)
                           for m in moves])
         order = sorted(range(len(moves)), key=lambda i: (-score[i], -share[i], moves[i].step))
         return [moves[i] for i in order[:top]]
 
+    def _ngram_scores(self, moves: list[Move], node: Node) -> np.ndarray:
+        """The n-gram model's next-step probability of each move after H + path."""
+        if self.ngram is None:
+            raise ValueError("the n-gram width or human model needs Expander.ngram")
+        hist = self.history + [m.step for m in node.path]
+        dist = self.ngram(hist, set(self.bank.vocab.names(node.done)))
+        return np.array([dist.get(m.step, 0.0) for m in moves])
+
     def human_moves(self, node: Node, rng: np.random.Generator | None) -> list[Move]:
         moves = self.moves(node.state, node.done, self.human)
         cfg = self.config
         if cfg.human_model is HumanModel.NGRAM:
-            if self.ngram is None:
-                raise ValueError("HumanModel.NGRAM needs an n-gram model (Expander.ngram)")
-            hist = self.history + [m.step for m in node.path]
-            done_steps = set(self.bank.vocab.names(node.done))
-            dist = self.ngram(hist, done_steps)
-            score = np.array([dist.get(m.step, 0.0) for m in moves])
+            score = self._ngram_scores(moves, node)
             if not score.any():  # the paper's fallback: the belief's likely goals
                 score = self.mixture(moves, node.done, node.belief)
         else:
@@ -152,7 +189,8 @@ class Expander:
         return [moves[i] for i in live[: cfg.human_top]]
 
     def child(self, node: Node, move: Move) -> Node:
-        lik_step = self.likelihood(move.bit, node.done)
+        # a goal finished at node.done has only its virtual "done" move left
+        lik_step = self.likelihood(move.bit, node.done) * self.unfinished(node.done)
         belief = node.belief
         if move.agent == self.human:
             post = belief * lik_step
@@ -160,3 +198,17 @@ class Expander:
             belief = post / z if z > 0 else belief
         return Node(self.task.successor(node.state, move.action), node.done | (1 << move.bit),
                     belief, node.lik * lik_step, node.path + (move,))
+
+    def done_leaf(self, node: Node, ply: int) -> Node | None:
+        """The leaf "F ends here": the goals that F has just finished take their virtual
+        done move (probability 1) for the plies ``ply .. depth - 1``; every other goal
+        gets probability 0. None when F finishes no goal it is compatible with."""
+        fin = (1.0 - self.unfinished(node.done)) * (node.lik > 0)
+        if not node.path or not fin.any():
+            return None
+        post = node.belief * fin
+        z = post.sum()
+        tail = tuple(self.robot if p % 2 == 0 else self.human
+                     for p in range(ply, self.config.depth))
+        return Node(node.state, node.done, post / z if z > 0 else fin / fin.sum(),
+                    node.lik * fin, node.path, tail)

@@ -37,6 +37,9 @@ class Context:
     tracker: Tracker
     expander: Expander
     true_goal: int | None = None  # read by the oracle only
+    # the robot's tie-break draws (Ties.RANDOM): a stream of its own, spawned from the
+    # episode's generator, so that the human's draws stay the same for every method
+    tie_rng: np.random.Generator | None = None
 
 
 class RobotPolicy(Protocol):
@@ -74,9 +77,16 @@ class Episode:
     def steps_taken(self) -> int:
         return sum(1 for t in self.turns if t.step is not None)
 
+    @property
+    def tie_decisions(self) -> int:
+        """Robot turns at which two or more first moves tied for the best cost, so the
+        tie rule (candidate order or a seeded draw) decided."""
+        return sum(1 for t in self.turns if t.terms.get("ties", 1) >= 2)
+
     def to_json(self) -> dict[str, Any]:
         return {"goal": self.goal, "method": self.method, "trial": self.trial,
                 "goal_steps": self.goal_steps, "steps_taken": self.steps_taken,
+                "tie_decisions": self.tie_decisions,
                 "turns": [t.to_json() for t in self.turns]}
 
 
@@ -107,6 +117,8 @@ def run_episode(ctx: Context, policy: RobotPolicy, goal: int, rng: np.random.Gen
     """Play until every step of ``goal`` is done; human first, one step per turn."""
     tr, bank = ctx.tracker, ctx.expander.bank
     g = bank.goals[goal]
+    if ctx.tie_rng is None:
+        ctx.tie_rng = rng.spawn(1)[0]  # spawning leaves rng's own stream untouched
     turns: list[TurnRecord] = []
     # every human turn does a new step and a step is done at most once, so this bound
     # can only be reached by a bug: it turns a would-be endless loop into an error
