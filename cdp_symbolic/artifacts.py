@@ -1,15 +1,79 @@
-"""Atomic, deterministic artifact writing: a temporary folder, then one rename."""
+"""Safe, atomic, deterministic output: the one rule every command that writes obeys.
+
+The rule (README, "Output folders"):
+
+- A folder the toolkit writes carries a marker file, :data:`MARKER`, naming the
+  command, the toolkit version and the files it wrote.
+- An existing output path is replaced only when it is such a folder, and only after
+  the new content is complete (a sibling temporary folder, then two renames). A
+  marked folder that holds files the toolkit did not write is replaced only with
+  ``force``; an unmarked folder, a file, ``.``, ``..``, ``''``, ``/``, a system folder
+  and anything inside (or containing) the command's inputs are always refused.
+- Temporaries are named ``.<name>.tmp-<pid>-<random>``; a later run removes those
+  whose process is gone (a run killed with SIGKILL leaves them behind).
+- Folders and files honour the umask, as ``cp`` does.
+
+Refusals raise :class:`OutputRefused` (an input error: exit 2, one line).
+"""
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
+import re
 import shutil
 import tempfile
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
+from contextvars import ContextVar
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+from cdp_symbolic.errors import CdpInputError
+
+MARKER = ".cdp-output.json"
+TOOL = "cdp_symbolic"
+SYSTEM_ROOTS = ("/proc", "/sys", "/dev")
+
+
+class OutputRefused(CdpInputError):
+    """An output path that the rule forbids writing; nothing was changed."""
+
+
+@dataclass(frozen=True, slots=True)
+class OutputPolicy:
+    """Who is writing and what may not be touched.
+
+    ``command`` names the writer in the marker; ``force`` lets a marked folder with
+    extra files be replaced; ``protected`` are the command's inputs; ``option`` is the
+    flag that named the path, for error messages.
+    """
+
+    command: str = "python-api"
+    force: bool = False
+    protected: tuple[Path, ...] = ()
+    option: str = "--out"
+
+
+# The CLI sets this once per command (``with output_policy(...)``); library callers that
+# never set it get the strict default: no force, no protected inputs beyond the rule.
+_POLICY: ContextVar[OutputPolicy] = ContextVar(
+    "cdp_output_policy", default=OutputPolicy())  # noqa: B039 - the policy is frozen
+
+
+@contextlib.contextmanager
+def output_policy(policy: OutputPolicy) -> Iterator[OutputPolicy]:
+    token = _POLICY.set(policy)
+    try:
+        yield policy
+    finally:
+        _POLICY.reset(token)
+
+
+def current_policy() -> OutputPolicy:
+    return _POLICY.get()
 
 
 def input_hash(files: Iterable[Path], options: dict[str, Any]) -> str:
@@ -22,16 +86,231 @@ def input_hash(files: Iterable[Path], options: dict[str, Any]) -> str:
 
 
 def dumps(obj: Any) -> str:
-    """Canonical JSON: sorted keys are not used (order is meaningful), indent 2, newline."""
+    """Canonical JSON: keys in insertion order (it is meaningful), indent 2, newline.
+
+    NaN and infinities are refused (``ValueError``): a result is never NaN.
+    """
     return json.dumps(obj, indent=2, ensure_ascii=False, allow_nan=False) + "\n"
 
 
-def write_dir_atomic(out: Path, files: dict[str, str | bytes]) -> None:
-    """Write ``files`` into ``out`` so that readers see the old or the new folder, whole."""
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+def jsonl(records: Iterable[Any]) -> str:
+    """One compact JSON object per line (NaN refused, like :func:`dumps`)."""
+    return "".join(json.dumps(r, ensure_ascii=False, allow_nan=False) + "\n" for r in records)
+
+
+# ---------------------------------------------------------------------------------------
+# the rule
+
+
+def _umask() -> int:
+    try:  # Linux: read it without changing it (os.umask would race with threads)
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    except OSError:
+        pass
+    old = os.umask(0o022)
+    os.umask(old)
+    return old
+
+
+def _is_within(path: Path, root: Path) -> bool:
+    return path == root or root in path.parents
+
+
+def read_marker(folder: Path) -> dict[str, Any] | None:
+    """The marker of a folder the toolkit wrote, or None."""
     try:
+        data = json.loads((Path(folder) / MARKER).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) and data.get("tool") == TOOL else None
+
+
+def _extra_files(folder: Path, marker: dict[str, Any]) -> list[str]:
+    written = set(marker.get("files", [])) | {MARKER}
+    extra = []
+    for p in sorted(folder.rglob("*")):
+        rel = p.relative_to(folder).as_posix()
+        if p.is_dir() and not p.is_symlink():
+            if not any(w.startswith(rel + "/") for w in written):
+                extra.append(rel + "/")
+            continue
+        if rel not in written:
+            extra.append(rel)
+    return extra
+
+
+def check_output(out: Path | str, policy: OutputPolicy | None = None, *,
+                 kind: str = "folder") -> Path:
+    """Raise :class:`OutputRefused` unless ``out`` may be written under ``policy``.
+
+    ``kind`` is ``"folder"`` (a marked output folder) or ``"file"`` (a single file
+    such as a GIF: an existing file is replaced only with ``force``).
+    """
+    policy = policy or current_policy()
+    opt = policy.option
+    text = str(out)
+    if text.strip() == "":
+        raise OutputRefused("expected an output path, found an empty string", path=opt)
+    out = Path(out)
+    if out.name in ("", ".", "..") or text.rstrip("/") in ("", ".", ".."):
+        raise OutputRefused(f"refusing to write to {text!r}: name a new folder instead",
+                            path=opt)
+    resolved = out.resolve()
+    if resolved == Path(resolved.anchor) or resolved in (Path.cwd(), Path.home()):
+        raise OutputRefused(f"refusing to write to {text!r} ({resolved}): name a new folder",
+                            path=opt)
+    for root in SYSTEM_ROOTS:
+        if _is_within(resolved, Path(root)):
+            raise OutputRefused(f"refusing to write under {root}: {text}", path=opt)
+    for inp in policy.protected:
+        inp = Path(inp).resolve()
+        if _is_within(resolved, inp) or _is_within(inp, resolved):
+            raise OutputRefused(f"refusing to write to {text}: it is or holds the input "
+                                f"{inp}", path=opt)
+    if kind == "file":
+        if out.is_dir():
+            raise OutputRefused(f"{text} is a folder; expected a file path", path=opt)
+        if out.exists() and not policy.force and not _listed(out):
+            raise OutputRefused(f"{text} exists and was not written by cdp_symbolic; pass "
+                                f"--force to replace it", path=opt)
+    elif out.exists() or out.is_symlink():
+        if out.is_symlink() or not out.is_dir():
+            raise OutputRefused(f"{text} exists and is not a folder; refusing to replace it",
+                                path=opt)
+        marker = read_marker(out)
+        if marker is None:
+            if any(out.iterdir()):
+                raise OutputRefused(f"{text} exists and was not written by cdp_symbolic "
+                                    f"(no {MARKER}); refusing to replace it", path=opt)
+        else:
+            extra = _extra_files(out, marker)
+            if extra and not policy.force:
+                shown = ", ".join(extra[:3]) + (f" and {len(extra) - 3} more"
+                                                if len(extra) > 3 else "")
+                raise OutputRefused(f"{text} holds files cdp_symbolic did not write "
+                                    f"({shown}); pass --force to replace the folder",
+                                    path=opt)
+    parent = resolved.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputRefused(f"cannot write to {text}: {parent} is not writable", path=opt)
+    return out
+
+
+def _listed(path: Path) -> bool:
+    """Whether ``path`` is a file the toolkit wrote into one of its marked folders."""
+    marker = read_marker(path.parent)
+    return marker is not None and path.name in marker.get("files", [])
+
+
+def _add_to_marker(path: Path) -> None:
+    """A file written into a marked folder joins the marker's list (it is ours too)."""
+    marker = read_marker(path.parent)
+    if marker is None or path.name in marker.get("files", []):
+        return
+    marker["files"] = sorted([*marker.get("files", []), path.name])
+    write_file_atomic(path.parent / MARKER, dumps(marker), checked=True)
+
+
+_TMP = re.compile(r"^\.(?P<name>.+)\.(?:tmp|old)-(?P<pid>\d+)-")
+
+
+def _pid_alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def remove_stale(parent: Path, name: str) -> list[Path]:
+    """Remove ``.<name>.tmp-<pid>-*`` / ``.<name>.old-<pid>-*`` left by dead processes."""
+    removed = []
+    try:
+        entries = list(Path(parent).iterdir())
+    except OSError:
+        return removed
+    for p in entries:
+        m = _TMP.match(p.name)
+        if m and m["name"] == name and not _pid_alive(int(m["pid"])):
+            if p.is_dir() and not p.is_symlink():
+                shutil.rmtree(p, ignore_errors=True)
+            else:
+                p.unlink(missing_ok=True)
+            removed.append(p)
+    return removed
+
+
+def _fix_modes(root: Path) -> None:
+    """mkdtemp/mkstemp make 0700/0600: give the umask's modes, as ``cp`` would."""
+    mask = _umask()
+    dmode, fmode = 0o777 & ~mask, 0o666 & ~mask
+    root.chmod(dmode)
+    for p in root.rglob("*"):
+        if not p.is_symlink():
+            p.chmod(dmode if p.is_dir() else fmode)
+
+
+def _marker(policy: OutputPolicy, files: Iterable[str]) -> str:
+    from cdp_symbolic import __version__
+
+    return dumps({"tool": TOOL, "version": __version__, "command": policy.command,
+                  "files": sorted(files)})
+
+
+def _os_error(out: Path, err: OSError, policy: OutputPolicy) -> OutputRefused:
+    return OutputRefused(f"cannot write to {out}: {err.strerror or err}", path=policy.option)
+
+
+@contextlib.contextmanager
+def staged_dir(out: Path | str, policy: OutputPolicy | None = None) -> Iterator[Path]:
+    """Yield an empty temporary folder; on success it becomes ``out``, whole.
+
+    The caller fills the folder (large files can be streamed into it). If the block
+    raises, or the process dies, ``out`` is as it was before; a dead run's temporary
+    is removed by the next run writing the same ``out``.
+    """
+    policy = policy or current_policy()
+    out = check_output(out, policy)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        remove_stale(out.parent, out.name)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-{os.getpid()}-", dir=out.parent))
+    except OSError as err:
+        raise _os_error(out, err, policy) from err
+    try:
+        yield tmp
+        written = [p.relative_to(tmp).as_posix() for p in sorted(tmp.rglob("*")) if p.is_file()]
+        (tmp / MARKER).write_text(_marker(policy, written), encoding="utf-8")
+        _fix_modes(tmp)
+        check_output(out, policy)  # again: the world may have changed while we worked
+        if out.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-{os.getpid()}-",
+                                        dir=out.parent))
+            os.replace(out, old / "x")
+            os.replace(tmp, out)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(tmp, out)
+    except OSError as err:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise _os_error(out, err, policy) from err
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def write_dir_atomic(out: Path | str, files: dict[str, str | bytes],
+                     policy: OutputPolicy | None = None) -> None:
+    """Write ``files`` into ``out`` so that readers see the old or the new folder, whole."""
+    with staged_dir(out, policy) as tmp:
         for name, data in files.items():
             path = tmp / name
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -39,27 +318,35 @@ def write_dir_atomic(out: Path, files: dict[str, str | bytes]) -> None:
                 path.write_text(data, encoding="utf-8")
             else:
                 path.write_bytes(data)
-        if out.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
-            os.replace(out, old / "x")
-            os.replace(tmp, out)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
 
 
-def write_file_atomic(path: Path, data: str | bytes) -> None:
-    """Write one file through a temporary sibling and a rename."""
+def write_file_atomic(path: Path | str, data: str | bytes, policy: OutputPolicy | None = None,
+                      *, checked: bool = False) -> None:
+    """Write one file through a temporary sibling and a rename.
+
+    ``checked=False`` applies the output rule for a single file (an existing file is
+    replaced only with ``force``); inside a folder being staged, pass ``checked=True``.
+    """
+    policy = policy or current_policy()
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    if not checked:
+        check_output(path, policy, kind="file")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        remove_stale(path.parent, path.name)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.tmp-{os.getpid()}-", dir=path.parent)
+    except OSError as err:
+        raise _os_error(path, err, policy) from err
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data.encode("utf-8") if isinstance(data, str) else data)
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
+        if path.name != MARKER:
+            _add_to_marker(path)
+    except OSError as err:
+        Path(tmp).unlink(missing_ok=True)
+        raise _os_error(path, err, policy) from err
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise

@@ -24,6 +24,8 @@ COMMANDS: dict[str, str] = {
     "dataset": "dataset",
     "train": "train",
     "eval-predictor": "eval_predictor",
+    "diagnose": "diagnose",
+    "sweep": "sweep",
 }
 
 HELP: dict[str, str] = {
@@ -36,6 +38,8 @@ HELP: dict[str, str] = {
     "dataset": "sample training sequences with exact Bayes posteriors per prefix",
     "train": "train a goal predictor (transformer, sklearn, ngram)",
     "eval-predictor": "measure a goal predictor against the exact Bayes belief",
+    "diagnose": "exact goal ambiguity: wcd per pair, identification time, revealing steps",
+    "sweep": "run a study file's grid of cells (joblib or Ray), resumable, into one table",
 }
 
 
@@ -76,8 +80,41 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     return p
 
 
+# options that name an output: (dest, kind) -- "folder" is a marked output folder
+OUTPUTS = (("out", "folder"), ("gif", "file"), ("plot", "file"))
+
+
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("-v", "--verbose", action="store_true", help="log each stage's timing")
+    dests = {a.dest for a in p._actions}  # noqa: SLF001
+    if any(d in dests for d, _ in OUTPUTS):
+        p.add_argument("--force", action="store_true",
+                       help="replace an output folder this toolkit wrote even if it holds "
+                            "other files (never an unmarked folder; default: off)")
+
+
+def _output_policy(parser: argparse.ArgumentParser, args: argparse.Namespace, command: str):
+    """Check every output path before any work; the policy the writers obey."""
+    from cdp_symbolic.artifacts import OutputPolicy, check_output
+    from cdp_symbolic.commands.args import check_args, flag_of, input_paths
+
+    for line in check_args(parser, args):
+        sys.stderr.write(line + "\n")
+    policy = OutputPolicy(command=command, force=bool(getattr(args, "force", False)),
+                          protected=input_paths(args))
+    for dest, kind in OUTPUTS:
+        value = getattr(args, dest, None)
+        if value is not None:
+            check_output(value, OutputPolicy(policy.command, policy.force, policy.protected,
+                                             flag_of(parser, dest)), kind=kind)
+    return policy
+
+
+def _subparser(parser: argparse.ArgumentParser, name: str) -> argparse.ArgumentParser:
+    for action in parser._actions:  # noqa: SLF001 - argparse has no public lookup
+        if isinstance(action, argparse._SubParsersAction):  # noqa: SLF001
+            return action.choices[name]
+    return parser
 
 
 def _run(argv: Sequence[str] | None, only: str | None) -> int:
@@ -88,7 +125,11 @@ def _run(argv: Sequence[str] | None, only: str | None) -> int:
     command = only or args.command
     run: Callable[[argparse.Namespace], int] = _module(command).run
     try:
-        return run(args)
+        from cdp_symbolic.artifacts import output_policy
+
+        sub = parser if only else _subparser(parser, command)
+        with output_policy(_output_policy(sub, args, command)):
+            return run(args)
     except CdpInputError as err:
         sys.stderr.write(f"{err.render()}\n")
         return 2

@@ -129,21 +129,25 @@ def test_dataset_is_deterministic_split_and_readable(kitchen, kitchen_data, tmp_
     for split in ("train.jsonl", "val.jsonl"):
         assert (tmp_path / split).read_bytes() == (kitchen_data / split).read_bytes()
     card = read_card(kitchen_data)
-    assert card["counts"]["train"] == 240 and card["counts"]["val"] == 60
-    assert all(c == {"train": 8, "val": 2} for c in card["counts"]["per_goal"].values())
+    # a group split by sequence hash: the shares are 80/20 in expectation, not per goal
+    counts = card["counts"]
+    assert counts["train"] + counts["val"] == 300 and 30 <= counts["val"] <= 90
+    assert all(c["train"] + c["val"] == 10 and c["distinct"] + c["duplicates"] == 10
+               for c in counts["per_goal"].values())
+    assert counts["distinct"] == sum(c["distinct"] for c in counts["per_goal"].values())
     assert card["domain_hash"] == domain_hash(kitchen) and card["goals"] == list(
         kitchen.bank.names)
     first = json.loads((kitchen_data / "train.jsonl").read_text().splitlines()[0])
     assert list(first) == ["goal", "steps", "posteriors"]
     val = read_split(kitchen_data, "val", dtype=np.float64)
-    assert len(val) == 60 and val.posteriors.shape == (val.num_prefixes, 30)
+    assert len(val) == counts["val"] and val.posteriors.shape == (val.num_prefixes, 30)
     exact = predictor_class("bayes")(kitchen.bank.names, kitchen.bank.vocab.steps, "",
                                      bank=kitchen.bank).prefix_proba(val)
     np.testing.assert_allclose(val.posteriors, exact, rtol=1e-7, atol=1e-12)
     # the val split is made of whole sequences, disjoint from train by sample
     assert (val.posteriors[val.offsets[1:] - 1, val.goal] > 0).all()
     seeds = read_split(kitchen_data, "train", posteriors=False)
-    assert seeds.posteriors is None and len(seeds) == 240
+    assert seeds.posteriors is None and len(seeds) == counts["train"]
 
 
 def test_parquet_roundtrip(furniture, tmp_path):

@@ -25,13 +25,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from cdp_symbolic.compiler.pipeline import load
-    from cdp_symbolic.errors import CdpInputError
+    from cdp_symbolic.errors import CdpInputError, suggest
     from cdp_symbolic.inference import Tracker, decisive_steps, default_theta, parse_history
     from cdp_symbolic.inference.cdp import History, score
 
     if not 0.0 <= args.epsilon < 1.0:
         raise CdpInputError(f"expected 0 <= epsilon < 1, found {args.epsilon}", path="--epsilon")
     dom = load(args.domain_dir, args.specs)
+    if args.human not in dom.task.agents:
+        raise CdpInputError(f"unknown agent {args.human!r}; expected one of "
+                            f"{list(dom.task.agents)}", path="--human",
+                            hint=suggest(args.human, dom.task.agents))
     tr = Tracker(dom.task, dom.bank, human=args.human, epsilon=args.epsilon)
     tr.replay(parse_history(args.history))
     bank, b = dom.bank, tr.belief

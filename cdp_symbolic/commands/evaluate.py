@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 from cdp_symbolic.commands.output import console, parse_methods, progress_bar
@@ -47,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
 
 def run_collaborative(args: argparse.Namespace) -> int:
     from cdp_symbolic.baselines.registry import METHODS
-    from cdp_symbolic.artifacts import dumps, write_dir_atomic
+    from cdp_symbolic.artifacts import dumps, jsonl, write_dir_atomic
     from cdp_symbolic.compiler.pipeline import load
     from cdp_symbolic.errors import CdpInputError, suggest
     from cdp_symbolic.evaluation.report import bar_chart, markdown, results
@@ -86,7 +85,7 @@ def run_collaborative(args: argparse.Namespace) -> int:
     files: dict[str, str | bytes] = {
         "results.json": dumps(res),
         "results.md": markdown(res),
-        "episodes.jsonl": "".join(json.dumps(e.to_json()) + "\n" for e in episodes),
+        "episodes.jsonl": jsonl(e.to_json() for e in episodes),
     }
     charts = {"results.png": (MAIN + ("passive", "oracle"), "collaborative cooking: results"),
               "ablation.png": (ABLATION, "cost-function ablation"),

@@ -9,10 +9,9 @@ mean ± se per method); ``cdp play ... --method cdp --seed S --trial K`` replays
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
-from cdp_symbolic.commands.output import console, progress_bar
+from cdp_symbolic.commands.output import console, print_json, progress_bar
 
 
 def _scenario(args: argparse.Namespace):  # noqa: ANN202 - Scenario, imported lazily
@@ -56,7 +55,7 @@ def _config(scenario, args: argparse.Namespace, methods: list[str]) -> dict:  # 
 
 def run_hide_and_seek(args: argparse.Namespace) -> int:
     """Every method on the same ``--episodes`` draws of ``--seed``; write the four files."""
-    from cdp_symbolic.artifacts import dumps, write_dir_atomic
+    from cdp_symbolic.artifacts import dumps, jsonl, write_dir_atomic
     from cdp_symbolic.errors import CdpInputError
     from cdp_symbolic.scenarios.hide_seek import experiment as ex
 
@@ -73,8 +72,7 @@ def run_hide_and_seek(args: argparse.Namespace) -> int:
     files: dict[str, str | bytes] = {
         "results.json": dumps(res),
         "results.md": ex.markdown(res),
-        "episodes.jsonl": "".join(json.dumps(ex.record_json(scenario, r)) + "\n"
-                                  for r in records),
+        "episodes.jsonl": jsonl(ex.record_json(scenario, r) for r in records),
         "results.png": ex.bar_chart(res),
     }
     write_dir_atomic(Path(args.out), files)
@@ -100,7 +98,7 @@ def play_hide_and_seek(args: argparse.Namespace) -> int:
     if args.gif:
         write_file_atomic(Path(args.gif), gif_bytes(scenario, rec.result))
     if args.json:
-        print(json.dumps(ex.record_json(scenario, rec), indent=2))
+        print_json(ex.record_json(scenario, rec))
         return 0
     res = rec.result
     out = console()

@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import json
 
-from cdp_symbolic.commands.output import console, table
+from cdp_symbolic.commands.output import console, print_json, table
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -45,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
     (ep,) = _run_chunk(dom.task, dom.bank, [Job(args.method, dom.bank.index(goal), args.trial)],
                        args.seed, EvalOptions(epsilon=args.epsilon))
     if args.json:
-        print(json.dumps(ep.to_json(), indent=2))
+        print_json(ep.to_json())
         return 0
     out = console()
     out.print(f"[bold]{goal}[/bold] ({ep.goal_steps} steps) with [bold]{args.method}[/bold]: "

@@ -1,20 +1,23 @@
 """Training sequences for goal predictors (Sec. 4.3.1): ``cdp dataset``.
 
 Per goal, ``per_goal`` exactly uniform linearizations (the paper: 10,000 per recipe)
-with the exact Bayes posterior after every prefix as soft labels. The 80/20 split is
-made per goal by a seeded permutation of its samples, so it is by sequence and each
-goal has the same share in both splits. Goal ``i`` draws from its own stream
+with the exact Bayes posterior after every prefix as soft labels. The 80/20 split is a
+group split by sequence: a sequence goes to val when a hash of its steps falls below
+``val_fraction``, so a sequence drawn twice (small goals repeat: Plain Parfait has 720
+linearizations) is never in both splits, and each split's share is ``val_fraction`` in
+expectation. Goal ``i`` draws from its own stream
 ``SeedSequence([seed, i])``, so the bytes do not depend on how many workers run: the
 goals are split among them and the parts concatenated in goal order.
 
-Records are streamed in chunks to part files and renamed into place at the end;
-memory stays flat as ``per_goal`` grows.
+Records are streamed in chunks to part files inside a staged output folder
+(:func:`cdp_symbolic.artifacts.staged_dir`) that replaces ``out`` only when complete:
+an interrupted run leaves what was there before. Memory stays flat as ``per_goal``
+grows (one 8-byte hash per draw is kept to count distinct sequences).
 """
 
 from __future__ import annotations
 
 import shutil
-import tempfile
 import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
@@ -25,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cdp_symbolic.artifacts import dumps, write_file_atomic
+from cdp_symbolic.artifacts import dumps, staged_dir
 from cdp_symbolic.errors import CdpInputError
 from cdp_symbolic.learning.io import CARD, FORMAT_ID
 from cdp_symbolic.learning.jsonl import DIGITS, JsonlRenderer
@@ -61,21 +64,40 @@ class GoalPart:
     n_val: int
     steps_train: int
     steps_val: int
+    distinct: int = 0
 
 
-def split_val(n: int, val_fraction: float, rng: np.random.Generator) -> np.ndarray:
-    """A boolean mask of the ``round(val_fraction * n)`` validation samples."""
-    val = np.zeros(n, dtype=bool)
-    val[rng.permutation(n)[:round(val_fraction * n)]] = True
-    return val
+_MULT = np.uint64(0x9E3779B97F4A7C15)
+
+
+def sequence_hash(seqs: np.ndarray, lens: np.ndarray) -> np.ndarray:
+    """A 64-bit hash per row of the first ``lens[r]`` step indices (splitmix64-mixed)."""
+    h = np.full(len(seqs), np.uint64(0xCBF29CE484222325))
+    cols = np.arange(seqs.shape[1])
+    for k in cols:
+        live = k < lens
+        x = seqs[:, k].astype(np.uint64) + np.uint64(1)
+        h = np.where(live, (h ^ x) * _MULT, h)
+    h ^= lens.astype(np.uint64) * np.uint64(0xBF58476D1CE4E5B9)
+    h ^= h >> np.uint64(30)
+    h *= np.uint64(0xBF58476D1CE4E5B9)
+    h ^= h >> np.uint64(27)
+    h *= np.uint64(0x94D049BB133111EB)
+    h ^= h >> np.uint64(31)
+    return h
+
+
+def val_mask(hashes: np.ndarray, val_fraction: float) -> np.ndarray:
+    """True for the sequences of the val split: a pure function of the sequence."""
+    return (hashes >> np.uint64(11)).astype(np.float64) * 2.0 ** -53 < val_fraction
 
 
 def build_goal_part(bank: PolicyBank, gi: int, per_goal: int, seed: int, val_fraction: float,
                     tmp: Path, fmt: Format) -> GoalPart:
     """Sample goal ``gi``, compute posteriors, write its train/val part files."""
-    sample_ss, split_ss = np.random.SeedSequence([seed, gi]).spawn(2)
+    sample_ss, _ = np.random.SeedSequence([seed, gi]).spawn(2)
     rng = np.random.default_rng(sample_ss)
-    val = split_val(per_goal, val_fraction, np.random.default_rng(split_ss))
+    seen: set[int] = set()
     engine = PosteriorEngine(bank)
     goal = bank.goals[gi]
     paths = (tmp / f"part-{gi:05d}.train.{fmt.value}", tmp / f"part-{gi:05d}.val.{fmt.value}")
@@ -86,7 +108,9 @@ def build_goal_part(bank: PolicyBank, gi: int, per_goal: int, seed: int, val_fra
             size = min(CHUNK, per_goal - start)
             seqs, lens = sample_batch(goal, rng, size, engine.pad)
             post = engine.posteriors(seqs, lens)
-            is_val = val[start:start + size]
+            hashes = sequence_hash(seqs, lens)
+            seen.update(hashes.tolist())
+            is_val = val_mask(hashes, val_fraction)
             for k, rows in enumerate((np.flatnonzero(~is_val), np.flatnonzero(is_val))):
                 writers[k].write(goal.name, seqs[rows], lens[rows], post[rows])
                 counts[k] += len(rows)
@@ -94,7 +118,7 @@ def build_goal_part(bank: PolicyBank, gi: int, per_goal: int, seed: int, val_fra
     finally:
         for w in writers:
             w.close()
-    return GoalPart(gi, paths[0], paths[1], *counts)
+    return GoalPart(gi, paths[0], paths[1], *counts, distinct=len(seen))
 
 
 class _JsonlWriter:
@@ -143,13 +167,12 @@ def build_dataset(bank: PolicyBank, out: Path, *, per_goal: int, seed: int, doma
 
         require_pyarrow()
     t0 = time.perf_counter()
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=".dataset.tmp-", dir=out))
     n = len(bank)
-    try:
+    with staged_dir(Path(out)) as tmp:
+        parts_dir = tmp / ".parts"
+        parts_dir.mkdir()
         # the bank (~100 kB pickled) travels with each job: no per-process globals
-        jobs = [(bank, gi, per_goal, seed, val_fraction, tmp, fmt) for gi in range(n)]
+        jobs = [(bank, gi, per_goal, seed, val_fraction, parts_dir, fmt) for gi in range(n)]
         parts: list[GoalPart] = []
         if workers == 1 or n == 1:
             for gi, job in enumerate(jobs):
@@ -168,28 +191,29 @@ def build_dataset(bank: PolicyBank, out: Path, *, per_goal: int, seed: int, doma
             _concatenate([p.train_path if split == "train" else p.val_path for p in parts],
                          tmp / name, fmt)
             files[split] = name
-        for name in files.values():
-            (tmp / name).replace(out / name)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
-    card = {
-        "format": FORMAT_ID, "file_format": fmt.value, "domain": domain,
-        "domain_hash": domain_hash, "seed": seed, "per_goal": per_goal,
-        "val_fraction": val_fraction, "files": files,
-        "counts": {
-            "train": sum(p.n_train for p in parts), "val": sum(p.n_val for p in parts),
-            "train_prefixes": sum(p.steps_train for p in parts),
-            "val_prefixes": sum(p.steps_val for p in parts),
-            "per_goal": {bank.names[p.goal]: {"train": p.n_train, "val": p.n_val}
-                         for p in parts},
-        },
-        "mean_length": sum(p.steps_train + p.steps_val for p in parts) / (n * per_goal),
-        "goals": list(bank.names), "vocab": list(bank.vocab.steps), "schema": SCHEMA,
-        "posterior_digits": DIGITS, "workers": workers,
-        "seconds": round(time.perf_counter() - t0, 3),
-    }
-    write_file_atomic(out / CARD, dumps(card))
-    (out / CARD).chmod(0o644)
+        shutil.rmtree(parts_dir)
+        card = {
+            "format": FORMAT_ID, "file_format": fmt.value, "domain": domain,
+            "domain_hash": domain_hash, "seed": seed, "per_goal": per_goal,
+            "val_fraction": val_fraction, "split": "by sequence hash (a sequence is never "
+                                                   "in both splits)", "files": files,
+            "counts": {
+                "train": sum(p.n_train for p in parts), "val": sum(p.n_val for p in parts),
+                "train_prefixes": sum(p.steps_train for p in parts),
+                "val_prefixes": sum(p.steps_val for p in parts),
+                "per_goal": {bank.names[p.goal]: {"train": p.n_train, "val": p.n_val,
+                                                  "distinct": p.distinct,
+                                                  "duplicates": per_goal - p.distinct}
+                             for p in parts},
+                "distinct": sum(p.distinct for p in parts),
+                "duplicates": sum(per_goal - p.distinct for p in parts),
+            },
+            "mean_length": sum(p.steps_train + p.steps_val for p in parts) / (n * per_goal),
+            "goals": list(bank.names), "vocab": list(bank.vocab.steps), "schema": SCHEMA,
+            "posterior_digits": DIGITS, "workers": workers,
+            "seconds": round(time.perf_counter() - t0, 3),
+        }
+        (tmp / CARD).write_text(dumps(card), encoding="utf-8")
     return card
 
 

@@ -8,13 +8,15 @@ from typing import Any
 
 def plot_accuracy(by_length: list[dict[str, Any]], path: Path | str, title: str) -> Path:
     """Write a PNG of top-1/top-3 accuracy per prefix length; return its path."""
-    import matplotlib
+    import io
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
+
+    from cdp_symbolic.artifacts import write_file_atomic
 
     ks = [r["prefix_length"] for r in by_length]
-    fig, ax = plt.subplots(figsize=(7, 4), dpi=120)
+    fig = Figure(figsize=(7, 4), dpi=120)
+    ax = fig.subplots()
     # the ceiling drawn wide and pale underneath, so a predictor on it stays visible
     bayes = {"color": "0.75", "lw": 5, "zorder": 1}
     ax.plot(ks, [r["bayes_accuracy_top1"] for r in by_length], "-", label="exact Bayes, top-1",
@@ -32,8 +34,8 @@ def plot_accuracy(by_length: list[dict[str, Any]], path: Path | str, title: str)
     ax.set_title(title, fontsize=10)
     ax.legend(loc="lower right", fontsize=8)
     fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", metadata={"Software": None})
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
+    write_file_atomic(path, buf.getvalue())
     return path
