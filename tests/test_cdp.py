@@ -33,14 +33,37 @@ def direct(name: str, p: np.ndarray, q: np.ndarray) -> float:
         return float(np.sqrt(0.5 * sum((np.sqrt(a) - np.sqrt(b)) ** 2
                                        for a, b in zip(p, q, strict=True))))
     if name == "js":
-        from scipy.spatial.distance import jensenshannon
-
-        return float(jensenshannon(p, q, base=2) ** 2)
+        return _js_exact(p, q)
     if name == "count":
         return float(any((a > 0) != (b > 0) for a, b in zip(p, q, strict=True)))
     if name == "disjoint":
         return float(not any(a > 0 and b > 0 for a, b in zip(p, q, strict=True)))
     raise KeyError(name)
+
+
+def _js_exact(p: np.ndarray, q: np.ndarray) -> float:
+    """JS in bits with exact rational mixtures (0 log 0 = 0).
+
+    scipy's reference returns inf for subnormal inputs such as [0, 0, 1, 5e-324], where
+    0.5 * 5e-324 underflows to 0; the ratio a / m is taken exactly here, so it cannot.
+    """
+    from fractions import Fraction
+    from math import log2
+
+    total = Fraction(0)
+    for a, b in zip(p, q, strict=True):
+        fa, fb = Fraction(float(a)), Fraction(float(b))
+        m = (fa + fb) / 2
+        for x in (fa, fb):
+            if x > 0:
+                total += x * Fraction(log2(x / m))
+    return float(total / 2)
+
+
+def test_js_reference_survives_subnormals() -> None:
+    p, q = np.array([0, 0, 1, 5e-324]), np.array([0.25, 0.25, 0.25, 0.25])
+    assert divergence("js", p, q) == pytest.approx(_js_exact(p, q), abs=1e-12)
+    assert np.isfinite(_js_exact(p, q))
 
 
 probs = st.lists(st.floats(0, 1), min_size=4, max_size=4).filter(lambda v: sum(v) > 1e-3)
