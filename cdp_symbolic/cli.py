@@ -43,6 +43,28 @@ HELP: dict[str, str] = {
 }
 
 
+def _with_defaults(p: argparse.ArgumentParser) -> None:
+    """Every option's help ends with its default, or says it is required."""
+    from cdp_symbolic.commands.args import HELP as SHARED_HELP
+
+    for a in p._actions:  # noqa: SLF001 - argparse has no public iterator
+        if not a.option_strings:
+            a.help = a.help or SHARED_HELP.get(a.dest)
+            continue
+        if a.default is argparse.SUPPRESS:
+            continue
+        text = a.help or SHARED_HELP.get(a.dest, "")
+        if "default" in text or "%(default)" in text:
+            continue
+        if a.required:
+            tail = "(required)"
+        elif isinstance(a, argparse._StoreTrueAction):  # noqa: SLF001
+            tail = "(default: off)"
+        else:
+            tail = "(default: none)" if a.default is None else "(default: %(default)s)"
+        a.help = f"{text} {tail}" if text else tail
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # exit 2 without a traceback, as argparse does
         self.print_usage(sys.stderr)
@@ -69,14 +91,19 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         p = _Parser(prog=f"cdp-{only}", description=HELP[only])
         _module(only).add_arguments(p)
         _common(p)
+        _with_defaults(p)
         return p
     p = _Parser(prog="cdp", description="cdp_symbolic: Critical Decision Points over PDDL + "
                                         "CC-HTNs")
+    from cdp_symbolic import __version__
+
+    p.add_argument("--version", action="version", version=f"cdp_symbolic {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name in available():
         sp = sub.add_parser(name, help=HELP[name], description=HELP[name])
         _module(name).add_arguments(sp)
         _common(sp)
+        _with_defaults(sp)
     return p
 
 

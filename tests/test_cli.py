@@ -117,3 +117,18 @@ def test_ground_summary_json(capsys, root) -> None:
     by = {(r["schema"], r["agent"]): r["actions"] for r in data["by_schema"]}
     assert by[("pour", "human")] == by[("pour", "robot")] > 0
     assert sum(by.values()) == data["ground_actions"]
+
+
+def test_version_and_every_option_states_its_default(capsys) -> None:
+    from cdp_symbolic import __version__
+    from cdp_symbolic.cli import build_parser
+
+    with pytest.raises(SystemExit) as exc:
+        _run(["--version"], None)
+    assert exc.value.code == 0 and __version__ in capsys.readouterr().out
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.dest == "command")
+    for name, sp in sub.choices.items():
+        for a in sp._actions:
+            if a.option_strings and a.dest != "help":
+                assert a.help and ("default" in a.help or "required" in a.help), (name, a.dest)

@@ -76,6 +76,20 @@ RULES: dict[str, Rule] = {
 }
 
 
+# help for options that many commands share, where a command gives none
+HELP: dict[str, str] = {
+    "seed": "random seed: the same seed gives the same bytes",
+    "specs": "CC-HTN spec file or folder (default: htn_specs/<name> beside domains/)",
+    "workers": "processes; results do not depend on it; capped at the CPU count",
+    "json": "print JSON instead of tables",
+    "trial": "which trial's random stream to replay",
+    "epsilon": "noise: probability of a uniformly random applicable step",
+    "problem": "problem file name or stem",
+    "domain_dir": "a domain folder: domain.pddl + problem.pddl or problems/ (e.g. "
+                  "domains/kitchen), or a hide-and-seek map folder",
+}
+
+
 def flag_of(parser: argparse.ArgumentParser, dest: str) -> str:
     for action in parser._actions:  # noqa: SLF001 - argparse has no public lookup
         if action.dest == dest:
