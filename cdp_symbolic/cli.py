@@ -54,7 +54,8 @@ def _with_defaults(p: argparse.ArgumentParser) -> None:
         if a.default is argparse.SUPPRESS:
             continue
         text = a.help or SHARED_HELP.get(a.dest, "")
-        if "default" in text or "%(default)" in text:
+        if "default" in text:
+            a.help = text
             continue
         if a.required:
             tail = "(required)"
