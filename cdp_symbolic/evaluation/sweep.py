@@ -1,0 +1,258 @@
+"""``cdp sweep``: run a study's cells, resume from a per-cell cache, build one table.
+
+    study file -> load domains -> cells (canonical order) -> estimate and limit
+        -> cached cells | cells to run on a backend -> rows in cell order -> files
+
+A cell's rows depend only on the cell, the study's seed, trials and goals, the
+toolkit and the domain's input files: its episode seeds come from the runner's
+``SeedSequence([seed, goal, trial])``, never from the backend. So ``runs.csv`` has the
+same bytes on joblib or Ray and at any worker count. A finished cell is stored at once
+in ``.<out-name>.sweep-cache/<key>.json`` next to the out folder, keyed by a hash of
+all of that; a rerun after an interruption (Ctrl-C, a kill) reads it back instead.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from cdp_symbolic.errors import CdpError, CdpInputError
+from cdp_symbolic.evaluation.sweep_study import Cell, Study, factor_names
+
+MAX_EPISODES = 250_000  # past this a study is refused unless --max-episodes says otherwise
+CACHE_MARKER = ".cdp-sweep-cache"
+_KEY_LEN = 64
+RUN_COLUMNS = ("goal", "trial", "seed", "goal_steps", "steps_taken", "turns", "robot_turns",
+               "tie_decisions")
+
+
+def columns() -> tuple[str, ...]:
+    """The runs table's columns: every factor, the episode's identity, its metrics."""
+    from cdp_symbolic.evaluation.metrics import METRICS
+
+    return ("domain", *factor_names(), *RUN_COLUMNS, *METRICS)
+
+
+@dataclass(frozen=True, slots=True)
+class CellJob:
+    """What a worker needs besides the domain's task and bank (small, picklable)."""
+
+    index: int
+    cell: Cell
+    goals: tuple[int, ...]
+    trials: int
+    seed: int
+
+
+def run_cell(task: Any, bank: Any, job: CellJob) -> list[dict[str, Any]]:
+    """One cell's episodes as table rows, in the runner's job order (goal, trial)."""
+    from cdp_symbolic.evaluation.metrics import episode_metrics
+    from cdp_symbolic.evaluation.runner import plan_jobs, run_jobs
+
+    jobs = plan_jobs([job.cell.method], len(bank), job.trials, list(job.goals))
+    try:
+        episodes = run_jobs(task, bank, jobs, job.seed, 1, job.cell.options)
+    except CdpError as err:
+        raise CdpError(f"cell {job.index + 1} {describe(job.cell)}: {err}") from err
+    base = job.cell.factors()
+    rows = []
+    for e in episodes:
+        rows.append({**base, "goal": e.goal, "trial": e.trial, "seed": job.seed,
+                     "goal_steps": e.goal_steps, "steps_taken": e.steps_taken,
+                     "turns": len(e.turns), "robot_turns": len(e.turns[1::2]),  # human first
+                     "tie_decisions": e.tie_decisions, **episode_metrics(e)})
+    return rows
+
+
+def describe(cell: Cell) -> str:
+    """``furniture/cdp[epsilon=0.1]``: the factors that differ from the defaults."""
+    from cdp_symbolic.evaluation.options import EvalOptions
+
+    default = EvalOptions().to_json()
+    diff = [f"{k}={v}" for k, v in cell.options.to_json().items() if v != default[k]]
+    return f"{cell.domain}/{cell.method}" + (f"[{', '.join(diff)}]" if diff else "")
+
+
+@dataclass
+class SweepPlan:
+    """A study bound to its loaded domains, its cells, their keys and the cache."""
+
+    study: Study
+    domains: dict[str, Any]  # name -> compiler.pipeline.Domain
+    goals: dict[str, tuple[int, ...]]
+    jobs: list[CellJob]
+    keys: list[str]
+    cache_dir: Path
+    cached: set[str] = field(default_factory=set)
+
+    def episodes(self, job: CellJob) -> int:
+        return len(job.goals) * job.trials
+
+    @property
+    def total_episodes(self) -> int:
+        return sum(self.episodes(j) for j in self.jobs)
+
+    @property
+    def todo(self) -> list[CellJob]:
+        return [j for j, k in zip(self.jobs, self.keys, strict=True) if k not in self.cached]
+
+
+def toolkit_version() -> str:
+    """``__version__`` plus a digest of the package's source, so that a code change
+    never serves rows computed by older code from the cache."""
+    import cdp_symbolic
+
+    root = Path(cdp_symbolic.__file__).parent
+    h = hashlib.sha256()
+    for f in sorted(root.rglob("*.py")):
+        h.update(str(f.relative_to(root)).encode() + b"\0" + f.read_bytes() + b"\0")
+    return f"{cdp_symbolic.__version__}+{h.hexdigest()[:16]}"
+
+
+def cache_dir_for(out: Path) -> Path:
+    out = Path(out).absolute()
+    return out.parent / f".{out.name}.sweep-cache"
+
+
+def _check_out(out: Path, inputs: list[Path]) -> None:
+    """Refuse an out folder inside (or containing) an input before any cell runs."""
+    o = Path(out).resolve()
+    for p in inputs:
+        q = p.resolve()
+        if o == q or q in o.parents or o in q.parents:
+            raise CdpInputError(f"the out folder overlaps the study's input {p}", path="--out")
+
+
+def plan_sweep(study: Study, out: Path, max_episodes: int = MAX_EPISODES) -> SweepPlan:
+    """Load the study's domains, list its cells and find the ones already cached."""
+    from cdp_symbolic.artifacts import input_hash
+    from cdp_symbolic.compiler.pipeline import load
+    from cdp_symbolic.errors import suggest
+
+    domains: dict[str, Any] = {}
+    goals: dict[str, tuple[int, ...]] = {}
+    for ref in study.domains:
+        try:
+            dom = load(ref.path, ref.specs)
+        except CdpInputError as err:  # keep its location, say which study entry led there
+            raise replace(err, trail=(f"study domain at {ref.where}", *err.trail)) from err
+        if dom.name in domains:
+            raise CdpInputError(f"two domains are named {dom.name!r}", path=ref.where)
+        names = dom.bank.names
+        if ref.goals is None:
+            goals[dom.name] = tuple(range(len(names)))
+        else:
+            for name, where in ref.goals:
+                if name not in names:
+                    raise CdpInputError(f"domain {dom.name} has no goal {name!r}", path=where,
+                                        hint=suggest(name, list(names)))
+            goals[dom.name] = tuple(dom.bank.index(n) for n, _ in ref.goals)
+        domains[dom.name] = dom
+    _check_out(out, [study.path, *(p for d in domains.values() for p in
+                                   (d.domain_dir, d.specs_path))])
+    cells = study.cells(list(domains))
+    jobs = [CellJob(i, c, goals[c.domain], study.trials, study.seed) for i, c in enumerate(cells)]
+    total = sum(len(j.goals) * j.trials for j in jobs)
+    if total > max_episodes:
+        raise CdpInputError(f"the study has {len(jobs)} cells and {total} episodes, more than "
+                            f"the limit of {max_episodes}", path=study.path,
+                            hint="shrink the grid, or raise --max-episodes")
+    version = toolkit_version()
+    hashes = {n: input_hash(d.input_files(), {}) for n, d in domains.items()}
+    keys = []
+    for j in jobs:
+        ident = {"cell": j.cell.factors(), "goals": [domains[j.cell.domain].bank.names[g]
+                                                     for g in j.goals],
+                 "trials": j.trials, "seed": j.seed, "toolkit": version,
+                 "domain_input": hashes[j.cell.domain]}
+        keys.append(hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest())
+    plan = SweepPlan(study, domains, goals, jobs, keys, cache_dir_for(out))
+    plan.cached = {k for k in keys if _read_cached(plan.cache_dir, k) is not None}
+    return plan
+
+
+def _is_cache_file(p: Path) -> bool:
+    return p.suffix == ".json" and len(p.stem) == _KEY_LEN and \
+        all(c in "0123456789abcdef" for c in p.stem)
+
+
+def _open_cache(cache: Path) -> None:
+    """Create the cache folder, or check that an existing one is ours."""
+    if cache.exists():
+        if not (cache / CACHE_MARKER).is_file():
+            raise CdpInputError(f"{cache} exists but was not made by cdp sweep; refusing to "
+                                f"write into it", path="--out")
+        for p in cache.glob(".tmp-*"):  # left by a killed run
+            p.unlink(missing_ok=True)
+        return
+    cache.mkdir(parents=True)
+    (cache / CACHE_MARKER).write_text("cdp sweep: finished cells of an unfinished or resumable "
+                                      "sweep; safe to delete\n", encoding="utf-8")
+
+
+def _read_cached(cache: Path, key: str) -> list[dict[str, Any]] | None:
+    p = cache / f"{key}.json"
+    if not (cache / CACHE_MARKER).is_file() or not p.is_file():
+        return None
+    try:
+        data = json.loads(p.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None  # a damaged entry is recomputed
+    return data["rows"] if data.get("key") == key else None
+
+
+def _write_cached(cache: Path, key: str, cell: Cell, rows: list[dict[str, Any]]) -> None:
+    tmp = cache / f".tmp-{os.getpid()}-{key}"
+    try:
+        with open(tmp, "w", encoding="utf-8") as fh:  # honours the umask, unlike mkstemp
+            json.dump({"key": key, "cell": cell.factors(), "rows": rows}, fh)
+        os.replace(tmp, cache / f"{key}.json")
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+@dataclass(frozen=True, slots=True)
+class SweepResult:
+    rows: list[dict[str, Any]]
+    computed: int  # cells run now
+    reused: int    # cells read from the cache
+    files: dict[str, str | bytes]
+    notes: tuple[str, ...] = ()
+
+
+def run_sweep(plan: SweepPlan, backend: str = "joblib", workers: int = 1,
+              address: str | None = None,
+              progress: Callable[[int, int], None] | None = None) -> SweepResult:
+    """Run every cell not in the cache, store each as it arrives, build the outputs."""
+    from cdp_symbolic.evaluation.sweep_backends import run_cells
+    from cdp_symbolic.evaluation.sweep_output import build_files
+
+    _open_cache(plan.cache_dir)
+    todo = plan.todo
+    payloads = {n: (d.task, d.bank) for n, d in plan.domains.items()
+                if any(j.cell.domain == n for j in todo)}
+    done = 0
+    for job, rows in run_cells(backend, todo, payloads, workers, address):
+        _write_cached(plan.cache_dir, plan.keys[job.index], job.cell, rows)
+        done += 1
+        if progress is not None:
+            progress(done, len(todo))
+    rows_out: list[dict[str, Any]] = []
+    for job, key in zip(plan.jobs, plan.keys, strict=True):
+        rows = _read_cached(plan.cache_dir, key)
+        if rows is None:
+            raise CdpError(f"cell {job.index + 1} {describe(job.cell)} vanished from the cache "
+                           f"{plan.cache_dir} during the sweep")
+        rows_out.extend(rows)
+    keep = {f"{k}.json" for k in plan.keys}
+    for p in plan.cache_dir.iterdir():  # entries of older studies or older code
+        if _is_cache_file(p) and p.name not in keep:
+            p.unlink()
+    files, notes = build_files(plan, rows_out)
+    return SweepResult(rows_out, len(todo), len(plan.jobs) - len(todo), files, notes)

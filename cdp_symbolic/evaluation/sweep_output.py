@@ -1,0 +1,190 @@
+"""A sweep's files: the tidy runs table (CSV, Parquet), ``summary.md`` and its plots.
+
+Tables state their convention: mean ± sd (sample standard deviation) over a cell's
+episodes, i.e. goals × trials. Plot error bars are the same sd, cut at zero below,
+since every metric is a non-negative count or percentage.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import re
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+from cdp_symbolic.evaluation.metrics import mean_sd
+from cdp_symbolic.evaluation.report import LABELS
+from cdp_symbolic.evaluation.sweep_study import factor_names, option_names
+
+if TYPE_CHECKING:
+    from cdp_symbolic.evaluation.sweep import SweepPlan
+
+PANELS = ("extra_steps", "first_correct", "last_incorrect", "pct_correct")
+CONVENTION = "mean ± sd (sample standard deviation) over the cell's episodes (goals × trials)"
+
+
+def _text(v: Any) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, float):
+        return repr(v)  # the shortest string that reads back as the same float
+    return str(v)
+
+
+def to_csv(cols: Sequence[str], rows: Sequence[dict[str, Any]]) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(cols)
+    for r in rows:
+        w.writerow([_text(r[c]) for c in cols])
+    return buf.getvalue()
+
+
+def to_parquet(cols: Sequence[str], rows: Sequence[dict[str, Any]]) -> bytes:
+    """The same table as Parquet, with types from the values (an all-None column is a
+    string column)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    arrays = []
+    for c in cols:
+        vals = [r[c] for r in rows]
+        present = [v for v in vals if v is not None]
+        if present and all(isinstance(v, int) and not isinstance(v, bool) for v in present):
+            kind = pa.int64()
+        elif present and all(isinstance(v, int | float) for v in present):
+            kind, vals = pa.float64(), [None if v is None else float(v) for v in vals]
+        else:
+            kind = pa.string()
+        arrays.append(pa.array(vals, type=kind))
+    buf = io.BytesIO()
+    pq.write_table(pa.Table.from_arrays(arrays, names=list(cols)), buf)
+    return buf.getvalue()
+
+
+def build_files(plan: SweepPlan, rows: list[dict[str, Any]]) -> tuple[dict[str, str | bytes],
+                                                                        tuple[str, ...]]:
+    from cdp_symbolic.evaluation.sweep import columns
+
+    cols = columns()
+    files: dict[str, str | bytes] = {"runs.csv": to_csv(cols, rows)}
+    notes: list[str] = []
+    try:
+        files["runs.parquet"] = to_parquet(cols, rows)
+    except ImportError:
+        notes.append("runs.parquet skipped: pyarrow is not installed (pip install pyarrow)")
+    plots = {}
+    for dom in plan.domains:
+        plots.update(_plots(dom, [r for r in rows if r["domain"] == dom]))
+    files["summary.md"] = summary(plan, rows, list(plots))
+    files.update(plots)
+    files["study.yaml"] = plan.study.text
+    return files, tuple(notes)
+
+
+def _varying(rows: Sequence[dict[str, Any]]) -> list[str]:
+    return [f for f in factor_names() if len({_text(r[f]) for r in rows}) > 1]
+
+
+def _cells(rows: Sequence[dict[str, Any]], keys: Sequence[str]) -> dict[tuple, list[dict]]:
+    out: dict[tuple, list[dict]] = {}  # insertion order = canonical cell order
+    for r in rows:
+        out.setdefault(tuple(_text(r[k]) for k in keys), []).append(r)
+    return out
+
+
+def summary(plan: SweepPlan, rows: list[dict[str, Any]], plots: list[str]) -> str:
+    s = plan.study
+    lines = [f"# Sweep: {s.path.name}", ""]
+    if s.description:
+        lines += [s.description.strip(), ""]
+    lines += [f"Seed {s.seed}, {s.trials} trial(s) per goal, {len(plan.jobs)} cells, "
+              f"{len(rows)} episodes. Every method and configuration faces the same human "
+              f"draws (episode seed = SeedSequence([seed, goal, trial])).", "",
+              f"Each cell: {CONVENTION}. Plot error bars: ± sd, cut at zero. All metrics "
+              f"and top-3 variants are in `runs.csv` / `runs.parquet`, one row per "
+              f"episode.", ""]
+    for dom in plan.domains:
+        drows = [r for r in rows if r["domain"] == dom]
+        if not drows:
+            continue
+        vary = _varying(drows)
+        fixed = [f"{f} = {_text(drows[0][f]) or '(method default)'}" for f in option_names()
+                 if f not in vary]
+        bank = plan.domains[dom].bank
+        lines += [f"## {dom}", "",
+                  f"Goals ({len(plan.goals[dom])}): "
+                  f"{', '.join(bank.names[g] for g in plan.goals[dom])}.", ""]
+        if fixed:
+            lines += [f"Fixed: {'; '.join(fixed)}.", ""]
+        head = ["cell", *vary, "episodes", *(LABELS[m] for m in PANELS)]
+        lines += ["| " + " | ".join(head) + " |",
+                  "|" + "---|" * (len(vary) + 1) + "---:|" * (1 + len(PANELS))]
+        for k, (vals, rs) in enumerate(_cells(drows, factor_names()).items(), 1):
+            row = dict(zip(factor_names(), vals, strict=True))
+            stats = [mean_sd([float(r[m]) for r in rs]) for m in PANELS]
+            lines.append("| " + " | ".join([str(k), *(row[f] or "default" for f in vary),
+                                            str(len(rs)),
+                                            *(f"{st['mean']:.2f} ± {st['sd']:.2f}"
+                                              for st in stats)]) + " |")
+        lines.append("")
+        for name in plots:
+            if name.startswith(f"{_slug(dom)}-"):
+                lines += [f"![{name}]({name})", ""]
+    return "\n".join(lines)
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_-]+", "_", text)
+
+
+def _plots(dom: str, rows: list[dict[str, Any]]) -> dict[str, bytes]:
+    """Per method (averaged over the other factors), then one grouped chart per
+    varying option: level on x, one bar per method."""
+    if not rows:
+        return {}
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    out = {f"{_slug(dom)}-methods.png": _chart(
+        f"{dom}: by method (averaged over every other factor)", methods, [""],
+        lambda lv, _m: [r for r in rows if r["method"] == lv])}
+    for f in _varying(rows):
+        if f == "method":
+            continue
+        levels = list(dict.fromkeys(_text(r[f]) for r in rows))
+        out[f"{_slug(dom)}-{_slug(f)}.png"] = _chart(
+            f"{dom}: by {f}", levels, methods,
+            lambda lv, m, f=f: [r for r in rows if r["method"] == m and _text(r[f]) == lv],
+            xlabel=f)
+    return out
+
+
+def _chart(title: str, levels: list[str], methods: list[str], pick: Any,
+           xlabel: str = "") -> bytes:
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(3.3 * len(PANELS), 3.6))
+    axes = fig.subplots(1, len(PANELS))
+    width = 0.8 / len(methods)
+    for ax, metric in zip(axes, PANELS, strict=True):
+        for i, m in enumerate(methods):
+            stats = [mean_sd([float(r[metric]) for r in pick(lv, m)]) for lv in levels]
+            means = [st["mean"] for st in stats]
+            low = [min(st["sd"], st["mean"]) for st in stats]  # no bar below zero
+            xs = [k + (i - (len(methods) - 1) / 2) * width for k in range(len(levels))]
+            colors = [f"C{k % 10}" for k in range(len(levels))] if m == "" else f"C{i % 10}"
+            ax.bar(xs, means, width, yerr=[low, [st["sd"] for st in stats]], capsize=2,
+                   color=colors, label=m)
+        ax.set_xticks(range(len(levels)))
+        ax.set_xticklabels(levels, fontsize=7, rotation=30 if len(levels) > 3 else 0,
+                           ha="right" if len(levels) > 3 else "center")
+        ax.set_title(LABELS[metric], fontsize=9)
+        if xlabel:
+            ax.set_xlabel(xlabel, fontsize=8)
+    if methods != [""]:
+        axes[0].legend(fontsize=6, ncols=max(1, len(methods) // 6))
+    fig.suptitle(f"{title}; ± sd", fontsize=10)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100, metadata={"Software": None})
+    return buf.getvalue()

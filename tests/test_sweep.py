@@ -1,0 +1,157 @@
+"""`cdp sweep`: same bytes on every backend and worker count, resume, bad study files."""
+
+from __future__ import annotations
+
+import importlib.util
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from cdp_symbolic.cli import _run
+
+ROOT = Path(__file__).resolve().parent.parent
+SMOKE = ROOT / "studies" / "smoke.yaml"
+
+
+def _sweep(capsys, study: Path, out: Path, *extra: str) -> tuple[int, str, str]:
+    code = _run(["sweep", str(study), "--out", str(out), *extra], None)
+    cap = capsys.readouterr()
+    return code, cap.out, cap.err
+
+
+@pytest.fixture(scope="module")
+def smoke_run(tmp_path_factory) -> Path:
+    """The smoke study once, on joblib with one worker: the reference bytes."""
+    out = tmp_path_factory.mktemp("sweep") / "smoke"
+    assert _run(["sweep", str(SMOKE), "--out", str(out)], None) == 0
+    return out
+
+
+def test_smoke_table_shape(smoke_run) -> None:
+    lines = (smoke_run / "runs.csv").read_text().splitlines()
+    head = lines[0].split(",")
+    assert head[:3] == ["domain", "method", "informativeness"]
+    assert {"g_scale", "ties", "width", "epsilon", "goal", "trial", "extra_steps"} <= set(head)
+    assert len(lines) == 1 + 2 * 3  # 2 cells x 3 furniture goals x 1 trial
+    ties = head.index("ties")
+    assert [ln.split(",")[ties] for ln in lines[1:]] == ["order"] * 3 + ["random"] * 3
+    summary = (smoke_run / "summary.md").read_text()
+    assert "mean ± sd" in summary and "| 1 | order | 3 |" in summary
+    assert (smoke_run / "furniture-methods.png").read_bytes()[:4] == b"\x89PNG"
+    pq = pytest.importorskip("pyarrow.parquet")
+    table = pq.read_table(smoke_run / "runs.parquet")
+    assert table.num_rows == 6 and table.column_names == head
+
+
+def test_same_bytes_with_two_joblib_workers(capsys, smoke_run, tmp_path) -> None:
+    code, _, _ = _sweep(capsys, SMOKE, tmp_path / "w2", "--workers", "2")
+    assert code == 0
+    assert (tmp_path / "w2" / "runs.csv").read_bytes() == (smoke_run / "runs.csv").read_bytes()
+
+
+@pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="ray is not installed")
+def test_same_bytes_on_ray(capsys, smoke_run, tmp_path) -> None:
+    code, out, err = _sweep(capsys, SMOKE, tmp_path / "ray", "--backend", "ray",
+                            "--workers", "2")
+    assert code == 0, err
+    assert "to run on ray" in out
+    assert (tmp_path / "ray" / "runs.csv").read_bytes() == (smoke_run / "runs.csv").read_bytes()
+
+
+def _cache(out: Path) -> Path:
+    return out.parent / f".{out.name}.sweep-cache"
+
+
+def test_resume_recomputes_only_the_missing_cell(capsys, smoke_run, tmp_path) -> None:
+    out = tmp_path / "r"
+    assert _sweep(capsys, SMOKE, out)[0] == 0
+    entries = sorted(_cache(out).glob("*.json"))
+    assert len(entries) == 2
+    entries[0].unlink()
+    kept = entries[1].stat().st_mtime_ns
+    code, text, _ = _sweep(capsys, SMOKE, out)
+    assert code == 0 and "1 cells cached, 1 to run" in text and "reused 1" in text
+    assert entries[1].stat().st_mtime_ns == kept  # the finished cell was not rewritten
+    assert (out / "runs.csv").read_bytes() == (smoke_run / "runs.csv").read_bytes()
+    code, text, _ = _sweep(capsys, SMOKE, out)  # all finished: nothing runs
+    assert code == 0 and "ran 0 cells, reused 2" in text
+
+
+def test_interrupted_sweep_keeps_finished_cells(smoke_run, tmp_path) -> None:
+    from cdp_symbolic.evaluation.sweep import plan_sweep, run_sweep
+    from cdp_symbolic.evaluation.sweep_study import load_study
+
+    out = tmp_path / "i"
+    plan = plan_sweep(load_study(SMOKE), out)
+
+    def ctrl_c(done: int, total: int) -> None:
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(plan, progress=ctrl_c)  # interrupted right after the first cell
+    assert len(list(_cache(out).glob("*.json"))) == 1 and not out.exists()
+    plan = plan_sweep(load_study(SMOKE), out)
+    assert len(plan.cached) == 1 and len(plan.todo) == 1
+    res = run_sweep(plan)
+    assert (res.computed, res.reused) == (1, 1)
+    assert res.files["runs.csv"] == (smoke_run / "runs.csv").read_text()
+
+
+def test_cache_folder_not_ours_is_refused(capsys, tmp_path) -> None:
+    out = tmp_path / "x"
+    _cache(out).mkdir()
+    (_cache(out) / "mine.txt").write_text("user data")
+    code, _, err = _sweep(capsys, SMOKE, out)
+    assert code == 2 and "not made by cdp sweep" in err
+    assert (_cache(out) / "mine.txt").read_text() == "user data"
+
+
+FURNITURE = ROOT / "domains" / "furniture"
+BAD = {  # study text ({D}: the furniture domain), where the error points, what it says
+    "unknown_key": ("seed: 0\ntrials: 1\ndomains: [{D}]\ngrid: {method: cdp}\ntrails: 3\n",
+                    ":5:1:", "did you mean trials?"),
+    "unknown_factor": ("seed: 0\ntrials: 1\ndomains: [x]\ngrid:\n  method: cdp\n"
+                       "  g-scal: [goals]\n", ":6:3:", "did you mean g_scale?"),
+    "unknown_method": ("seed: 0\ntrials: 1\ndomains: [x]\ngrid:\n  method: [cdp, passiv]\n",
+                       ":5:17:", "did you mean passive?"),
+    "bad_value": ("seed: 0\ntrials: 1\ndomains: [x]\ngrid:\n  method: cdp\n"
+                  "  ties: [order, randm]\n", ":6:17:", "did you mean random?"),
+    "bad_epsilon": ("seed: 0\ntrials: 1\ndomains: [x]\ngrid:\n  method: cdp\n"
+                    "  epsilon: [0, 2]\n", ":6:16:", "epsilon must lie in [0, 1]"),
+    "bad_trials": ("seed: 0\ntrials: 0\ndomains: [x]\ngrid: {method: cdp}\n", ":2:9:",
+                   "integer >= 1"),
+    "syntax": ("seed: 0\ngrid: [method: cdp\n", ":3:1:", "YAML syntax error"),
+    "exclude_nothing": ("seed: 0\ntrials: 1\ndomains: [x]\ngrid: {method: [cdp, passive]}\n"
+                        "exclude:\n  - {method: oracle}\n", ":6:5:", "matches no cell"),
+    "unknown_goal": ("seed: 0\ntrials: 1\ndomains:\n  - path: {D}\n    goals: [Chiar]\n"
+                     "grid: {method: cdp}\n", ":5:13:", "did you mean Chair?"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_bad_study_file_is_one_located_line(capsys, tmp_path, case) -> None:
+    text, where, needle = BAD[case]
+    study = tmp_path / "study.yaml"
+    study.write_text(text.replace("{D}", str(FURNITURE)))
+    code, _, err = _sweep(capsys, study, tmp_path / "out")
+    assert code == 2
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    assert f"{study}{where} error:" in err and needle in err, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_absurd_grid_is_refused_before_running(capsys, tmp_path) -> None:
+    code, _, err = _sweep(capsys, SMOKE, tmp_path / "o", "--max-episodes", "5")
+    assert code == 2 and "more than the limit of 5" in err
+    assert not _cache(tmp_path / "o").exists()
+
+
+def test_import_does_not_load_ray() -> None:
+    code = ("import sys, cdp_symbolic, cdp_symbolic.cli, cdp_symbolic.commands.sweep, "
+            "cdp_symbolic.evaluation.sweep, cdp_symbolic.evaluation.sweep_backends, "
+            "cdp_symbolic.evaluation.sweep_output; print('ray' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out == ["False"]
