@@ -34,12 +34,23 @@ def cli(*argv: str) -> int:
 
 
 def test_compile_map_writes_three_deterministic_artifacts(tmp_path: Path) -> None:
+    from cdp_symbolic.artifacts import MARKER, OutputPolicy, OutputRefused, output_policy
+
     a, b = tmp_path / "a", tmp_path / "b"
     (a).mkdir()
-    (a / "stale.txt").write_text("from an older run")
-    m1 = compile_map(SMALL, a, seed=3)
+    (a / "stale.txt").write_text("a user's file")
+    with pytest.raises(OutputRefused, match="not written by cdp_symbolic"):
+        compile_map(SMALL, a, seed=3)  # an unmarked folder is never replaced
+    assert (a / "stale.txt").read_text() == "a user's file"
+    (a / "stale.txt").unlink()
+    compile_map(SMALL, a, seed=3)
+    (a / "stale.txt").write_text("from an older run")  # a marked folder: only with force
+    with pytest.raises(OutputRefused, match="stale.txt"):
+        compile_map(SMALL, a, seed=3)
+    with output_policy(OutputPolicy(force=True)):
+        m1 = compile_map(SMALL, a, seed=3)
     m2 = compile_map(SMALL, b, seed=3)
-    assert sorted(p.name for p in a.iterdir()) == sorted(FILES)  # replaced whole
+    assert sorted(p.name for p in a.iterdir()) == sorted((*FILES, MARKER))  # replaced whole
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a", "b"]  # no temp dirs left
     for name in ("cdp_map.json", "cdp_heatmap.png"):
         assert (a / name).read_bytes() == (b / name).read_bytes(), name
@@ -120,7 +131,7 @@ def test_eval_command_is_deterministic_and_worker_independent(tmp_path: Path) ->
     assert cli("eval", *args, "--out", str(tmp_path / "b"), "--workers", "2") == 0
     a, b = tmp_path / "a", tmp_path / "b"
     assert sorted(p.name for p in a.iterdir()) == [
-        "episodes.jsonl", "results.json", "results.md", "results.png"]
+        ".cdp-output.json", "episodes.jsonl", "results.json", "results.md", "results.png"]
     for name in ("results.json", "episodes.jsonl", "results.png"):
         assert (a / name).read_bytes() == (b / name).read_bytes(), name
     res = json.loads((a / "results.json").read_text())
@@ -161,7 +172,8 @@ def test_play_command_ascii_gif_and_json(tmp_path: Path, capsys: pytest.CaptureF
                "--gif", str(gif)) == 0
     text = capsys.readouterr().out
     assert "t=  0" in text and "belief:" in text and "legend:" in text
-    assert "S c" in text and "H c" in text
+    assert "seeker c" in text and "hider c" in text
+    assert text.index("legend:") < text.index("t=  0")  # the legend comes first
     with Image.open(gif) as img:
         frames = img.n_frames
     assert cli("play", str(SMALL), "--method", "cdp", "--seed", "1", "--trial", "2",

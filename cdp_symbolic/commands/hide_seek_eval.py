@@ -85,13 +85,10 @@ def run_hide_and_seek(args: argparse.Namespace) -> int:
 def play_hide_and_seek(args: argparse.Namespace) -> int:
     """Episode ``--trial`` of ``--seed`` (as in ``cdp eval``) with ``--method``."""
     from cdp_symbolic.artifacts import write_file_atomic
-    from cdp_symbolic.errors import CdpInputError
     from cdp_symbolic.scenarios.hide_seek import experiment as ex
-    from cdp_symbolic.scenarios.hide_seek.render import ascii_frames, gif_bytes, render_all
+    from cdp_symbolic.scenarios.hide_seek.render import ascii_frames, gif_bytes, legend, render_all
 
     (method,) = _methods(args.method)
-    if args.trial < 0:
-        raise CdpInputError(f"expected --trial >= 0, found {args.trial}", path="--trial")
     scenario = _scenario(args)
     draw = ex.draw_episodes(scenario, args.trial + 1, args.seed)[args.trial]
     rec = ex.play(scenario, method, draw, args.seed)
@@ -102,13 +99,12 @@ def play_hide_and_seek(args: argparse.Namespace) -> int:
         return 0
     res = rec.result
     out = console()
+    out.print(legend(scenario), markup=False)
     out.print(render_all(ascii_frames(scenario, res)), markup=False)
     verdict = f"caught after {res.steps} steps" if res.caught else f"not caught in {res.steps}"
     out.print(f"{scenario.world.grid.name}, episode {args.trial} of seed {args.seed}: "
               f"{method} vs hider strategy {res.strategy}: {verdict} "
               f"({res.sightings} sightings)", markup=False)
-    out.print("legend: H hider, S seeker, X capture, + seeker's view, - hider's view, "
-              "* both, o the hider's hiding place, # wall, letters furniture", markup=False)
     if args.gif:
         out.print(f"wrote {args.gif}", markup=False)
     return 0

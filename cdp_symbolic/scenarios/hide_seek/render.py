@@ -1,9 +1,10 @@
 """Pictures of an episode: ASCII frames for the terminal, an animated GIF (Pillow).
 
-A frame shows the map (``#`` wall, furniture symbols, ``.`` floor), the hider ``H`` and
-the seeker ``S`` (``X``: capture), the seeker's field of view ``+``, the hider's ``-``
-(``*`` where they overlap), the true strategy's hiding place ``o``, both headings, and
-the seeker's belief top-3 (``*`` marks the true strategy).
+A frame shows the map (``#`` wall, furniture letters, ``.`` floor) and, in glyphs that
+no map may use (:data:`GLYPHS`), the hider ``@`` and the seeker ``&`` (``!``: capture),
+the seeker's field of view ``+``, the hider's ``-`` (``*`` where they overlap), the true
+strategy's hiding place ``$``, both headings, and the seeker's belief top-3 (``*`` marks
+the true strategy). :func:`legend` explains every glyph, furniture included.
 """
 
 from __future__ import annotations
@@ -20,6 +21,11 @@ from cdp_symbolic.scenarios.hide_seek.grid import WALL, Cell
 from cdp_symbolic.scenarios.hide_seek.world import Pose
 
 ARROWS = ("^", "/", ">", "\\", "v", "/", "<", "\\")  # N NE E SE S SW W NW
+
+# map files use letters (furniture), digits (spots), '#' and '.': these never clash
+GLYPHS = {"hider": "@", "seeker": "&", "capture": "!", "seeker_view": "+",
+          "hider_view": "-", "both_views": "*", "hiding_place": "$", "wall": WALL,
+          "floor": "."}
 
 
 def _frames(res: EpisodeResult) -> list[tuple[int, Pose, Pose, Frame | None]]:
@@ -47,6 +53,31 @@ def _top3(scenario: Scenario, frame: Frame | None, truth: str) -> str:
     )
 
 
+def legend(scenario: Scenario) -> str:
+    """Every glyph of :func:`ascii_frames`, the map's furniture included."""
+    g = GLYPHS
+    parts = [f"{g['hider']} hider", f"{g['seeker']} seeker", f"{g['capture']} capture",
+             f"{g['seeker_view']} seeker's view", f"{g['hider_view']} hider's view",
+             f"{g['both_views']} both views", f"{g['hiding_place']} the hider's hiding place",
+             f"{g['wall']} wall", f"{g['floor']} floor"]
+    objs = sorted({(o.symbol, o.name, o.tall) for o in scenario.world.grid.objects})
+    parts += [f"{sym} {name} ({'tall' if tall else 'low'})" for sym, name, tall in objs]
+    return "legend: " + ", ".join(parts)
+
+
+def _wrap(text: str, font, width: int) -> list[str]:  # noqa: ANN001 - a PIL font
+    """Greedy word wrap to ``width`` pixels."""
+    lines, line = [], ""
+    for word in text.split(" "):
+        cand = f"{line} {word}".strip()
+        if line and font.getlength(cand) > width:
+            lines.append(line)
+            line = word
+        else:
+            line = cand
+    return [*lines, line] if line else lines
+
+
 def ascii_frames(scenario: Scenario, res: EpisodeResult) -> list[str]:
     """One text block per time step, the start included."""
     world = scenario.world
@@ -62,29 +93,30 @@ def ascii_frames(scenario: Scenario, res: EpisodeResult) -> list[str]:
             for c in range(grid.cols):
                 cell = (r, c)
                 if cell == hider.cell and cell == seeker.cell:
-                    ch = "X"
+                    ch = GLYPHS["capture"]
                 elif cell == hider.cell:
-                    ch = "H"
+                    ch = GLYPHS["hider"]
                 elif cell == seeker.cell:
-                    ch = "S"
+                    ch = GLYPHS["seeker"]
                 elif cell in sym:
                     ch = sym[cell]
                 elif cell == hide:
-                    ch = "o"
+                    ch = GLYPHS["hiding_place"]
                 elif cell in s_view and cell in h_view:
-                    ch = "*"
+                    ch = GLYPHS["both_views"]
                 elif cell in s_view:
-                    ch = "+"
+                    ch = GLYPHS["seeker_view"]
                 elif cell in h_view:
-                    ch = "-"
+                    ch = GLYPHS["hider_view"]
                 else:
-                    ch = "."
+                    ch = GLYPHS["floor"]
                 line.append(ch)
             rows.append("  " + "".join(line))
         seen = "" if frame is None else ("  seen" if frame.seen else "  hidden")
         head = (
-            f"t={t:3d}  H {grid.cell_name(hider.cell)} {hider.heading.name}"
-            f" {ARROWS[hider.heading]}  S {grid.cell_name(seeker.cell)} {seeker.heading.name}"
+            f"t={t:3d}  hider {grid.cell_name(hider.cell)} {hider.heading.name}"
+            f" {ARROWS[hider.heading]}  seeker {grid.cell_name(seeker.cell)}"
+            f" {seeker.heading.name}"
             f" {ARROWS[seeker.heading]}{seen}"
         )
         blocks.append("\n".join([head, *rows, "  belief: " + _top3(scenario, frame, res.strategy)]))
@@ -110,9 +142,17 @@ def gif_bytes(scenario: Scenario, res: EpisodeResult, cell_px: int = 22,
     tall = {c for o in grid.objects if o.tall for c in o.cells}
     low = {c for o in grid.objects if not o.tall for c in o.cells}
     hide = next(p.hide_cell for p in scenario.policies if p.name == res.strategy)
-    width, text_h = max(grid.cols * cell_px, 320), 30
+    width, line_h = max(grid.cols * cell_px, 320), 13
+    frames = _frames(res)
+    texts = []
+    for t, hider, seeker, frame in frames:
+        caught = frame is not None and hider.cell == seeker.cell
+        status = f"t={t}" + ("  CAUGHT" if caught else "") + f"  truth: {res.strategy}"
+        texts.append(_wrap(status, font, width - 8)
+                     + _wrap(_top3(scenario, frame, res.strategy), font, width - 8))
+    text_h = 4 + line_h * max(len(lines) for lines in texts)  # every frame the same size
     images = []
-    for t, hider, seeker, frame in _frames(res):
+    for (_, hider, seeker, _frame), lines in zip(frames, texts, strict=True):
         img = Image.new("RGB", (width, grid.rows * cell_px + text_h), (255, 255, 255))
         draw = ImageDraw.Draw(img)
         s_view = world.vis.visible(seeker.cell, seeker.heading)
@@ -149,12 +189,9 @@ def gif_bytes(scenario: Scenario, res: EpisodeResult, cell_px: int = 22,
             draw.ellipse((x - rad, y - rad, x + rad, y + rad), fill=_COLOURS[key])
             dr, dc = pose.heading.delta
             draw.line((x, y, x + dc * (rad + 3), y + dr * (rad + 3)), fill=(0, 0, 0), width=2)
-        caught = frame is not None and hider.cell == seeker.cell
-        status = f"t={t}" + ("  CAUGHT" if caught else "") + f"  truth: {res.strategy}"
         y0 = grid.rows * cell_px + 2
-        draw.text((4, y0), status, fill=_COLOURS["text"], font=font)
-        draw.text((4, y0 + 13), _top3(scenario, frame, res.strategy)[:70], fill=_COLOURS["text"],
-                  font=font)
+        for k, line in enumerate(lines):
+            draw.text((4, y0 + k * line_h), line, fill=_COLOURS["text"], font=font)
         images.append(img.convert("P", palette=Image.Palette.ADAPTIVE, colors=64))
     buf = io.BytesIO()
     images[0].save(buf, format="GIF", save_all=True, append_images=images[1:],
