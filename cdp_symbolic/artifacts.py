@@ -164,7 +164,12 @@ def check_output(out: Path | str, policy: OutputPolicy | None = None, *,
     for root in SYSTEM_ROOTS:
         if _is_within(resolved, Path(root)):
             raise OutputRefused(f"refusing to write under {root}: {text}", path=opt)
-    for inp in policy.protected:
+    # a new file may join a folder the toolkit wrote even when that folder is an input
+    # (eval-predictor's plot beside the model it reads); nothing in an input is replaced
+    parent_marker = read_marker(out.parent) if kind == "file" else None
+    joins_ours = parent_marker is not None and (
+        not out.exists() or out.name in parent_marker.get("added", {}))
+    for inp in () if joins_ours else policy.protected:
         inp = Path(inp).resolve()
         if _is_within(resolved, inp) or _is_within(inp, resolved):
             raise OutputRefused(f"refusing to write to {text}: it is or holds the input "
@@ -212,6 +217,7 @@ def _add_to_marker(path: Path) -> None:
     if marker is None or path.name in marker.get("files", []):
         return
     marker["files"] = sorted([*marker.get("files", []), path.name])
+    marker["added"] = {**marker.get("added", {}), path.name: current_policy().command}
     write_file_atomic(path.parent / MARKER, dumps(marker), checked=True)
 
 

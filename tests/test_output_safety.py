@@ -319,3 +319,19 @@ def test_sample_has_a_stated_maximum(capsys):
     code, out, err = _cli(capsys, ["sample", FURNITURE, "--goal", "Chair", "-n",
                                    str(10**19), "--json"])
     assert code == 2 and out == "" and f"{MAX_SAMPLES:,}" in err
+
+
+def test_a_plot_may_join_the_model_folder_it_reads_but_never_replace_it(capsys, tmp_path):
+    ds, sk = tmp_path / "ds", tmp_path / "sk"
+    assert _run(["dataset", FURNITURE, "--per-goal", "20", "--out", str(ds)], None) == 0
+    assert _run(["train", FURNITURE, "--data", str(ds), "--model", "sklearn", "--out",
+                 str(sk)], None) == 0
+    model = (sk / "model.json").read_bytes()
+    for _ in range(2):  # the default plot goes beside the model, and may be redrawn
+        assert _run(["eval-predictor", FURNITURE, "--data", str(ds), "--model", str(sk)],
+                    None) == 0
+    assert read_marker(sk)["added"] == {"accuracy_vs_prefix.png": "eval-predictor"}
+    capsys.readouterr()
+    code, _, err = _cli(capsys, ["eval-predictor", FURNITURE, "--data", str(ds), "--model",
+                                 str(sk), "--plot", str(sk / "model.json")])
+    assert code == 2 and "input" in err and (sk / "model.json").read_bytes() == model
