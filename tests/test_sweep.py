@@ -155,3 +155,32 @@ def test_import_does_not_load_ray() -> None:
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout.split()
     assert out == ["False"]
+
+
+def test_out_inside_an_input_is_refused_before_running(capsys) -> None:
+    out = FURNITURE / "sweep-out"
+    code, _, err = _sweep(capsys, SMOKE, out)
+    assert code == 2 and "input" in err and err.count("\n") == 1
+    assert not out.exists() and not _cache(out).exists()
+
+
+def test_study_report_pairs_episodes_and_shows_every_configuration(tmp_path) -> None:
+    spec = importlib.util.spec_from_file_location("study_report",
+                                                  ROOT / "tools" / "study_report.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    (tmp_path / "s").mkdir()
+    lines = ["domain,method,ties,goal,trial,extra_steps,pct_correct"]
+    # per tie rule: ours' and theirs' extra steps on goals g0..g4 (the same draws per pair)
+    plan = {"order": ([0, 1, 0, 1, 0], [2, 3, 2, 3, 2]),    # ours ahead
+            "random": ([3, 4, 3, 4, 3], [1, 1, 1, 2, 1]),   # ours behind
+            "cand": ([1, 2, 1, 2, 1], [1, 2, 1, 2, 1])}     # level
+    for ties, (mine, theirs) in plan.items():
+        for method, vals in (("cdp", mine), ("igm", theirs)):
+            lines += [f"kitchen,{method},{ties},g{g},0,{v},50.0" for g, v in enumerate(vals)]
+    (tmp_path / "s" / "runs.csv").write_text("\n".join(lines) + "\n")
+    page = mod.report(tmp_path / "s", "cdp", 0, 500)
+    assert "| kitchen | igm | 1 / 1 / 1 |" in page
+    assert "| order | 5 | −2.00 [−2.00, −2.00] ahead |" in page
+    assert "| random | 5 | +2.20 [" in page and "behind" in page
+    assert "| cand | 5 | +0.00 [+0.00, +0.00] level |" in page

@@ -27,9 +27,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from cdp_symbolic.artifacts import write_dir_atomic
+    from cdp_symbolic.artifacts import output_policy, write_dir_atomic
     from cdp_symbolic.errors import CdpInputError
-    from cdp_symbolic.evaluation.sweep import describe, plan_sweep, run_sweep
+    from cdp_symbolic.evaluation.sweep import describe, output_policy_for, plan_sweep, run_sweep
     from cdp_symbolic.evaluation.sweep_study import load_study
 
     if args.workers < 1:
@@ -37,25 +37,30 @@ def run(args: argparse.Namespace) -> int:
     if args.address and args.backend != "ray":
         raise CdpInputError("--address needs --backend ray", path="--address")
     out = console()
+
+    def say(text: str) -> None:  # cells read "cdp[ties=random]": not rich markup
+        out.print(text, markup=False, highlight=False)
+
     study = load_study(args.study)
     plan = plan_sweep(study, Path(args.out), args.max_episodes)
     per = sorted({plan.episodes(j) for j in plan.jobs})
-    out.print(f"{args.study}: {len(plan.jobs)} cells x {'/'.join(map(str, per))} episodes = "
+    say(f"{args.study}: {len(plan.jobs)} cells x {'/'.join(map(str, per))} episodes = "
               f"{plan.total_episodes} episodes; {len(plan.cached)} cells cached, "
               f"{len(plan.todo)} to run on {args.backend}")
     if args.dry_run:
         for j in plan.jobs:
             tag = "cached" if plan.keys[j.index] in plan.cached else "to run"
-            out.print(f"  {j.index + 1:>5} {describe(j.cell)}  ({plan.episodes(j)} episodes, "
+            say(f"  {j.index + 1:>5} {describe(j.cell)}  ({plan.episodes(j)} episodes, "
                       f"{tag})")
         return 0
     with progress_bar() as prog:
         res = run_sweep(plan, args.backend, args.workers, args.address,
                         lambda k, n: prog("cells", k, n))
-    write_dir_atomic(Path(args.out), res.files)
+    with output_policy(output_policy_for(plan)):
+        write_dir_atomic(Path(args.out), res.files)
     for note in res.notes:
-        out.print(note)
-    out.print(f"ran {res.computed} cells, reused {res.reused} from the cache; "
+        say(note)
+    say(f"ran {res.computed} cells, reused {res.reused} from the cache; "
               f"{len(res.rows)} rows")
-    out.print(f"wrote {', '.join(sorted(res.files))} to {args.out}")
+    say(f"wrote {', '.join(sorted(res.files))} to {args.out}")
     return 0

@@ -119,18 +119,20 @@ def cache_dir_for(out: Path) -> Path:
     return out.parent / f".{out.name}.sweep-cache"
 
 
-def _check_out(out: Path, inputs: list[Path]) -> None:
-    """Refuse an out folder inside (or containing) an input before any cell runs."""
-    o = Path(out).resolve()
-    for p in inputs:
-        q = p.resolve()
-        if o == q or q in o.parents or o in q.parents:
-            raise CdpInputError(f"the out folder overlaps the study's input {p}", path="--out")
+def output_policy_for(plan: SweepPlan) -> Any:
+    """The caller's output policy, with the study's inputs protected as well: the study
+    file, every domain folder and every specs folder."""
+    from cdp_symbolic.artifacts import current_policy
+
+    policy = current_policy()
+    inputs = [plan.study.path, *(p for d in plan.domains.values()
+                                 for p in (d.domain_dir, d.specs_path))]
+    return replace(policy, protected=(*policy.protected, *inputs))
 
 
 def plan_sweep(study: Study, out: Path, max_episodes: int = MAX_EPISODES) -> SweepPlan:
     """Load the study's domains, list its cells and find the ones already cached."""
-    from cdp_symbolic.artifacts import input_hash
+    from cdp_symbolic.artifacts import check_output, input_hash
     from cdp_symbolic.compiler.pipeline import load
     from cdp_symbolic.errors import suggest
 
@@ -153,8 +155,6 @@ def plan_sweep(study: Study, out: Path, max_episodes: int = MAX_EPISODES) -> Swe
                                         hint=suggest(name, list(names)))
             goals[dom.name] = tuple(dom.bank.index(n) for n, _ in ref.goals)
         domains[dom.name] = dom
-    _check_out(out, [study.path, *(p for d in domains.values() for p in
-                                   (d.domain_dir, d.specs_path))])
     cells = study.cells(list(domains))
     jobs = [CellJob(i, c, goals[c.domain], study.trials, study.seed) for i, c in enumerate(cells)]
     total = sum(len(j.goals) * j.trials for j in jobs)
@@ -172,6 +172,7 @@ def plan_sweep(study: Study, out: Path, max_episodes: int = MAX_EPISODES) -> Swe
                  "domain_input": hashes[j.cell.domain]}
         keys.append(hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest())
     plan = SweepPlan(study, domains, goals, jobs, keys, cache_dir_for(out))
+    check_output(out, output_policy_for(plan))  # before any cell runs or the cache is made
     plan.cached = {k for k in keys if _read_cached(plan.cache_dir, k) is not None}
     return plan
 
