@@ -10,6 +10,7 @@ import pytest
 from cdp_symbolic.baselines.registry import METHODS
 from cdp_symbolic.inference.tracker import Tracker
 from cdp_symbolic.planning import CdpCost, Expander, Root, TreeConfig, search
+from cdp_symbolic.scenarios.collab import Context
 
 PLAIN = ["(gather measuring_cup)", "(collect_water measuring_cup)", "(gather oats)",
          "(gather salt)", "(turn_on stove)", "(pour water pan)", "(pour oats pan)",
@@ -32,15 +33,17 @@ def test_the_issue_case_has_its_beliefs(kitchen, serve_left) -> None:
 
 
 @pytest.mark.parametrize("name", ["cdp", "cdp-general", "generality-only", "similarity-only",
-                                  "igm", "bayesian-delegation"])
+                                  "igm-best-leaf", "igm-original", "recursive-bayes",
+                                  "bd-original"])
 def test_every_planner_serves_plain_oatmeal(kitchen, serve_left, name) -> None:
     m = METHODS[name]
-    tr = serve_left
-    plan = search(Expander(kitchen.task, kitchen.bank, m.tree),
-                  Root(tr.state, tr.done, tr.belief), m.build(kitchen.bank).cost)
-    assert plan.move is not None and plan.move.step == "(serve pan)"
+    ctx = Context(serve_left.copy(), Expander(kitchen.task, kitchen.bank, m.tree))
+    dec = m.build(kitchen.bank).decide(ctx, np.random.default_rng(0))
+    assert dec.move is not None and dec.move.step == "(serve pan)"
     # strictly: the cost decides, not the candidate order
-    assert plan.by_first[0][0] == "(serve pan)" and plan.by_first[1][1] > plan.by_first[0][1]
+    assert dec.considered[0][0] == "(serve pan)"
+    assert dec.considered[1][1] > dec.considered[0][1]
+    assert dec.terms["ties"] == 1
 
 
 def test_serving_scores_the_done_leaf_by_hand(kitchen, serve_left) -> None:

@@ -43,3 +43,61 @@ def test_extra_steps_count_passes_as_nothing() -> None:
 def test_mean_sd() -> None:
     assert mean_sd([1.0, 3.0]) == {"mean": 2.0, "sd": pytest.approx(2 ** 0.5), "n": 2}
     assert mean_sd([]) == {"mean": 0.0, "sd": 0.0, "n": 0}
+
+
+def _tied(spec, goal_steps=3):
+    """Turns from (ahead, tied) pairs: the true goal behind ``ahead`` and tied with
+    ``tied`` goals (itself included)."""
+    turns = tuple(TurnRecord(i + 1, "human", "(s)", (("g", 1.0),), a + t, ahead=a, tied=t)
+                  for i, (a, t) in enumerate(spec))
+    return Episode("g", "m", 0, goal_steps, turns)
+
+
+def _brute(spec, k):
+    """Every tie-break outcome enumerated: the exact expectations of the three metrics."""
+    import itertools
+    from fractions import Fraction
+
+    per = [Fraction(max(0, min(t, k - a)), t) for a, t in spec]
+    first = last = pct = Fraction(0)
+    for hits in itertools.product([True, False], repeat=len(spec)):
+        p = Fraction(1)
+        for h, c in zip(hits, per, strict=True):
+            p *= c if h else 1 - c
+        if p == 0:
+            continue
+        first += p * next((i + 1 for i, h in enumerate(hits) if h), len(spec) + 1)
+        last += p * max((i + 1 for i, h in enumerate(hits) if not h), default=0)
+        pct += p * Fraction(100 * sum(hits), len(spec))
+    return float(first), float(last), float(pct)
+
+
+@pytest.mark.parametrize("spec", [[(0, 2), (0, 1), (1, 2), (0, 3)],
+                                  [(0, 30), (0, 2), (0, 2), (2, 1)],
+                                  [(0, 1), (0, 2)], [(3, 1), (0, 4), (1, 3)]])
+@pytest.mark.parametrize("k", [1, 3])
+def test_a_tie_gets_its_share_as_a_random_tie_break_would(spec, k) -> None:
+    e = _tied(spec)
+    first, last, pct = _brute(spec, k)
+    assert first_correct(e, k) == pytest.approx(first, abs=1e-12)
+    assert last_incorrect(e, k) == pytest.approx(last, abs=1e-12)
+    assert pct_correct(e, k) == pytest.approx(pct, abs=1e-12)
+
+
+def test_the_two_tie_conventions_agree() -> None:
+    """cdp eval's per-turn credit equals eval-predictor's topk_credit on one belief."""
+    import numpy as np
+
+    from cdp_symbolic.learning.metrics import topk_credit
+    from cdp_symbolic.scenarios.collab import standing
+
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        b = rng.integers(0, 4, size=6).astype(float) + 0.0
+        b = b / b.sum() if b.sum() else np.full(6, 1 / 6)
+        g = int(rng.integers(6))
+        a, t = standing(b, g)
+        rec = TurnRecord(1, "human", "(s)", (), a + t, ahead=a, tied=t)
+        for k in (1, 3):
+            assert rec.credit(k) == pytest.approx(
+                float(topk_credit(b[None, :], np.array([g]), k)[0]), abs=1e-12)

@@ -15,12 +15,23 @@ from cdp_symbolic.planning import CdpCost, Expander, Root, TreeConfig, search
 from cdp_symbolic.planning.costs import cosine, future_belief, generality
 from cdp_symbolic.scenarios.collab import Context, human_step, run_episode
 
-NAMES = {"cdp", "cdp-general", "vanilla-cdp", "igm", "bayesian-delegation", "passive", "oracle",
-         "generality-only", "similarity-only"}
+NAMES = {"cdp", "cdp-general", "vanilla-cdp", "igm-best-leaf", "igm-original", "recursive-bayes",
+         "bd-original", "passive", "oracle", "generality-only", "similarity-only"}
 
 
 def test_registry_has_exactly_the_methods() -> None:
     assert set(METHODS) == NAMES
+
+
+def test_old_names_are_aliases_with_a_notice() -> None:
+    from cdp_symbolic.baselines.registry import ALIASES, get, resolve
+
+    assert ALIASES == {"igm": "igm-best-leaf", "bayesian-delegation": "recursive-bayes"}
+    for old, new in ALIASES.items():
+        assert get(old) is METHODS[new]
+        name, notice = resolve(old)
+        assert name == new and notice is not None and "\n" not in notice
+    assert resolve("cdp") == ("cdp", None)
 
 
 @pytest.mark.parametrize("name", sorted(NAMES))

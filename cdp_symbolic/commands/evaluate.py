@@ -3,11 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from cdp_symbolic.commands.output import console, parse_methods, progress_bar
 
-MAIN = ("cdp", "igm", "vanilla-cdp", "bayesian-delegation")
+if TYPE_CHECKING:
+    from cdp_symbolic.planning.tree import TreeConfig
+
+MAIN = ("cdp", "igm-best-leaf", "igm-original", "vanilla-cdp", "recursive-bayes", "bd-original")
 ABLATION = ("cdp", "generality-only", "similarity-only")
 TIME_ABLATION = ("cdp", "vanilla-cdp")
 PANELS = ("first_correct", "last_incorrect", "extra_steps", "pct_correct")
@@ -26,10 +31,34 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--epsilon", type=float, default=0.0, help="simulated human noise")
     p.add_argument("--human-model", choices=["mixture", "map", "sampled", "ngram"],
                    help="override the tree's human expansion")
+    p.add_argument("--informativeness", choices=["similarity", "change"], default="similarity",
+                   help="Eq. 11's second term: minimise l2 (1 - cos) (similarity) or l2 cos "
+                        "(change)")
+    p.add_argument("--g-scale", choices=["probability", "per-step", "goals"],
+                   default="probability",
+                   help="G(F): the product of next-step probabilities, its geometric mean "
+                        "per step, or the belief mass of the goals compatible with F")
+    p.add_argument("--ties", choices=["order", "random"], default="order",
+                   help="equal-cost robot moves: candidate order, or a seeded draw")
+    p.add_argument("--width", choices=["belief", "ngram", "full"], default="belief",
+                   help="robot candidates: each method's top-B by the belief mixture, "
+                        "top-B by the n-gram model, or every applicable action")
+    p.add_argument("--lambda1", type=float, default=None,
+                   help="override l1 of ours (default: each method's own)")
+    p.add_argument("--lambda2", type=float, default=None,
+                   help="override l2 of ours (default: each method's own)")
     p.add_argument("--specs")
     p.add_argument("--belief", metavar="MODEL",
                    help="a trained goal predictor (cdp train) in place of the exact belief "
                         "b(.|H); 'bayes' is the exact one through the same interface")
+
+
+def tree_summary(tree: TreeConfig) -> str:
+    """One line for results.md: depth, widths, human model, width and tie rules."""
+    top = tree.robot_top
+    return (f"depth {tree.depth}, robot {'all' if top is None else f'top-{top}'} "
+            f"({tree.width.value}), human top-{tree.human_top} ({tree.human_model.value}), "
+            f"ties {tree.ties.value}")
 
 
 def _is_hide_and_seek(domain_dir: str) -> bool:
@@ -45,16 +74,26 @@ def run(args: argparse.Namespace) -> int:
 
 
 def run_collaborative(args: argparse.Namespace) -> int:
-    from cdp_symbolic.baselines.registry import METHODS
     from cdp_symbolic.artifacts import dumps, jsonl, write_dir_atomic
+    from cdp_symbolic.baselines.registry import ALIASES, METHODS, resolve
     from cdp_symbolic.compiler.pipeline import load
     from cdp_symbolic.errors import CdpInputError, suggest
-    from cdp_symbolic.evaluation.report import bar_chart, markdown, results
     from cdp_symbolic.evaluation.options import EvalOptions
+    from cdp_symbolic.evaluation.report import bar_chart, markdown, results
     from cdp_symbolic.evaluation.runner import plan_jobs, run_jobs
-    from cdp_symbolic.planning.tree import HumanModel
 
-    methods = parse_methods(args.methods, METHODS, METHODS)
+    methods = parse_methods(args.methods, [*METHODS, *ALIASES], METHODS)
+    for i, m in enumerate(methods):
+        methods[i], notice = resolve(m)
+        if notice:
+            sys.stderr.write(notice + "\n")
+    if len(set(methods)) != len(methods):
+        raise CdpInputError("a method is named twice (an old name and its new one)",
+                            path="--methods")
+    options = EvalOptions.from_mapping({
+        "informativeness": args.informativeness, "g_scale": args.g_scale, "ties": args.ties,
+        "width": args.width, "epsilon": args.epsilon, "lambda1": args.lambda1,
+        "lambda2": args.lambda2, "human_model": args.human_model})
     if args.trials < 1:
         raise CdpInputError(f"expected --trials >= 1, found {args.trials}", path="--trials")
     dom = load(args.domain_dir, args.specs)
@@ -67,7 +106,6 @@ def run_collaborative(args: argparse.Namespace) -> int:
                                     hint=suggest(name, dom.bank.names))
             goals.append(dom.bank.index(name))
     jobs = plan_jobs(methods, len(dom.bank), args.trials, goals)
-    hm = HumanModel(args.human_model) if args.human_model else None
     predictor = None
     if args.belief:
         from cdp_symbolic.learning.predictor import load_predictor
@@ -75,24 +113,29 @@ def run_collaborative(args: argparse.Namespace) -> int:
         predictor = load_predictor(args.belief, dom)
     with progress_bar() as prog:
         episodes = run_jobs(dom.task, dom.bank, jobs, args.seed, args.workers,
-                            EvalOptions(epsilon=args.epsilon, human_model=hm),
+                            options,
                             lambda k, n: prog("episodes", k, n), predictor)
     config = {"domain": dom.name, "methods": methods, "trials": args.trials, "seed": args.seed,
               "epsilon": args.epsilon, "human_model": args.human_model or "per method",
               "goals": [dom.bank.names[g] for g in goals] if goals else "all",
-              "belief": args.belief or "exact Bayes filter"}
+              "belief": args.belief or "exact Bayes filter",
+              "options": options.to_json(),
+              "trees": {m: tree_summary(options.tree(METHODS[m].tree)) for m in methods}}
     res = results(episodes, methods, config)
     files: dict[str, str | bytes] = {
         "results.json": dumps(res),
         "results.md": markdown(res),
         "episodes.jsonl": jsonl(e.to_json() for e in episodes),
     }
-    charts = {"results.png": (MAIN + ("passive", "oracle"), "collaborative cooking: results"),
-              "ablation.png": (ABLATION, "cost-function ablation"),
-              "time_ablation.png": (TIME_ABLATION, "history (time-dependency) ablation")}
+    charts = {"results.png": (MAIN + ("passive", "oracle"), f"{dom.name}: results"),
+              "ablation.png": (ABLATION, f"{dom.name}: cost-function ablation"),
+              "time_ablation.png": (TIME_ABLATION,
+                                    f"{dom.name}: history (time-dependency) ablation")}
     for name, (ms, title) in charts.items():
-        if sum(m in methods for m in ms) >= 1:
-            files[name] = bar_chart(res, [m for m in ms if m in methods], PANELS, title)
+        ran = [m for m in ms if m in methods]
+        # an ablation chart only when an ablation ran (not for ours alone)
+        if ran and (name == "results.png" or any(m != "cdp" for m in ran)):
+            files[name] = bar_chart(res, ran, PANELS, title)
     write_dir_atomic(Path(args.out), files)
     out = console()
     out.print(markdown(res))

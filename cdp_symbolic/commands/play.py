@@ -52,10 +52,14 @@ def run(args: argparse.Namespace) -> int:
     rows = []
     for t in ep.turns:
         top = ", ".join(f"{'*' if g == goal else ''}{g} {p:.2f}" for g, p in t.top3)
-        considered = "; ".join(f"{s} {v:.3g}" for s, v in t.considered[:4])
+        shown = list(t.considered[:4])
+        if t.step is not None and all(s != t.step for s, _ in shown):
+            # the step taken is always shown (a tie rule or a non-cost rule chose it)
+            shown = shown[:3] + [c for c in t.considered if c[0] == t.step][:1]
+        considered = "; ".join(f"{'>' if s == t.step else ''}{s} {v:.3g}" for s, v in shown)
         rows.append([t.t, t.agent, t.step or "(pass)", top, considered])
     out.print(table(None, ["t", "agent", "step", "belief top 3 (* = true goal)",
-                           "robot considered (best cost first)"], rows))
+                           "robot considered (best cost first; > = taken)"], rows))
     m = episode_metrics(ep)
     out.print(", ".join(f"{k} {v:g}" for k, v in m.items()))
     return 0

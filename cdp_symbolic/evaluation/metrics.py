@@ -1,10 +1,17 @@
 """Collaborative metrics as pure functions of one episode (Sec. 4.5, SPEC §8).
 
 Timesteps are joint turns, 1-based; the robot's guess at turn t is the belief's
-ranking after turn t. A top-k guess is correct when the true goal's pessimistic rank
-(1 + the goals at least as likely) is at most k, so ties never count as correct.
-A goal never guessed correctly has ``first_correct = T + 1``; a goal never guessed
-wrongly has ``last_incorrect = 0``. Nothing here returns NaN.
+ranking after turn t.
+
+Tie convention (shared with ``learning.metrics``, the ``cdp eval-predictor`` figures):
+a guess tied with the true goal gets its share, the probability that a uniformly
+random tie-break puts the true goal in the top k: ``c_t = clip((k - ahead) / tied)``
+with ``ahead`` the goals strictly more likely and ``tied`` those as likely (itself
+included). With the tie-breaks independent across turns, ``pct_correct`` is the mean
+credit, ``first_correct`` the expected first correct turn and ``last_incorrect`` the
+expected last incorrect one; without ties these are the plain counts. A goal never
+guessed correctly has ``first_correct = T + 1``; a goal never guessed wrongly has
+``last_incorrect = 0``. Nothing here returns NaN.
 """
 
 from __future__ import annotations
@@ -18,23 +25,36 @@ METRICS = ("first_correct", "last_incorrect", "extra_steps", "pct_correct",
            "first_correct_top3", "last_incorrect_top3", "pct_correct_top3")
 
 
-def _hits(episode: Episode, k: int) -> list[bool]:
-    return [0 < t.rank <= k for t in episode.turns]
+def credits(episode: Episode, k: int = 1) -> list[float]:
+    """Per turn, P(the true goal is in the top-k guess) under a random tie-break."""
+    return [t.credit(k) for t in episode.turns]
 
 
-def first_correct(episode: Episode, k: int = 1) -> int:
-    hits = _hits(episode, k)
-    return next((i + 1 for i, h in enumerate(hits) if h), len(hits) + 1)
+def first_correct(episode: Episode, k: int = 1) -> float:
+    """E[first turn with a correct guess] = sum_t t c_t prod_{u<t} (1 - c_u)
+    + (T + 1) prod_u (1 - c_u)."""
+    miss, total = 1.0, 0.0
+    cs = credits(episode, k)
+    for t, c in enumerate(cs, start=1):
+        total += t * c * miss
+        miss *= 1.0 - c
+    return total + (len(cs) + 1) * miss
 
 
-def last_incorrect(episode: Episode, k: int = 1) -> int:
-    hits = _hits(episode, k)
-    return max((i + 1 for i, h in enumerate(hits) if not h), default=0)
+def last_incorrect(episode: Episode, k: int = 1) -> float:
+    """E[last turn with a wrong guess] = sum_t t (1 - c_t) prod_{u>t} c_u."""
+    hit, total = 1.0, 0.0
+    cs = credits(episode, k)
+    for t in range(len(cs), 0, -1):
+        c = cs[t - 1]
+        total += t * (1.0 - c) * hit
+        hit *= c
+    return total
 
 
 def pct_correct(episode: Episode, k: int = 1) -> float:
-    hits = _hits(episode, k)
-    return 100.0 * sum(hits) / len(hits) if hits else 0.0
+    cs = credits(episode, k)
+    return 100.0 * math.fsum(cs) / len(cs) if cs else 0.0
 
 
 def extra_steps(episode: Episode) -> int:

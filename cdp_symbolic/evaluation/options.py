@@ -8,13 +8,13 @@ the Python API pass one frozen ``EvalOptions`` instead of loose keyword argument
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from enum import Enum
 from typing import Any
 
 from cdp_symbolic.errors import CdpInputError, suggest
-from cdp_symbolic.planning.costs import GScale, Informativeness
-from cdp_symbolic.planning.tree import HumanModel, Ties, Width
+from cdp_symbolic.planning.costs import CostOptions, GScale, Informativeness
+from cdp_symbolic.planning.tree import HumanModel, Ties, TreeConfig, Width
 
 __all__ = ["EvalOptions", "GScale", "HumanModel", "Informativeness", "Ties", "Width"]
 
@@ -61,6 +61,23 @@ class EvalOptions:
                                     hint=suggest(key, names))
             kwargs[key] = _coerce(key, value)
         return cls(**kwargs)
+
+    def cost_options(self) -> CostOptions:
+        """The Eq. 11 choices, as the planning layer takes them."""
+        return CostOptions(self.informativeness, self.g_scale, self.lambda1, self.lambda2)
+
+    def tree(self, base: TreeConfig) -> TreeConfig:
+        """A method's own tree under these options: the width rule (``belief`` keeps the
+        method's top-B; a full-width tree stays full), the tie rule, the human model."""
+        tree = replace(base, width=self.width, ties=self.ties)
+        if self.human_model is not None:
+            tree = replace(tree, human_model=self.human_model)
+        return tree
+
+    def needs_ngram(self, base: TreeConfig) -> bool:
+        tree = self.tree(base)
+        return tree.human_model is HumanModel.NGRAM or (
+            tree.width is Width.NGRAM and tree.robot_top is not None)
 
     def to_json(self) -> dict[str, Any]:
         """Plain values, the inverse of ``from_mapping``."""

@@ -5,7 +5,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from cdp_symbolic.evaluation.metrics import METRICS, aggregate
+from cdp_symbolic.evaluation.metrics import METRICS, episode_metrics, mean_sd
+from cdp_symbolic.evaluation.paired import paired
 from cdp_symbolic.scenarios.collab import Episode
 
 LABELS = {
@@ -18,13 +19,22 @@ LABELS = {
 
 def results(episodes: Sequence[Episode], methods: Sequence[str],
             config: dict[str, Any]) -> dict[str, Any]:
+    """Mean and sd per method and metric, tie decisions, and the paired comparison of
+    every method with the first one listed."""
     out: dict[str, Any] = {"methods": {}, "config": config}
+    per: dict[str, list[dict[str, Any]]] = {}
     for m in methods:
         eps = [e for e in episodes if e.method == m]
-        agg = aggregate(eps)
-        out["methods"][m] = {k: {"mean": round(v["mean"], 6), "sd": round(v["sd"], 6)}
-                             for k, v in agg.items()}
+        per[m] = [dict(episode_metrics(e), goal=e.goal, trial=e.trial) for e in eps]
+        out["methods"][m] = {}
+        for k in METRICS:
+            v = mean_sd([p[k] for p in per[m]])
+            out["methods"][m][k] = {"mean": round(v["mean"], 6), "sd": round(v["sd"], 6)}
         out["methods"][m]["episodes"] = len(eps)
+        robot = sum(1 for e in eps for t in e.turns if "ties" in t.terms)
+        out["methods"][m]["tie_decisions"] = {"decisions": robot,
+                                              "tied": sum(e.tie_decisions for e in eps)}
+    out["paired"] = paired(per, methods, METRICS, int(config.get("seed", 0)))
     lengths = {e.goal: e.goal_steps for e in episodes}
     out["mean_goal_length"] = round(sum(lengths.values()) / len(lengths), 6) if lengths else 0
     return out
@@ -38,14 +48,68 @@ def markdown(res: dict[str, Any]) -> str:
         cells = [f"{r[c]['mean']:.2f} ± {r[c]['sd']:.2f}" for c in cols]
         lines.append(f"| {m} | {r['episodes']} | " + " | ".join(cells) + " |")
     lines.append("")
-    lines.append(f"Mean ± sd over goals × trials; mean ground-truth length "
-                 f"{res.get('mean_goal_length', 0):.2f} steps.")
+    lines.append(f"Mean ± sd (sample standard deviation) over goals × trials; mean "
+                 f"ground-truth length {res.get('mean_goal_length', 0):.2f} steps. "
+                 "A guess tied with the true goal counts its share (a random tie-break).")
+    lines += _config_lines(res)
+    lines += _ties_lines(res)
+    lines += paired_markdown(res)
     return "\n".join(lines) + "\n"
+
+
+def _config_lines(res: dict[str, Any]) -> list[str]:
+    cfg = res.get("config", {})
+    if not cfg:
+        return []
+    opts = cfg.get("options", {})
+    out = ["", f"Domain {cfg.get('domain', '?')}; belief model: "
+           f"{cfg.get('belief', 'exact Bayes filter')}; human noise ε = {cfg.get('epsilon', 0)};"
+           f" seed {cfg.get('seed', 0)}, {cfg.get('trials', '?')} trial(s) per goal."]
+    if opts:
+        out.append("Options: " + ", ".join(f"{k} = {'per method' if v is None else v}"
+                                           for k, v in opts.items()) + ".")
+    trees = cfg.get("trees", {})
+    if trees:
+        out += ["", "| method | tree and tie rule |", "|---|---|"]
+        out += [f"| {m} | {t} |" for m, t in trees.items()]
+    return out
+
+
+def _ties_lines(res: dict[str, Any]) -> list[str]:
+    rows = [(m, r["tie_decisions"]) for m, r in res["methods"].items()
+            if r.get("tie_decisions", {}).get("decisions")]
+    if not rows:
+        return []
+    out = ["", "Robot decisions at which two or more first moves tied for the best cost "
+           "(so the tie rule decided):", "", "| method | decisions | tied | % |",
+           "|---|---:|---:|---:|"]
+    for m, t in rows:
+        out.append(f"| {m} | {t['decisions']} | {t['tied']} | "
+                   f"{100 * t['tied'] / t['decisions']:.1f} |")
+    return out
+
+
+def paired_markdown(res: dict[str, Any]) -> list[str]:
+    """Per method: mean difference from the first method, [95 % CI], sign-test p."""
+    pr = res.get("paired") or {}
+    if not pr.get("methods"):
+        return []
+    cols = list(METRICS)
+    out = ["", f"Paired against {pr['baseline']} (same goal and trial, so the same human "
+           "draws): mean difference (method − baseline) [95 % bootstrap CI], sign-test p.",
+           "", "| method | episodes | " + " | ".join(LABELS[c] for c in cols) + " |",
+           "|---|---:|" + "---:|" * len(cols)]
+    for m, r in pr["methods"].items():
+        cells = [f"{r[c]['mean_diff']:+.2f} [{r[c]['ci95'][0]:+.2f}, {r[c]['ci95'][1]:+.2f}] "
+                 f"p={r[c]['sign_p']:.3g}" for c in cols]
+        out.append(f"| {m} | {r['episodes']} | " + " | ".join(cells) + " |")
+    return out
 
 
 def bar_chart(res: dict[str, Any], methods: Sequence[str], metrics: Sequence[str],
               title: str) -> bytes:
-    """One panel per metric, one bar per method, sd as error bars: PNG bytes."""
+    """One panel per metric, one bar per method, ± sd whiskers clipped at 0 (every
+    metric is a count or a percentage): PNG bytes."""
     import io
 
     import matplotlib
@@ -59,12 +123,13 @@ def bar_chart(res: dict[str, Any], methods: Sequence[str], metrics: Sequence[str
     for ax, metric in zip(axes, metrics, strict=True):
         means = [res["methods"][m][metric]["mean"] for m in methods]
         sds = [res["methods"][m][metric]["sd"] for m in methods]
-        ax.bar(range(len(methods)), means, yerr=sds, capsize=3,
+        lower = [min(s, mu) for s, mu in zip(sds, means, strict=True)]
+        ax.bar(range(len(methods)), means, yerr=[lower, sds], capsize=3,
                color=[f"C{i}" for i in range(len(methods))])
         ax.set_xticks(range(len(methods)))
         ax.set_xticklabels(methods, rotation=40, ha="right", fontsize=7)
         ax.set_title(LABELS[metric], fontsize=9)
-    fig.suptitle(title, fontsize=10)
+    fig.suptitle(f"{title} (mean; whiskers ± 1 sd, clipped at 0)", fontsize=10)
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})

@@ -7,16 +7,16 @@ method faces the same human draws, and the results do not depend on ``workers``.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from cdp_symbolic.baselines.registry import METHODS
+from cdp_symbolic.baselines.registry import get as get_method
 from cdp_symbolic.evaluation.options import EvalOptions
 from cdp_symbolic.grounding.task import GroundTask
 from cdp_symbolic.inference.tracker import Tracker
-from cdp_symbolic.planning.tree import Expander, HumanModel
+from cdp_symbolic.planning.tree import Expander
 from cdp_symbolic.policies.bank import PolicyBank
 from cdp_symbolic.scenarios.collab import Context, Episode, run_episode
 
@@ -53,9 +53,8 @@ def fit_ngram(bank: PolicyBank, seed: int, samples: int = NGRAM_SAMPLES,
 
 
 def _run_chunk(task: GroundTask, bank: PolicyBank, jobs: Sequence[Job], seed: int,
-               options: EvalOptions = EvalOptions(),
+               options: EvalOptions = EvalOptions(),  # noqa: B008 - frozen value
                predictor: Any = None) -> list[Episode]:
-    epsilon, human_model = options.epsilon, options.human_model
     out = []
     belief_fn = None
     if predictor is not None:
@@ -64,18 +63,18 @@ def _run_chunk(task: GroundTask, bank: PolicyBank, jobs: Sequence[Job], seed: in
 
     expanders: dict[str, Expander] = {}
     ngram = None
+    costs = options.cost_options()
     for job in jobs:
-        method = METHODS[job.method]
-        tree = method.tree
-        if human_model is not None:
-            tree = replace(tree, human_model=human_model)
-        if tree.human_model is HumanModel.NGRAM and ngram is None:
+        method = get_method(job.method)
+        tree = options.tree(method.tree)
+        if options.needs_ngram(method.tree) and ngram is None:
             ngram = fit_ngram(bank, seed)
         ex = expanders.setdefault(job.method, Expander(task, bank, tree, ngram=ngram))
-        ctx = Context(Tracker(task, bank, epsilon=epsilon, predictor=belief_fn), ex, job.goal)
-        out.append(run_episode(ctx, method.build(bank), job.goal,
+        ctx = Context(Tracker(task, bank, epsilon=options.epsilon, predictor=belief_fn), ex,
+                      job.goal)
+        out.append(run_episode(ctx, method.build(bank, costs), job.goal,
                                episode_rng(seed, job.goal, job.trial), job.method, job.trial,
-                               epsilon))
+                               options.epsilon))
     return out
 
 
@@ -86,7 +85,7 @@ def plan_jobs(methods: Sequence[str], n_goals: int, trials: int,
 
 
 def run_jobs(task: GroundTask, bank: PolicyBank, jobs: Sequence[Job], seed: int,
-             workers: int = 1, options: EvalOptions = EvalOptions(),
+             workers: int = 1, options: EvalOptions = EvalOptions(),  # noqa: B008 - frozen value
              progress: Callable[[int, int], None] | None = None,
              predictor: Any = None) -> list[Episode]:
     """Every job's episode, in job order, under one study configuration ``options``.

@@ -1,9 +1,14 @@
 """Goal-prediction metrics over prefixes, as pure functions of probability arrays.
 
-Top-k accuracy counts ties fairly: when the true goal ties with others at the k-th
-place, it scores the chance that a uniformly random tie-break keeps it in the top k
-(the exact posterior often ties goals early in a sequence; first-index tie-breaking
-would make the ceiling depend on goal order).
+Tie convention (the same as ``evaluation.metrics``, the ``cdp eval`` figures): when
+the true goal ties with others at the k-th place, a guess scores its share, the
+chance that a uniformly random tie-break keeps it in the top k. The exact posterior
+often ties goals early in a sequence (Chair and Bench for their first steps): counting
+a tie as wrong would let a learned predictor that breaks ties arbitrarily beat its
+exact ceiling, and first-index tie-breaking would make the ceiling depend on goal
+order. ECE uses the same credit as its "correct" and bins confidences with a 1e-6
+snap to the upper bin edge, so an exact posterior (1/5, 1/3, ... sit on the edges
+of 15 bins) and its 8-digit stored copy fall in the same bin.
 """
 
 from __future__ import annotations
@@ -14,6 +19,7 @@ import numpy as np
 
 EPS = 1e-12
 TIE = 1e-9  # relative: probabilities this close to the true goal's count as a tie
+EDGE = 1e-6  # a confidence this close below a bin edge (x bins) belongs to the upper bin
 
 
 def topk_credit(proba: np.ndarray, truth: np.ndarray, k: int) -> np.ndarray:
@@ -44,7 +50,7 @@ def ece(proba: np.ndarray, truth: np.ndarray, bins: int = 15) -> float:
         return 0.0
     conf = proba.max(axis=1)
     correct = topk_credit(proba, truth, 1)
-    which = np.minimum((conf * bins).astype(int), bins - 1)
+    which = np.clip(np.floor(conf * bins + EDGE).astype(int), 0, bins - 1)
     total = 0.0
     for b in range(bins):
         m = which == b

@@ -33,6 +33,25 @@ class GScale(Enum):
     GOALS = "goals"              # sum_g b(g|H) [P_g(F) > 0]: belief mass compatible with F
 
 
+@dataclass(frozen=True, slots=True)
+class CostOptions:
+    """The study's choices for Eq. 11 (SPEC §10); None keeps a method's own weight."""
+
+    informativeness: Informativeness = Informativeness.SIMILARITY
+    g_scale: GScale = GScale.PROBABILITY
+    lambda1: float | None = None
+    lambda2: float | None = None
+
+    def weights(self, lambda1: float, lambda2: float) -> tuple[float, float]:
+        """A method's (l1, l2) after the overrides; a weight an ablation sets to 0 stays 0."""
+        l1 = lambda1 if self.lambda1 is None or lambda1 == 0 else self.lambda1
+        l2 = lambda2 if self.lambda2 is None or lambda2 == 0 else self.lambda2
+        return l1, l2
+
+    def cdp(self, lambda1: float = 1.0, lambda2: float = 10.0) -> CdpCost:
+        return CdpCost(*self.weights(lambda1, lambda2), self.informativeness, self.g_scale)
+
+
 def generality(root: Root, leaf: Node) -> float:
     """G(F): P(the joint sequence continues with F | it reached H) under the bank with
     equal weights = sum_g b(g|H) prod_{s in F} pi_g(s | D)."""

@@ -17,6 +17,7 @@ from cdp_symbolic.errors import CdpError
 from cdp_symbolic.inference.belief import top_k
 from cdp_symbolic.inference.tracker import Tracker
 from cdp_symbolic.planning.tree import Expander, Move
+from cdp_symbolic.policies.bank import PolicyBank
 
 
 class StuckError(CdpError):
@@ -57,12 +58,24 @@ class TurnRecord:
     rank: int = 0  # the true goal's pessimistic rank: 1 + goals with b >= its b
     terms: dict[str, float] = field(default_factory=dict)
     considered: tuple[tuple[str, float], ...] = ()
+    # goals strictly more likely than the true goal (None: rank - 1, no tie), and goals
+    # as likely as it, itself included
+    ahead: int | None = None
+    tied: int = 1
+
+    def credit(self, k: int = 1) -> float:
+        """P(the true goal is in a top-k guess) under a uniformly random tie-break."""
+        if self.ahead is None:
+            return 1.0 if 0 < self.rank <= k else 0.0
+        return min(1.0, max(0.0, (k - self.ahead) / self.tied)) if self.tied > 0 else 0.0
 
     def to_json(self) -> dict[str, Any]:
         return {"t": self.t, "agent": self.agent, "step": self.step,
                 "top3": [[g, round(p, 6)] for g, p in self.top3], "rank": self.rank,
                 "terms": {k: round(float(v), 6) for k, v in self.terms.items()},
-                "considered": [[s, round(float(v), 6)] for s, v in self.considered]}
+                "considered": [[s, round(float(v), 6)] for s, v in self.considered],
+                "ahead": self.rank - 1 if self.ahead is None else self.ahead,
+                "tied": self.tied}
 
 
 @dataclass(frozen=True, slots=True)
@@ -90,10 +103,29 @@ class Episode:
                 "turns": [t.to_json() for t in self.turns]}
 
 
+TIE = 1e-9  # relative: beliefs this close to the true goal's tie with it
+
+
+def standing(belief: np.ndarray, goal: int) -> tuple[int, int]:
+    """(goals strictly more likely than ``goal``, goals tied with it, itself included);
+    the same tie tolerance as learning.metrics.topk_credit."""
+    p = belief[goal]
+    tol = TIE * max(float(p), 1e-12)
+    return int((belief > p + tol).sum()), int((np.abs(belief - p) <= tol).sum())
+
+
 def true_rank(belief: np.ndarray, goal: int) -> int:
-    """1 + the number of other goals at least as likely: ties never favour the truth."""
-    others = np.delete(belief, goal)
-    return 1 + int((others >= belief[goal] - 1e-12).sum())
+    """1 + the number of other goals at least as likely: the pessimistic rank."""
+    ahead, tied = standing(belief, goal)
+    return ahead + tied
+
+
+def _record(t: int, agent: str, step: str | None, bank: PolicyBank, belief: np.ndarray,
+            goal: int, terms: dict[str, float] | None = None,
+            considered: tuple[tuple[str, float], ...] = ()) -> TurnRecord:
+    ahead, tied = standing(belief, goal)
+    return TurnRecord(t, agent, step, tuple(top_k(bank, belief, 3)), ahead + tied,
+                      terms or {}, considered, ahead, tied)
 
 
 def human_step(ctx: Context, goal: int, rng: np.random.Generator, epsilon: float) -> Move:
@@ -131,16 +163,13 @@ def run_episode(ctx: Context, policy: RobotPolicy, goal: int, rng: np.random.Gen
         if human_turn:
             mv = human_step(ctx, goal, rng, epsilon)
             tr.apply(mv.agent, mv.step)
-            turns.append(TurnRecord(len(turns) + 1, mv.agent, mv.step,
-                                    tuple(top_k(bank, tr.belief, 3)),
-                                    true_rank(tr.belief, goal)))
+            turns.append(_record(len(turns) + 1, mv.agent, mv.step, bank, tr.belief, goal))
         else:
             dec = policy.decide(ctx, rng)
             if dec.move is not None:
                 tr.apply(dec.move.agent, dec.move.step)
-            turns.append(TurnRecord(len(turns) + 1, ctx.expander.robot,
-                                    dec.move.step if dec.move else None,
-                                    tuple(top_k(bank, tr.belief, 3)),
-                                    true_rank(tr.belief, goal), dec.terms, dec.considered))
+            turns.append(_record(len(turns) + 1, ctx.expander.robot,
+                                 dec.move.step if dec.move else None, bank, tr.belief, goal,
+                                 dec.terms, dec.considered))
         human_turn = not human_turn
     return Episode(g.name, method, trial, g.realized_length(tr.done), tuple(turns))

@@ -1,0 +1,171 @@
+"""Baselines ported from their original code, in turns (issue 15, docs/methods.md).
+
+- ``BdOriginalPolicy``: Bayesian Delegation after gym-cooking's ``BayesianDelegator``
+  (Wu et al. 2021): a Boltzmann-rational likelihood (softmax with beta = 1.3 over
+  the human's applicable steps, on the negative cost-to-go of each goal), a
+  "spatial" prior inversely proportional to each goal's lower-bound cost, a
+  multiplicative update, and a depth-2 plan that commits to the most probable goal.
+- ``IgmOriginalPolicy``: active information gathering after Sadigh et al. 2016
+  (``driving-belief``'s ``BeliefOptimizerCar``): the robot maximises
+  ``100 * (expected entropy reduction over the human's replies) + task reward``,
+  by expectimax over the human's replies (their nested optimisation, in turns).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cdp_symbolic.baselines.policies import _considered
+from cdp_symbolic.planning.costs import DelegationCost, entropy
+from cdp_symbolic.planning.rhp import Root, search
+from cdp_symbolic.planning.tree import Expander, Move, Node, Ties
+from cdp_symbolic.scenarios.collab import Context, Decision
+
+BD_BETA = 1.3  # gym-cooking main.py: --beta default 1.3
+IGM_EXPLORE = 100.0  # driving-belief world.py: 100.*entropy(traj_h) + obj0
+IGM_EXPLOIT = 1.0
+
+
+def bd_prior(ex: Expander, done: int) -> np.ndarray:
+    """gym-cooking's "spatial" prior: each allocation weighted by 1 / its lower-bound
+    cost (here: the goal's remaining steps), then normalised."""
+    rem = np.array([max(g.remaining(done), 1) for g in ex.bank.goals], float)
+    w = 1.0 / rem
+    return w / w.sum()
+
+
+def bd_likelihood(ex: Expander, state: int, done: int, bit: int,
+                  beta: float = BD_BETA) -> np.ndarray:
+    """P_g(a | s) = softmax_a(-beta Q_g(s, a)) over the human's applicable steps, at the
+    step taken. Q_g(s, a) = 1 + (g's remaining steps after a); a step counts as
+    progress only if g's network allows it now, so P_g(a) ∝ exp(beta [a enabled in g])."""
+    moves = ex.moves(state, done, ex.human)
+    out = np.empty(len(ex.bank))
+    for i, g in enumerate(ex.bank.goals):
+        en = set(g.enabled(done))
+        rem = g.remaining(done)
+        q = np.array([1.0 + rem - (1.0 if m.bit in en else 0.0) for m in moves])
+        q_taken = 1.0 + rem - (1.0 if bit in en else 0.0)
+        # their form: softmax(beta * (Q_taken - Q_a)) evaluated at the taken action
+        z = np.exp(beta * (q_taken - q)).sum()
+        out[i] = 1.0 / z if z > 0 else 0.0
+    return out
+
+
+@dataclass(frozen=True, slots=True)
+class BdOriginalPolicy:
+    """Bayesian Delegation, turn-based port (see the module docstring)."""
+
+    beta: float = BD_BETA
+    # belief after the first k turns of the current history (replayed incrementally)
+    memo: dict = field(default_factory=dict, compare=False, repr=False)
+
+    def belief(self, ctx: Context) -> np.ndarray:
+        tr, ex = ctx.tracker, ctx.expander
+        hist = tr.history
+        key = tuple((t.agent, t.step) for t in hist)
+        got = self.memo.get(key)
+        if got is not None:
+            return got
+        # replay the joint history on the grounded task, updating on human steps only
+        task, idx = ex.task, ex.bank.vocab.index
+        state, done = task.init, 0
+        b = bd_prior(ex, 0)
+        for t in hist:
+            bit = idx[t.step]
+            if t.agent == ex.human:
+                post = b * bd_likelihood(ex, state, done, bit, self.beta)
+                z = post.sum()
+                b = post / z if z > 0 else b
+            act = task.step_action(t.agent, t.step)
+            state, done = task.successor(state, act), done | (1 << bit)
+        self.memo.clear()
+        self.memo[key] = b
+        return b
+
+    def decide(self, ctx: Context, rng: np.random.Generator) -> Decision:
+        tr, ex = ctx.tracker, ctx.expander
+        b = self.belief(ctx)
+        ex.history = [t.step for t in tr.history]
+        plan = search(ex, Root(tr.state, tr.done, b), DelegationCost(ex.bank), rng,
+                      ctx.tie_rng)
+        terms = dict(plan.terms, leaves=plan.leaves, ties=plan.ties,
+                     b_map=float(b.max()))
+        return Decision(plan.move, terms, _considered(plan))
+
+
+@dataclass(frozen=True, slots=True)
+class IgmOriginalPolicy:
+    """Active information gathering (Sadigh et al. 2016) by expectimax, in turns.
+
+    V(leaf) = explore * (H(b_root) - H(b_leaf)) + exploit * R(F), R = robot steps of
+    F in the root's MAP goal minus those outside it; human plies average over the
+    expanded replies weighted by the belief mixture; a goal that F finishes takes its
+    virtual done move with its belief mass."""
+
+    explore: float = IGM_EXPLORE
+    exploit: float = IGM_EXPLOIT
+
+    def decide(self, ctx: Context, rng: np.random.Generator) -> Decision:
+        tr, ex = ctx.tracker, ctx.expander
+        ex.history = [t.step for t in tr.history]
+        start = Node(tr.state, tr.done, tr.belief, np.ones(len(ex.bank)))
+        h0 = entropy(tr.belief)
+        goal = ex.bank.goals[int(np.argmax(tr.belief))]
+        moves = ex.robot_moves(start)
+        if not moves:
+            return Decision(None, {})
+        vals = [self._value(ex, ex.child(start, m), 1, h0, goal, rng) for m in moves]
+        best = max(vals)
+        tied = [i for i, v in enumerate(vals) if best - v <= 1e-12 * max(1.0, abs(best))]
+        pick = tied[0]
+        if len(tied) > 1 and ex.config.ties is Ties.RANDOM and ctx.tie_rng is not None:
+            pick = tied[int(ctx.tie_rng.integers(len(tied)))]
+        ranked = tuple(sorted(((m.step, -v) for m, v in zip(moves, vals, strict=True)),
+                              key=lambda t: (t[1], t[0])))
+        shown = ranked[:8]
+        if all(st != moves[pick].step for st, _ in shown):
+            shown = shown[:7] + ((moves[pick].step, -vals[pick]),)
+        return Decision(moves[pick], {"V": vals[pick], "J": -vals[pick], "ties": len(tied)},
+                        shown)
+
+    def _leaf(self, node: Node, h0: float, goal, robot: str) -> float:  # noqa: ANN001
+        fit = sum(1 for m in node.path if m.agent == robot and (goal.mask >> m.bit) & 1)
+        off = sum(1 for m in node.path if m.agent == robot and not (goal.mask >> m.bit) & 1)
+        if node.tail and goal.is_complete(node.done):
+            fit += sum(1 for a in node.tail if a == robot)
+        return self.explore * (h0 - entropy(node.belief)) + self.exploit * (fit - off)
+
+    def _value(self, ex: Expander, node: Node, ply: int, h0: float, goal,  # noqa: ANN001
+               rng: np.random.Generator) -> float:
+        depth = ex.config.depth
+        if ply >= depth:
+            return self._leaf(node, h0, goal, ex.robot)
+        end = ex.done_leaf(node, ply)
+        v_end, p_end = 0.0, 0.0
+        if end is not None:
+            fin = ex.unfinished(node.done) == 0
+            p_end = float(node.belief[fin].sum())
+            v_end = self._leaf(end, h0, goal, ex.robot)
+            if p_end >= 1.0 - 1e-12:
+                return v_end
+            keep = node.belief * ex.unfinished(node.done)
+            node = Node(node.state, node.done, keep / keep.sum(), node.lik, node.path)
+        if ply % 2 == 0:
+            kids = [ex.child(node, m) for m in ex.robot_moves(node)]
+            if kids:
+                v = max(self._value(ex, k, ply + 1, h0, goal, rng) for k in kids)
+            else:
+                v = self._value(ex, node, ply + 1, h0, goal, rng)
+        else:
+            replies: list[Move] = ex.human_moves(node, rng)
+            if not replies:
+                v = self._leaf(node, h0, goal, ex.robot)
+            else:
+                w = ex.mixture(replies, node.done, node.belief)
+                w = w / w.sum() if w.sum() > 0 else np.full(len(replies), 1 / len(replies))
+                v = float(sum(wi * self._value(ex, ex.child(node, m), ply + 1, h0, goal, rng)
+                              for wi, m in zip(w, replies, strict=True)))
+        return p_end * v_end + (1.0 - p_end) * v
