@@ -79,3 +79,19 @@ def test_done_leaf_gives_unfinished_goals_zero(kitchen, serve_left) -> None:
     for m in ex.human_moves(after, None):
         assert ex.child(after, m).lik[plain] == 0.0
     assert ex.done_leaf(start, 0) is None  # nothing finished on an empty path
+
+
+def test_a_learned_belief_sees_the_human_steps_only(kitchen) -> None:
+    """Paper Sec. 4: bel(H^{0:t-1}) is over the human's actions; the robot's own
+    (gather chocolate_chips) is no evidence (issue 15, item 3)."""
+    seen: list[list[str]] = []
+
+    def predictor(steps: list[str]) -> np.ndarray:
+        seen.append(list(steps))
+        return np.full(len(kitchen.bank), 1.0 / len(kitchen.bank))
+
+    tr = Tracker(kitchen.task, kitchen.bank, predictor=predictor)
+    tr.apply("human", "(gather oats)")
+    tr.apply("robot", "(gather chocolate_chips)")
+    tr.apply("human", "(gather salt)")
+    assert seen == [["(gather oats)"], ["(gather oats)", "(gather salt)"]]

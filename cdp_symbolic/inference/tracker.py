@@ -71,7 +71,7 @@ class Tracker:
     history: list[Turn] = field(default_factory=list)
     inconsistent: int = 0
     # A learned goal predictor standing in for the exact filter (Sec. 4.3.1): maps the
-    # joint step sequence so far to b(.|H). None: the exact Bayes filter.
+    # human's steps so far (never the robot's) to b(.|H). None: the exact Bayes filter.
     predictor: Callable[[list[str]], np.ndarray] | None = None
 
     def __post_init__(self) -> None:
@@ -119,9 +119,12 @@ class Tracker:
         if bit is not None:
             self.done |= 1 << bit
         self.history.append(Turn(agent, step))
-        if self.predictor is not None:
-            self.belief = _normalised(self.predictor([t.step for t in self.history]),
-                                      self.belief)
+        if self.predictor is not None and agent == self.human:
+            # bel(H^{0:t-1}) is over the human's actions only (paper, Sec. 4): the
+            # robot's own steps are no evidence of the human's goal
+            self.belief = _normalised(
+                self.predictor([t.step for t in self.history if t.agent == self.human]),
+                self.belief)
         return result
 
     def replay(self, turns: list[Turn]) -> Tracker:
