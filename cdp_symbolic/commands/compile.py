@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 from cdp_symbolic.commands.output import console, print_json, progress_bar, sci, table
 
@@ -67,6 +68,8 @@ def run(args: argparse.Namespace) -> int:
     with progress_bar() as prog:
         rep = compile_domain(args.domain_dir, args.out, args.specs, opts, prog)
     m = rep.manifest
+    for warning in rep.warnings:
+        print(warning, file=sys.stderr)
     if args.json:
         print_json(m)
     else:

@@ -1,15 +1,26 @@
 """``cdp-compile``: check a domain and its specs, compile the banks, precompute CDPs.
 
-Reads like a table of contents: each stage is one call, timed by the Timer.
+:func:`compile_domain` reads like a table of contents, one named stage a line, each
+timed by the Timer:
+
+    unchanged? -> load -> FD in the background -> CDP table in the background
+               -> checks -> wait -> manifest -> write if changed
+
+The CDP table is numpy work that releases the GIL, Fast Downward runs in
+subprocesses: both overlap the checks, which are pure Python.
 """
 
 from __future__ import annotations
 
 import json
 import statistics
+import threading
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from cdp_symbolic import __version__
 from cdp_symbolic.artifacts import dumps, input_hash, write_dir_atomic
@@ -18,9 +29,13 @@ from cdp_symbolic.errors import CdpInputError
 from cdp_symbolic.inference.cdp import decisive_steps
 from cdp_symbolic.inference.divergence import DIVERGENCES
 from cdp_symbolic.inference.precompute import CdpTable, precompute
-from cdp_symbolic.policies.checks import CheckResult, check_executable, check_no_dead_ends
+from cdp_symbolic.policies.checks import CheckResult, check_executable, input_error
+from cdp_symbolic.policies.deadends import DeadEnds, check_dead_ends
+from cdp_symbolic.policies.gymcompat import GymCompat, check_gym_compat
 
 FORMAT = 1
+FD_CACHE = "fd_cache.json"
+_FD = dict[str, tuple[bool, int | None]]
 
 
 @dataclass(frozen=True, slots=True)
@@ -42,6 +57,174 @@ class CompileReport:
     manifest: dict[str, Any]
     out: Path
     written: bool
+    warnings: tuple[str, ...] = ()
+
+
+def compile_domain(domain_dir: Path | str, out: Path | str | None = None,
+                   specs: Path | str | None = None, opts: Options = Options(),
+                   progress: Progress | None = None) -> CompileReport:
+    """Run every stage; a failed check raises (CdpInputError) and nothing is written."""
+    if opts.divergence not in DIVERGENCES:
+        raise CdpInputError(f"unknown divergence {opts.divergence!r}; expected one of "
+                            f"{sorted(DIVERGENCES)}", path="--divergence")
+    timer = Timer()
+    out_dir = Path(out) if out is not None else default_out(Path(domain_dir))
+    with timer.stage("unchanged?"):
+        digest = _input_hash(domain_dir, specs, opts)
+        prev = _previous(out_dir, digest)
+    if prev is not None:
+        return CompileReport({**prev, "timings": dict(timer.timings)}, out_dir, False)
+    dom = load(domain_dir, specs, timer=timer)
+    rng = rng_for(opts.seed)
+    stop = threading.Event()
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        try:
+            fd_job = _start_fd(pool, dom, out_dir, opts)
+            table_job = _start_table(pool, dom, opts, stop, progress)
+            results, dead, gym = _checks(dom, opts, rng, timer, progress)
+            with timer.stage("cdp table (wait)"):
+                table = table_job.result()
+            with timer.stage("fast downward (wait)"):
+                fd, fd_cache = fd_job.result() if fd_job else ({}, {})
+        except BaseException:
+            stop.set()  # the table thread stops at its next block
+            raise
+    _refuse_fd_failures(dom, fd)
+    manifest = _manifest(dom, opts, digest, results, dead, gym, fd, table, timer)
+    files = {"manifest.json": dumps(manifest), "cdp_table.json": _table_json(table, dom)}
+    if fd_cache:
+        files[FD_CACHE] = dumps(fd_cache)
+    write_dir_atomic(out_dir, files)
+    return CompileReport(manifest, out_dir, True, gym.warnings())
+
+
+# -- stages ---------------------------------------------------------------------------
+
+def _input_hash(domain_dir: Path | str, specs: Path | str | None, opts: Options) -> str:
+    """The hash of the inputs, found without parsing them (a re-run stops here)."""
+    from cdp_symbolic.htn import find_specs
+    from cdp_symbolic.htn.loader import spec_files
+    from cdp_symbolic.pddl import problem_files
+
+    domain_dir = Path(domain_dir)
+    specs_path = Path(specs) if specs is not None else find_specs(domain_dir)
+    files = [domain_dir / "domain.pddl", problem_files(domain_dir)[0], *spec_files(specs_path)]
+    return input_hash(files, {**_options(opts), "toolkit": __version__, "format": FORMAT})
+
+
+def _options(opts: Options) -> dict[str, Any]:
+    return {k: getattr(opts, k) for k in Options.__slots__}
+
+
+def _previous(out_dir: Path, digest: str) -> dict[str, Any] | None:
+    """The manifest already in ``out_dir`` if it was made from exactly these inputs."""
+    try:
+        prev = json.loads((out_dir / "manifest.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    same = (isinstance(prev, dict) and prev.get("input_hash") == digest
+            and prev.get("format") == FORMAT and (out_dir / "cdp_table.json").is_file())
+    return prev if same else None
+
+
+def _start_fd(pool: ThreadPoolExecutor, dom: Domain, out_dir: Path,
+              opts: Options) -> Future[tuple[_FD, dict[str, Any]]] | None:
+    """Fast Downward per goal condition in the background, reusing the last run's plans."""
+    if not opts.fd:
+        return None
+    from cdp_symbolic.compiler.reachability import fd_reachable_cached
+
+    try:
+        cache = json.loads((out_dir / FD_CACHE).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        cache = {}
+    conditions = {g.name: g.condition for g in dom.goals.goals}
+    return pool.submit(fd_reachable_cached, dom.model, conditions,
+                       cache if isinstance(cache, dict) else {})
+
+
+def _start_table(pool: ThreadPoolExecutor, dom: Domain, opts: Options, stop: threading.Event,
+                 progress: Progress | None) -> Future[CdpTable]:
+    def report(k: int, total: int) -> None:
+        if stop.is_set():
+            raise InterruptedError("compile stopped")
+        if progress:
+            progress("cdp table", k, total)
+
+    # its own generator (from the same seed): it runs beside the checks' draws
+    return pool.submit(precompute, dom.bank, opts.divergence, opts.theta, opts.cdp_limit,
+                       rng_for(opts.seed), opts.samples, report)
+
+
+def _checks(dom: Domain, opts: Options, rng: np.random.Generator, timer: Timer,
+            progress: Progress | None) -> tuple[list[CheckResult], DeadEnds, GymCompat]:
+    """Executability, dead ends, pddlgym compatibility; a failure raises, naming its cause."""
+    n = len(dom.bank)
+    with timer.stage("executable"):
+        results = []
+        for k, g in enumerate(dom.bank.goals):
+            results.append(check_executable(dom.task, g, opts.check_limit, opts.samples, rng))
+            if progress:
+                progress("executability", k + 1, n)
+    failed = [r for r in results if not r.ok]
+    if failed:
+        raise input_error(dom.bank, failed)
+    with timer.stage("dead ends"):
+        dead = check_dead_ends(dom.task, dom.bank, rng, opts.samples // 4 or 1)
+    if dead.failures:
+        raise input_error(dom.bank, list(dead.failures))
+    with timer.stage("pddlgym"):
+        gym = check_gym_compat(dom.task, dom.bank)
+    gym.refuse()
+    return results, dead, gym
+
+
+def _refuse_fd_failures(dom: Domain, fd: _FD) -> None:
+    fail = [name for name, (ok, _) in fd.items() if not ok]
+    if fail:
+        lines = [f"goal {name!r}: Fast Downward found no plan for its condition" for name in fail]
+        where = dom.goals.get(fail[0]).where  # type: ignore[union-attr]
+        more = "".join(f"\n{dom.goals.get(f).where}: error: {ln}"  # type: ignore[union-attr]
+                       for f, ln in zip(fail[1:], lines[1:], strict=True))
+        raise CdpInputError(lines[0] + more, path=where.path, line=where.line, col=where.col)
+
+
+def _manifest(dom: Domain, opts: Options, digest: str, results: list[CheckResult],
+              dead: DeadEnds, gym: GymCompat, fd: _FD, table: CdpTable,
+              timer: Timer) -> dict[str, Any]:
+    goals = []
+    for g, res in zip(dom.bank.goals, results, strict=True):
+        entry: dict[str, Any] = {
+            "name": g.name, "num_steps": len(g.bits), "num_policies": str(g.num_policies),
+            "mean_length": g.mean_length, "executable": res.describe(),
+        }
+        if g.name in fd:
+            entry["fd_plan_length"] = fd[g.name][1]
+        goals.append(entry)
+    return {
+        "format": FORMAT,
+        "domain": dom.name,
+        "input_hash": digest,
+        "toolkit_version": __version__,
+        "inputs": [f.name for f in dom.input_files()],
+        "options": _options(opts),
+        "grounding": {"objects": len(dom.task.objects), "atoms": len(dom.task.atoms),
+                      "actions": len(dom.task.actions), "agents": list(dom.task.agents)},
+        "goals": goals,
+        "mean_length": statistics.fmean(g.mean_length for g in dom.bank.goals),
+        "checks": {
+            "static": "passed",
+            "executable": "passed",
+            "executable_mode": "exact" if all(r.exact for r in results) else "sampled",
+            "dead_ends": dead.describe(),
+            **({"dead_ends_not_proved": dead.uncovered_lines()} if dead.uncovered else {}),
+            "fast_downward": "passed" if opts.fd else "disabled (--no-fd)",
+            "pddlgym": gym.describe(),
+        },
+        "cdp": _summary(table, dom, opts.top, opts.theta is not None),
+        "timings": dict(timer.timings),
+        "files": ["manifest.json", "cdp_table.json"],
+    }
 
 
 def _summary(table: CdpTable, dom: Domain, top: int, theta_given: bool) -> dict[str, Any]:
@@ -75,111 +258,28 @@ def _summary(table: CdpTable, dom: Domain, top: int, theta_given: bool) -> dict[
 
 
 def _table_json(table: CdpTable, dom: Domain) -> str:
-    rows = [[dom.bank.vocab.names(d), round(m, 12)] for d, m in sorted(table.scores.items())]
-    return dumps({"divergence": table.divergence, "theta": table.theta, "exact": table.exact,
-                  "states": rows})
+    """``dumps`` of {divergence, theta, exact, states: [[names], M], ...}, built directly.
+
+    The generic encoder with indentation is pure Python and takes seconds on 100,000
+    rows; this writes the same bytes (a test compares them).
+    """
+    head = dumps({"divergence": table.divergence, "theta": table.theta,
+                  "exact": table.exact, "states": []})
+    steps = [json.dumps(s, ensure_ascii=False) for s in dom.bank.vocab.steps]
+    rows = []
+    for d, m in sorted(table.scores.items()):
+        names = [steps[b] for b in _bits(d)]
+        inner = ("[\n        " + ",\n        ".join(names) + "\n      ]") if names else "[]"
+        rows.append(f"    [\n      {inner},\n      {float(round(m, 12))!r}\n    ]")
+    if not rows:
+        return head
+    return head[: head.rindex("[]")] + "[\n" + ",\n".join(rows) + "\n  ]\n}\n"
 
 
-def _failure(dom: Domain, failures: tuple[CheckResult, ...], fd_fail: list[str]) -> CdpInputError:
-    """One input error for the failed semantic checks, at the first failing goal."""
-    lines = [f"goal {f.goal!r}: {f.describe()}" for f in failures]
-    lines += [f"goal {name!r}: Fast Downward found no plan for its condition" for name in fd_fail]
-    first = failures[0].goal if failures else fd_fail[0]
-    where = dom.goals.get(first).where  # type: ignore[union-attr]
-    more = f" (and {len(lines) - 1} more: " + "; ".join(lines[1:]) + ")" if len(lines) > 1 else ""
-    return CdpInputError(lines[0] + more, path=where.path, line=where.line, col=where.col,
-                         hint="the shortest failing prefix is shown in brackets")
-
-
-def compile_domain(domain_dir: Path | str, out: Path | str | None = None,
-                   specs: Path | str | None = None, opts: Options = Options(),
-                   progress: Progress | None = None) -> CompileReport:
-    """Run every stage; a failed check raises (CdpInputError) and nothing is written."""
-    if opts.divergence not in DIVERGENCES:
-        raise CdpInputError(f"unknown divergence {opts.divergence!r}; expected one of "
-                            f"{sorted(DIVERGENCES)}", path="--divergence")
-    timer = Timer()
-    dom = load(domain_dir, specs, timer=timer)
-    rng = rng_for(opts.seed)
-    out_dir = Path(out) if out is not None else default_out(dom.domain_dir)
-    n = len(dom.bank)
-
-    with timer.stage("executable"):
-        results = []
-        for k, g in enumerate(dom.bank.goals):
-            results.append(check_executable(dom.task, g, opts.check_limit, opts.samples, rng))
-            if progress:
-                progress("executability", k + 1, n)
-    with timer.stage("dead ends"):
-        dead = [check_no_dead_ends(dom.task, g, rng, opts.samples // 4 or 1)
-                for g, r in zip(dom.bank.goals, results, strict=True)
-                if r.ok] if "robot" in dom.task.agents else []
-    failures = tuple(r for r in (*results, *dead) if not r.ok)
-    if failures:
-        raise _failure(dom, failures, [])
-    # Fast Downward runs in subprocesses: start it, compute the CDP table meanwhile.
-    from concurrent.futures import ThreadPoolExecutor
-
-    pool = ThreadPoolExecutor(max_workers=1)
-    fd_job = None
-    if opts.fd:
-        from cdp_symbolic.compiler.reachability import fd_reachable
-
-        fd_job = pool.submit(fd_reachable, dom.model.problem,
-                             {g.name: g.condition for g in dom.goals.goals})
-    with timer.stage("cdp table"):
-        table = precompute(dom.bank, opts.divergence, opts.theta, opts.cdp_limit, rng,
-                           opts.samples,
-                           (lambda k, t: progress("cdp table", k, t)) if progress else None)
-    with timer.stage("fast downward (wait)"):
-        fd: dict[str, tuple[bool, int | None]] = fd_job.result() if fd_job else {}
-    pool.shutdown()
-
-    fd_fail = [name for name, (ok, _) in fd.items() if not ok]
-    if fd_fail:
-        raise _failure(dom, (), fd_fail)
-    goals = []
-    for g, res in zip(dom.bank.goals, results, strict=True):
-        entry: dict[str, Any] = {
-            "name": g.name, "num_steps": len(g.bits), "num_policies": str(g.num_policies),
-            "mean_length": g.mean_length, "executable": res.describe(),
-        }
-        if g.name in fd:
-            entry["fd_plan_length"] = fd[g.name][1]
-        goals.append(entry)
-    options = {k: getattr(opts, k) for k in Options.__slots__}
-    files = dom.input_files()
-    manifest: dict[str, Any] = {
-        "format": FORMAT,
-        "domain": dom.name,
-        "input_hash": input_hash(files, {**options, "toolkit": __version__, "format": FORMAT}),
-        "toolkit_version": __version__,
-        "inputs": [f.name for f in files],
-        "options": options,
-        "grounding": {"objects": len(dom.task.objects), "atoms": len(dom.task.atoms),
-                      "actions": len(dom.task.actions), "agents": list(dom.task.agents)},
-        "goals": goals,
-        "mean_length": statistics.fmean(g.mean_length for g in dom.bank.goals),
-        "checks": {
-            "static": "passed",
-            "executable": "passed",
-            "executable_mode": "exact" if all(r.exact for r in results) else "sampled",
-            "dead_ends": f"passed ({opts.samples // 4 or 1} samples per goal)" if dead
-            else "skipped (no robot agent)",
-            "fast_downward": "passed" if opts.fd else "disabled (--no-fd)",
-        },
-        "cdp": _summary(table, dom, opts.top, opts.theta is not None),
-        "timings": dict(timer.timings),
-        "files": ["manifest.json", "cdp_table.json"],
-    }
-    old = out_dir / "manifest.json"
-    if old.exists():
-        try:
-            prev = json.loads(old.read_text(encoding="utf-8"))
-        except (OSError, ValueError):
-            prev = {}
-        if prev.get("input_hash") == manifest["input_hash"] and prev.get("format") == FORMAT:
-            return CompileReport(manifest, out_dir, False)
-    write_dir_atomic(out_dir, {"manifest.json": dumps(manifest),
-                               "cdp_table.json": _table_json(table, dom)})
-    return CompileReport(manifest, out_dir, True)
+def _bits(mask: int) -> list[int]:
+    out = []
+    while mask:
+        low = mask & -mask
+        out.append(low.bit_length() - 1)
+        mask ^= low
+    return out

@@ -49,3 +49,38 @@ def fd_reachable(problem: Any, conditions: dict[str, Sequence[tuple[bool, str]]]
         return name, (res.status in ok, len(plan.actions) if plan is not None else None)
 
     return dict(solve(item) for item in conditions.items() if item[1])
+
+
+FD_CONFIG = "fast-downward lama-first"  # what OneshotPlanner(name="fast-downward") runs
+
+
+def _fd_key(model: Any, condition: Sequence[tuple[bool, str]]) -> str:
+    import hashlib
+
+    h = hashlib.sha256()
+    for part in (FD_CONFIG, model.domain_text, model.problem_text, repr(tuple(condition))):
+        h.update(part.encode() + b"\0")
+    return h.hexdigest()
+
+
+def fd_reachable_cached(model: Any, conditions: dict[str, Sequence[tuple[bool, str]]],
+                        cache: dict[str, Any]) -> tuple[dict[str, tuple[bool, int | None]],
+                                                        dict[str, Any]]:
+    """:func:`fd_reachable`, asking Fast Downward only about conditions not in ``cache``.
+
+    ``cache`` maps a hash of (planner, domain text, problem text, condition) to the
+    earlier ``[solved, plan length]``; Fast Downward is deterministic, so an entry is
+    as good as a new run. Returns the results and the cache of the goals seen now.
+    """
+    keys = {name: _fd_key(model, cond) for name, cond in conditions.items() if cond}
+    hits = {k: v for k, v in cache.items()
+            if isinstance(v, list) and len(v) == 2 and isinstance(v[0], bool)}
+    todo = {name: conditions[name] for name, k in keys.items() if k not in hits}
+    fresh = fd_reachable(model.problem, todo) if todo else {}
+    out: dict[str, tuple[bool, int | None]] = {}
+    new_cache: dict[str, Any] = {}
+    for name, k in keys.items():
+        ok, length = fresh[name] if name in fresh else tuple(hits[k])
+        out[name] = (bool(ok), length)
+        new_cache[k] = [bool(ok), length]
+    return out, new_cache

@@ -4,6 +4,13 @@ The space is the union over goals of the done-sets a human following that goal c
 reach (the order ideals of its network). Below ``limit`` states it is enumerated
 exactly; otherwise prefixes of ``samples`` uniformly drawn linearizations per goal are
 scored, and the table says so.
+
+For interleaving chain/clique goals (the bank's fast ``pi`` table) with ``tv`` or
+``l1`` both the enumeration and the scores run in numpy over blocks of done-sets
+(:class:`Rows`, :func:`agnostic_scores`); each score is computed with the same floating
+operations, in the same order, as :func:`~cdp_symbolic.inference.cdp.score`, so the
+table is bit-for-bit the one the per-state loop gives. Other goals and divergences
+take that loop.
 """
 
 from __future__ import annotations
@@ -13,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cdp_symbolic.grounding.task import iter_bits
 from cdp_symbolic.inference.cdp import History, score
 from cdp_symbolic.policies.bank import PolicyBank
 from cdp_symbolic.policies.sampling import sample_sequence
@@ -34,23 +42,268 @@ class CdpTable:
         return {s: m for s, m in self.scores.items() if m > self.theta}
 
 
-def reachable_done_sets(bank: PolicyBank, limit: int) -> set[int] | None:
-    """All done-sets reachable by a human following one goal, or None past ``limit``."""
-    seen: set[int] = {0}
+Fast = dict[int, tuple[int, tuple[tuple[int, int], ...]]]
+_BLOCK = 4096  # done-sets scored at once (about 40 MB per array for 30 goals)
+_WORD = 64
+
+
+def _fast(g: object) -> Fast | None:
+    """The goal bank's fast pi table (step bit -> pred mask, (child, clique) ratios)."""
+    return getattr(g, "fast", None) or getattr(g, "_fast", None)
+
+
+def vectorisable(bank: PolicyBank, divergence: str) -> bool:
+    """Whether :func:`agnostic_scores` applies: tv/l1 and every goal has a fast table."""
+    return divergence in ("tv", "l1") and all(_fast(g) is not None for g in bank.goals)
+
+
+@dataclass(frozen=True, slots=True)
+class Rows:
+    """Done-sets over the goals' steps, ascending as integers.
+
+    ``cols`` are the vocabulary bits of every goal step, ascending; ``words[i]``
+    holds row i's done-set over those columns, 64 columns a word. Because ``cols``
+    is ascending, integer order of the done-sets is the order of the reversed words.
+    """
+
+    vocab_size: int
+    cols: tuple[int, ...]
+    words: np.ndarray  # (N, W) uint64
+
+    @classmethod
+    def of(cls, bank: PolicyBank, done_sets: list[int]) -> Rows:
+        cols = _goal_cols(bank)
+        where = {b: k for k, b in enumerate(cols)}
+        words = np.zeros((len(done_sets), _nwords(len(cols))), np.uint64)
+        for i, d in enumerate(done_sets):
+            for b in iter_bits(d):
+                k = where[b]
+                words[i, k // _WORD] |= np.uint64(1 << (k % _WORD))
+        return cls(len(bank.vocab), cols, _sorted_unique(words))
+
+    def __len__(self) -> int:
+        return len(self.words)
+
+    def column(self, k: int, rows: slice = slice(None)) -> np.ndarray:
+        """Column k (goal step ``cols[k]``) as 0/1 uint8 for the given rows."""
+        return ((self.words[rows, k // _WORD] >> np.uint64(k % _WORD)) & np.uint64(1)
+                ).astype(np.uint8)
+
+    def matrix(self, rows: slice = slice(None)) -> np.ndarray:
+        """The done-sets as a 0/1 matrix (rows, len(cols))."""
+        return np.stack([self.column(k, rows) for k in range(len(self.cols))], axis=1)
+
+    def done_sets(self) -> list[int]:
+        """The done-sets as the bank's ``int`` masks, ascending."""
+        out = np.zeros((len(self), _nwords(self.vocab_size)), np.uint64)
+        for k, b in enumerate(self.cols):
+            out[:, b // _WORD] |= (((self.words[:, k // _WORD] >> np.uint64(k % _WORD))
+                                    & np.uint64(1)) << np.uint64(b % _WORD))
+        parts = [out[:, w].tolist() for w in range(out.shape[1])]
+        return [sum(int(x) << (_WORD * w) for w, x in enumerate(row))
+                for row in zip(*parts, strict=True)]
+
+
+def _nwords(n: int) -> int:
+    return max(1, -(-n // _WORD))
+
+
+def _goal_cols(bank: PolicyBank) -> tuple[int, ...]:
+    m = 0
     for g in bank.goals:
-        frontier = [0]
-        local = {0}
-        while frontier:
-            d = frontier.pop()
-            for b in g.enabled(d):
-                nd = d | (1 << b)
-                if nd not in local:
-                    local.add(nd)
-                    frontier.append(nd)
-                    if len(local) + len(seen) > limit:
-                        return None
-        seen |= local
-    return seen
+        m |= g.mask
+    return tuple(iter_bits(m))
+
+
+def _sorted_unique(words: np.ndarray) -> np.ndarray:
+    """Rows sorted as integers (the last word is the most significant), duplicates dropped."""
+    if not len(words):
+        return words
+    order = np.lexsort(tuple(words[:, w] for w in range(words.shape[1])))
+    words = words[order]
+    keep = np.ones(len(words), bool)
+    keep[1:] = (words[1:] != words[:-1]).any(axis=1)
+    return words[keep]
+
+
+def _local_ideals(g: object, fast: Fast, cap: int) -> np.ndarray | None:
+    """Every done-set of goal g over its own bits (bit i = ``g.bits[i]``), or None past cap."""
+    bits = g.bits  # type: ignore[attr-defined]
+    local = {b: i for i, b in enumerate(bits)}
+    preds = [sum(1 << local[p] for p in iter_bits(fast[b][0])) for b in bits]
+    layer = np.zeros(1, np.int64)
+    out = [layer]
+    total = 1
+    for _ in bits:
+        nxt = [layer[((layer >> i) & 1 == 0) & (layer & pred == pred)] | (1 << i)
+               for i, pred in enumerate(preds)]
+        layer = np.unique(np.concatenate(nxt))
+        total += len(layer)
+        if total > cap:
+            return None
+        out.append(layer)
+    return np.concatenate(out)
+
+
+def _python_ideals(g: object, cap: int) -> list[int] | None:
+    """The same for any goal, through ``enabled`` (choices, blocks, > 62 steps)."""
+    local = {0}
+    frontier = [0]
+    while frontier:
+        d = frontier.pop()
+        for b in g.enabled(d):  # type: ignore[attr-defined]
+            nd = d | (1 << b)
+            if nd not in local:
+                local.add(nd)
+                frontier.append(nd)
+                if len(local) > cap:
+                    return None
+    return sorted(local)
+
+
+def reachable_rows(bank: PolicyBank, limit: int) -> Rows | None:
+    """The reachable done-sets (see :func:`reachable_done_sets`) as :class:`Rows`."""
+    cols = _goal_cols(bank)
+    where = {b: k for k, b in enumerate(cols)}
+    nw = _nwords(len(cols))
+    per_goal: list[np.ndarray] = []
+    for g in bank.goals:
+        fast = _fast(g)
+        if fast is not None and len(g.bits) <= 62:
+            ideals = _local_ideals(g, fast, limit)
+            if ideals is None:
+                return None
+            w = np.zeros((len(ideals), nw), np.uint64)
+            for i, b in enumerate(g.bits):
+                k = where[b]
+                w[:, k // _WORD] |= ((ideals >> i) & 1).astype(np.uint64) << np.uint64(k % _WORD)
+        else:
+            found = _python_ideals(g, limit)
+            if found is None:
+                return None
+            w = Rows.of(bank, found).words
+        per_goal.append(w)
+    # past the limit when a goal's done-sets plus the union of the earlier goals' exceed it
+    if sum(len(w) for w in per_goal) > limit:
+        seen = np.zeros((0, nw), np.uint64)
+        for w in per_goal:
+            if len(w) + len(seen) > limit:
+                return None
+            seen = _sorted_unique(np.concatenate([seen, w]))
+    return Rows(len(bank.vocab), cols, _sorted_unique(np.concatenate(per_goal)))
+
+
+@dataclass(frozen=True, slots=True)
+class _Plan:
+    """The fast tables as index arrays: one row of values per distinct (step, masks) entry.
+
+    Goals that share a step with the same predecessors and clique ratios (variants of
+    one base) share that entry's row; ``columns`` lists, per goal step in vocabulary
+    order and then the virtual "finished" step, the rows of its owning goals.
+    """
+
+    masks: np.ndarray  # (K, M) float32: 1 where mask m holds goal column k
+    sizes: np.ndarray  # (M,) popcounts
+    col: np.ndarray  # (U,) goal column of entry u's step
+    pred: np.ndarray  # (U,) mask index of its predecessors
+    ratios: tuple[tuple[np.ndarray, np.ndarray, np.ndarray], ...]  # per depth: rows, child, clique
+    whole: np.ndarray  # (W,) mask index of each distinct goal mask (rows U..U+W-1)
+    columns: tuple[np.ndarray, ...]
+
+
+def _plan(bank: PolicyBank, cols: tuple[int, ...]) -> _Plan:
+    where = {b: k for k, b in enumerate(cols)}
+    index: dict[int, int] = {0: 0}
+
+    def mask_id(m: int) -> int:
+        return index.setdefault(m, len(index))
+
+    entries: dict[tuple[int, int, tuple[tuple[int, int], ...]], int] = {}
+    owners: list[list[tuple[int, int]]] = [[] for _ in cols]
+    for g in bank.goals:
+        fast = _fast(g)
+        assert fast is not None
+        for b in g.bits:
+            p, ratios = fast[b]
+            key = (where[b], mask_id(p), tuple((mask_id(c), mask_id(q)) for c, q in ratios))
+            owners[where[b]].append((0, entries.setdefault(key, len(entries))))
+    wholes: dict[int, int] = {}
+    finished = [(1, wholes.setdefault(mask_id(g.mask), len(wholes))) for g in bank.goals]
+    depth: list[list[tuple[int, int, int]]] = []
+    for (_, _, ratios), u in entries.items():
+        for t, (child, clique) in enumerate(ratios):
+            if len(depth) <= t:
+                depth.append([])
+            depth[t].append((u, child, clique))
+    masks = np.zeros((len(cols), len(index)), np.float32)
+    for m, j in index.items():
+        for b in iter_bits(m):
+            masks[where[b], j] = 1.0
+    n_u = len(entries)
+    columns = tuple(np.array([u + n_u * w for w, u in o], np.intp)
+                    for o in (*owners, finished) if o)
+    arr = [tuple(np.array(x, np.intp) for x in zip(*level, strict=True)) for level in depth]
+    keys = list(entries)
+    return _Plan(masks, masks.sum(axis=0).astype(np.float64),
+                 np.array([k[0] for k in keys], np.intp), np.array([k[1] for k in keys], np.intp),
+                 tuple(arr), np.array(list(wholes), np.intp), columns)  # type: ignore[arg-type]
+
+
+def _entry_values(plan: _Plan, done: np.ndarray) -> np.ndarray:
+    """(U + W, B): pi_g(s | D) of every distinct entry, then "g finished", per done-set."""
+    rem = plan.sizes[:, None] - (plan.masks.T @ done.T.astype(np.float32)).astype(np.float64)
+    enabled = (done.T[plan.col] == 0) & (rem[plan.pred] == 0)
+    p = np.ones(enabled.shape)
+    for ent, child, clique in plan.ratios:  # p *= child / clique, outermost clique first
+        p[ent] = p[ent] * (rem[child] / np.maximum(rem[clique], 1.0))  # 0 only where done
+    p[~enabled] = 0.0
+    finished = (rem[plan.whole] == 0).astype(np.float64)
+    return np.concatenate([p, finished])
+
+
+def _tv_of_block(plan: _Plan, values: np.ndarray, n: int) -> np.ndarray:
+    """sum_{i<j} TV for each done-set, with the float operations of ``informativeness``.
+
+    There, each column of the goals' matrix is sorted and the sorted columns are
+    added rank by rank, first column to last; then ``C(n,2) - ranks . (n-1, ..., 0)``
+    is one BLAS dot product. A column's sorted values are zeros below its owners'
+    sorted values, and adding an exact zero changes nothing, so each column (the
+    steps in vocabulary order, then "finished") adds only its owners' sorted values
+    into the top ranks.
+    """
+    ranks = np.zeros((values.shape[1], n))
+    for ent in plan.columns:
+        ranks[:, n - len(ent):] += np.sort(values[ent].T, axis=1)
+    weights = np.arange(n - 1, -1, -1, dtype=float)
+    mins = np.matmul(ranks[:, None, :], weights[:, None])[:, 0, 0]  # one dot per row
+    return np.maximum(0.0, n * (n - 1) / 2 - mins)
+
+
+def agnostic_scores(bank: PolicyBank, rows: Rows, divergence: str,
+                    progress: Callable[[int, int], None] | None = None) -> np.ndarray:
+    """M(s, {}) with every goal taking part, for every row (needs :func:`vectorisable`)."""
+    plan = _plan(bank, rows.cols)
+    n = len(bank.goals)
+    out = np.empty(len(rows))
+    for start in range(0, len(rows), _BLOCK):
+        block = slice(start, min(start + _BLOCK, len(rows)))
+        if n < 2:
+            out[block] = 0.0
+            continue
+        out[block] = _tv_of_block(plan, _entry_values(plan, rows.matrix(block)), n)
+        if progress is not None:
+            progress(block.stop, len(rows))
+    return out if divergence == "tv" else 2.0 * out
+
+
+def reachable_done_sets(bank: PolicyBank, limit: int) -> set[int] | None:
+    """All done-sets reachable by a human following one goal, or None past ``limit``.
+
+    "Past the limit": some goal's own done-sets plus those of the goals before it
+    number more than ``limit``.
+    """
+    rows = reachable_rows(bank, limit)
+    return None if rows is None else set(rows.done_sets())
 
 
 def sampled_done_sets(bank: PolicyBank, rng: np.random.Generator, samples: int) -> set[int]:
@@ -73,16 +326,20 @@ def precompute(bank: PolicyBank, divergence: str, theta: float | None, limit: in
     the CDPs (the history-agnostic M is high almost everywhere once goals are many).
     When ties at the maximum leave nothing above it, theta drops to the next value.
     """
-    states = reachable_done_sets(bank, limit)
-    exact = states is not None
-    if states is None:
-        states = sampled_done_sets(bank, rng, samples)
-    ordered = sorted(states)
-    scores: dict[int, float] = {}
-    for k, d in enumerate(ordered):
-        scores[d] = score(bank, d, None, divergence, History.AGNOSTIC)
-        if progress is not None and (k % 500 == 0 or k == len(ordered) - 1):
-            progress(k + 1, len(ordered))
+    rows = reachable_rows(bank, limit)
+    exact = rows is not None
+    if rows is None:
+        rows = Rows.of(bank, sorted(sampled_done_sets(bank, rng, samples)))
+    ordered = rows.done_sets()
+    if vectorisable(bank, divergence):
+        vals = agnostic_scores(bank, rows, divergence, progress)
+        scores = dict(zip(ordered, vals.tolist(), strict=True))
+    else:
+        scores = {}
+        for k, d in enumerate(ordered):
+            scores[d] = score(bank, d, None, divergence, History.AGNOSTIC)
+            if progress is not None and (k % 500 == 0 or k == len(ordered) - 1):
+                progress(k + 1, len(ordered))
     if theta is None:
         vals = np.fromiter(scores.values(), float, len(scores))
         theta = float(np.quantile(vals, QUANTILE, method="lower"))

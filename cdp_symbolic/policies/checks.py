@@ -14,9 +14,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cdp_symbolic.grounding.task import GroundTask
-from cdp_symbolic.policies.bank import GoalBank
+from cdp_symbolic.errors import CdpInputError, Location
+from cdp_symbolic.grounding.task import GroundAction, GroundTask
+from cdp_symbolic.htn.model import NodeKind
+from cdp_symbolic.policies.bank import GoalBank, PolicyBank
 from cdp_symbolic.policies.sampling import sample_sequence
+
+MAX_LINES = 5
+"""Failing goals given a line each in one error; the rest are counted ("and N more")."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -29,13 +34,82 @@ class CheckResult:
     states: int
     counterexample: tuple[tuple[str, str], ...] = ()
     reason: str = ""
+    unmet: tuple[str, ...] = ()  # the failing step's unmet preconditions, or condition atoms
 
     def describe(self) -> str:
         how = f"exact over {self.states} states" if self.exact else f"{self.states} samples"
         if self.ok:
             return f"executable ({how})"
-        steps = ", ".join(f"{a}:{s}" for a, s in self.counterexample)
-        return f"{self.reason} after [{steps}] ({how})"
+        turns = self.counterexample if self.is_condition else self.counterexample[:-1]
+        steps = ", ".join(f"{a}:{s}" for a, s in turns)
+        unmet = ", ".join(self.unmet)
+        if self.is_condition:
+            return f"{self.reason} after [{steps}]: unmet {unmet or '?'} ({how})"
+        agent, step = self.counterexample[-1] if self.counterexample else ("?", "?")
+        why = f": unmet precondition {unmet}" if unmet else ""
+        who = f" for {agent}" if agent != "?" else ""
+        return f"{self.reason}: {step}{who} after [{steps}]{why} ({how})"
+
+    @property
+    def step(self) -> str | None:
+        """The step that failed (None when the goal condition failed)."""
+        return self.counterexample[-1][1] if self.counterexample and not self.is_condition \
+            else None
+
+    @property
+    def is_condition(self) -> bool:
+        return "condition" in self.reason
+
+
+def unmet_preconditions(task: GroundTask, act: GroundAction, state: int) -> tuple[str, ...]:
+    """The positive preconditions of ``act`` false in ``state``, then ``(not a)`` for the
+    negative ones true in it."""
+    pos = [task.atoms[i] for i in range(len(task.atoms)) if (act.pre_pos >> i) & 1
+           and not (state >> i) & 1]
+    neg = [f"(not {task.atoms[i]})" for i in range(len(task.atoms)) if (act.pre_neg >> i) & 1
+           and (state >> i) & 1]
+    return (*pos, *neg)
+
+
+def unmet_condition(task: GroundTask, goal: GoalBank, state: int) -> tuple[str, ...]:
+    out = []
+    for positive, atom in goal.goal.condition:
+        idx = task.atom_index(atom)
+        holds = idx is not None and bool((state >> idx) & 1)
+        if holds != positive:
+            out.append(atom if positive else f"(not {atom})")
+    return tuple(out)
+
+
+def failure_location(goal: GoalBank, res: CheckResult) -> Location:
+    """Where to point: the failing step's line in the spec, else the condition's.
+
+    The loader keeps a location per node and per goal name; a goal condition's own line
+    (``condition`` or ``add_condition``) is used when the goal carries it as
+    ``condition_where``, else the goal's name.
+    """
+    step = res.step
+    if step is not None:
+        for n in goal.goal.htn.walk():
+            if n.kind is NodeKind.STEP and n.step == step and n.where.line is not None:
+                return n.where
+    if res.is_condition and res.unmet:
+        where = getattr(goal.goal, "condition_where", ())
+        for (positive, atom), loc in zip(goal.goal.condition, where, strict=False):
+            if (atom if positive else f"(not {atom})") == res.unmet[0]:
+                return loc
+    return goal.goal.where
+
+
+def input_error(bank: PolicyBank, failures: list[CheckResult]) -> CdpInputError:
+    """One error for failed checks: a ``path:line:col`` line per goal, up to MAX_LINES."""
+    located = [(failure_location(bank[f.goal], f), f"goal {f.goal!r}: {f.describe()}")
+               for f in failures]
+    (first, text), rest = located[0], located[1:MAX_LINES]
+    lines = [text, *(f"{loc}: error: {msg}" for loc, msg in rest)]
+    if len(located) > MAX_LINES:
+        lines.append(f"and {len(located) - MAX_LINES} more failing goals")
+    return CdpInputError("\n".join(lines), path=first.path, line=first.line, col=first.col)
 
 
 def _condition_ok(task: GroundTask, goal: GoalBank, state: int) -> bool:
@@ -74,7 +148,8 @@ def check_executable(task: GroundTask, goal: GoalBank, limit: int, samples: int,
         if goal.is_complete(done):
             if not _condition_ok(task, goal, state):
                 return CheckResult(goal.name, False, True, len(parent), trail(node, None),
-                                   "goal condition not satisfied")
+                                   "goal condition not satisfied",
+                                   unmet_condition(task, goal, state))
             continue
         for b in goal.enabled(done):
             if not masks[b]:
@@ -84,7 +159,8 @@ def check_executable(task: GroundTask, goal: GoalBank, limit: int, samples: int,
             for agent, act in masks[b]:
                 if state & act.pre_pos != act.pre_pos or state & act.pre_neg:
                     return CheckResult(goal.name, False, True, len(parent),
-                                       trail(node, (agent, names[b])), "step not applicable")
+                                       trail(node, (agent, names[b])), "step not applicable",
+                                       unmet_preconditions(task, act, state))
                 nxt = (nd, (state & ~act.delete) | act.add)
                 if nxt not in parent:
                     parent[nxt] = (node, (agent, names[b]))
@@ -106,14 +182,17 @@ def _check_sampled(task: GroundTask, goal: GoalBank, samples: int,
             turns.append((agent, names[b]))
             if a < 0 or not task.actions[a].applicable(state):
                 res = CheckResult(goal.name, False, False, samples, tuple(turns),
-                                  "step not applicable" if a >= 0 else "no agent can perform")
+                                  "step not applicable" if a >= 0 else "no agent can perform",
+                                  unmet_preconditions(task, task.actions[a], state)
+                                  if a >= 0 else ())
                 best = res if best is None or len(turns) < len(best.counterexample) else best
                 break
             state = task.successor(state, a)
         else:
             if not _condition_ok(task, goal, state):
                 res = CheckResult(goal.name, False, False, samples, tuple(turns),
-                                  "goal condition not satisfied")
+                                  "goal condition not satisfied",
+                                  unmet_condition(task, goal, state))
                 best = res if best is None or len(turns) < len(best.counterexample) else best
     return best or CheckResult(goal.name, True, False, samples)
 
@@ -152,9 +231,12 @@ def check_no_dead_ends(task: GroundTask, goal: GoalBank, rng: np.random.Generato
             a = task.step_action(human, names[b])
             if a is None or not task.actions[a].applicable(state):
                 return CheckResult(goal.name, False, False, samples,
-                                   (*turns, (human, names[b])), "dead end: step not applicable")
+                                   (*turns, (human, names[b])), "dead end: step not applicable",
+                                   unmet_preconditions(task, task.actions[a], state)
+                                   if a is not None else ())
             state, done = task.successor(state, a), done | (1 << b)
         if not _condition_ok(task, goal, state):
             return CheckResult(goal.name, False, False, samples, tuple(turns),
-                               "dead end: goal condition unreachable")
+                               "dead end: goal condition unreachable",
+                               unmet_condition(task, goal, state))
     return CheckResult(goal.name, True, False, samples)
