@@ -3,14 +3,24 @@
 A goal's network is a tree of :class:`Node`. ``CHAIN`` children run in order,
 ``CLIQUE`` children in any order (interleaving unless ``interleave=False``, in which
 case each child runs as one uninterrupted block), ``CHOICE`` runs exactly one child.
+
+The walks here use an explicit stack, so they work at any depth. The policy code
+recurses on the tree; the loader therefore refuses networks nested deeper than
+:data:`MAX_DEPTH` composites.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from enum import Enum
 
 from cdp_symbolic.errors import Location
+
+MAX_DEPTH = 100
+"""Composites (chain/clique/choice) a network may nest. The policy code recurses about
+four Python frames per level and fails near 247 levels under the default recursion
+limit of 1000; 100 leaves room for the callers' own frames."""
 
 
 class NodeKind(Enum):
@@ -33,18 +43,28 @@ class Node:
 
     def steps(self) -> tuple[str, ...]:
         """The steps of this subtree, left to right."""
-        if self.kind is NodeKind.STEP:
-            return (self.step,)  # type: ignore[return-value]
-        return tuple(s for c in self.children for s in c.steps())
+        return tuple(str(n.step) for n in self.walk() if n.kind is NodeKind.STEP)
 
     def has_choice(self) -> bool:
-        return self.kind is NodeKind.CHOICE or any(c.has_choice() for c in self.children)
+        return any(n.kind is NodeKind.CHOICE for n in self.walk())
 
-    def walk(self):  # noqa: ANN201 - a generator of Node
+    def walk(self) -> Iterator[Node]:
         """Pre-order traversal."""
-        yield self
-        for c in self.children:
-            yield from c.walk()
+        todo = [self]
+        while todo:
+            n = todo.pop()
+            yield n
+            todo.extend(reversed(n.children))
+
+    def depth(self) -> int:
+        """Composites on the longest root-to-leaf path (a step alone has depth 0)."""
+        best, todo = 0, [(self, 0)]
+        while todo:
+            n, above = todo.pop()
+            if n.kind is not NodeKind.STEP:
+                best = max(best, above + 1)
+                todo.extend((c, above + 1) for c in n.children)
+        return best
 
 
 def step(name: str) -> Node:

@@ -1,0 +1,4 @@
+goals:
+  - name: Oats Base
+    abstract: "true"
+    htn: {chain: ["(gather oats)"]}

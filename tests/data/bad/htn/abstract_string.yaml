@@ -1,0 +1,4 @@
+goals:
+  - name: Oats Base
+    abstract: "yes please"
+    htn: {chain: ["(gather oats)"]}

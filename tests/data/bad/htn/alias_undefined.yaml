@@ -1,0 +1,5 @@
+goals:
+  - name: Oats
+    htn: {chain: ["(gather oats)"]}
+  - name: Salt
+    htn: *salt

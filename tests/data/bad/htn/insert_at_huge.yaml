@@ -1,0 +1,9 @@
+goals:
+  - name: Oats
+    htn: {id: root, chain: ["(gather oats)", "(gather salt)"]}
+  - name: Sweet Oats
+    extends: Oats
+    insert:
+      - into: root
+        at: 1000000000
+        nodes: ["(gather sugar)"]

@@ -1,0 +1,5 @@
+goals:
+  - name: Oats
+    htn:
+      clique: ["(gather oats)", "(gather salt)"]
+      interleave: maybe

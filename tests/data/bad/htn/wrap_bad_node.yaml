@@ -1,0 +1,8 @@
+goals:
+  - name: Oats
+    htn: {chain: ["(gather oats)"]}
+  - name: Salty Oats
+    extends: Oats
+    wrap:
+      - kind: clique
+        nodes: [{chian: ["(gather salt)"]}]

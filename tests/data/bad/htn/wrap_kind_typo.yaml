@@ -1,0 +1,7 @@
+goals:
+  - name: Oats
+    htn: {chain: ["(gather oats)"]}
+  - name: Salty Oats
+    extends: Oats
+    wrap:
+      - {kind: chian, nodes: ["(gather salt)"]}
