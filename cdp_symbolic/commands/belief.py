@@ -1,4 +1,9 @@
-"""``cdp belief DOMAIN_DIR --history "human:(gather yogurt), robot:(gather glass)"``."""
+"""``cdp belief DOMAIN_DIR --history "human:(gather yogurt), robot:(gather glass)"``.
+
+``--hazard h``: the human may switch goal before each of their steps (SPEC §11,
+docs/switching.md); the JSON gains ``"hazard"`` only when h > 0, so ``--hazard 0``
+prints exactly what no flag prints.
+"""
 
 from __future__ import annotations
 
@@ -16,6 +21,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--specs")
     p.add_argument("--human", default="human", help="the agent whose steps are evidence")
     p.add_argument("--epsilon", type=float, default=0.0, help="noise mixed into the human model")
+    p.add_argument("--hazard", type=float, default=0.0,
+                   help="probability that the human switches goal before each of their steps "
+                        "(default 0: one goal throughout)")
     p.add_argument("--divergence", choices=sorted(DIVERGENCES), default="tv")
     p.add_argument("--theta", type=float,
                    help="CDP threshold (default: half the largest M over the live goals)")
@@ -31,12 +39,12 @@ def run(args: argparse.Namespace) -> int:
 
     if not 0.0 <= args.epsilon < 1.0:
         raise CdpInputError(f"expected 0 <= epsilon < 1, found {args.epsilon}", path="--epsilon")
-    dom = load(args.domain_dir, args.specs)
+    dom = load(args.domain_dir, args.specs, max_ground_actions=args.max_ground_actions)
     if args.human not in dom.task.agents:
         raise CdpInputError(f"unknown agent {args.human!r}; expected one of "
                             f"{list(dom.task.agents)}", path="--human",
                             hint=suggest(args.human, dom.task.agents))
-    tr = Tracker(dom.task, dom.bank, human=args.human, epsilon=args.epsilon)
+    tr = Tracker(dom.task, dom.bank, human=args.human, epsilon=args.epsilon, hazard=args.hazard)
     tr.replay(parse_history(args.history))
     bank, b = dom.bank, tr.belief
     alive = [i for i in range(len(bank)) if b[i] > 0]
@@ -56,6 +64,7 @@ def run(args: argparse.Namespace) -> int:
         "M": m, "M_history_agnostic": m_agnostic, "divergence": args.divergence,
         "theta": theta, "is_cdp": m > theta, "alive": len(alive),
         "inconsistent_updates": tr.inconsistent,
+        **({"hazard": args.hazard} if args.hazard > 0 else {}),
         "decisive_steps": [{"step": d.step, "goals": list(d.goals), "probs": list(d.probs)}
                            for d in decisive],
     }
@@ -65,7 +74,9 @@ def run(args: argparse.Namespace) -> int:
     out = console()
     out.print(f"after {len(tr.history)} turns: {len(alive)} of {len(bank)} goals alive"
               + (f" ({tr.inconsistent} update(s) had likelihood 0 for every goal; belief kept)"
-                 if tr.inconsistent else ""))
+                 if tr.inconsistent else "")
+              + (f"; goal-switching hazard {args.hazard:g} per human step" if args.hazard > 0
+                 else ""))
     rows = []
     for i in order:
         dist = sorted(next_steps[bank.names[i]].items(), key=lambda t: -t[1])

@@ -1,9 +1,16 @@
-"""Exact Bayes filter over goals for turn-based joint histories (Eq. 4/7, SPEC §3).
+"""Exact Bayes filter over goals for turn-based joint histories (Eq. 4/7, SPEC §3, §11).
 
-Human steps are evidence: ``b(g) <- pi_g(s | D) b(g) / Z``. Robot steps only change
-the done-set. With ``epsilon`` noise the likelihood is
-``(1 - eps) pi_g(s | D) + eps / n`` with ``n`` the human's applicable steps. If every
-goal gets likelihood 0 the belief is kept as it was and the update is flagged.
+Human steps are evidence: ``b(g) <- pi_g(s | D) b⁻(g) / Z``. Robot steps only change
+the done-set (no evidence, no switch prior). With ``epsilon`` noise the likelihood is
+``(1 - eps) pi_g(s | D) + eps / n`` with ``n`` the human's applicable steps.
+
+``b⁻`` is the goal-switching prior of SPEC §11 with hazard ``h`` (a human who may
+change their mind before each of their steps):
+``b⁻(g) = (1 - h) b(g) + h sum_{g' != g} b(g') / (|G| - 1)``. With ``h = 0`` it is
+``b`` itself, bit for bit (``1.0 * b + 0.0 * x == b``), so the filter is §3's. If
+every goal gets ``b⁻(g) pi_g(s | D) = 0`` the update is flagged and the belief is
+``b⁻``: the step is treated as carrying no evidence. For ``0 < h < 1`` and two or
+more goals every ``b⁻(g) > 0``, so only a step that no goal can take next does that.
 """
 
 from __future__ import annotations
@@ -52,25 +59,47 @@ def likelihoods(bank: GoalModels, bit: int, done: int, epsilon: float = 0.0,
     return lik
 
 
+def switch_prior(belief: np.ndarray, hazard: float) -> np.ndarray:
+    """b⁻ = (1 - h) b + h (sum(b) - b) / (|G| - 1) (SPEC §11); ``belief`` itself for |G| = 1."""
+    n = len(belief)
+    if n < 2:
+        return belief
+    return (1.0 - hazard) * belief + hazard * ((belief.sum() - belief) / (n - 1))
+
+
+def switch_prior_exact(belief: list[Fraction], hazard: Fraction) -> list[Fraction]:
+    """:func:`switch_prior` in rational arithmetic."""
+    n = len(belief)
+    if n < 2:
+        return list(belief)
+    total = sum(belief, Fraction(0))
+    return [(1 - hazard) * b + hazard * (total - b) / (n - 1) for b in belief]
+
+
 def update(bank: GoalModels, belief: np.ndarray, bit: int, done: int,
-           epsilon: float = 0.0, n_applicable: int = 0) -> Update:
-    """One Bayes step after the human does step ``bit`` at done-set ``done``."""
+           epsilon: float = 0.0, n_applicable: int = 0, *, hazard: float = 0.0) -> Update:
+    """One Bayes step after the human does step ``bit`` at done-set ``done``.
+
+    ``hazard``: the probability that the human switched goal just before this step.
+    """
     lik = likelihoods(bank, bit, done, epsilon, n_applicable)
-    post = lik * belief
+    prior = switch_prior(belief, hazard)
+    post = lik * prior
     z = post.sum()
     if not z > 0.0:
-        return Update(belief.copy(), lik, True)
+        return Update(np.array(prior, copy=True), lik, True)
     return Update(post / z, lik, False)
 
 
-def update_exact(bank: PolicyBank, belief: list[Fraction], bit: int,
-                 done: int) -> tuple[list[Fraction], bool]:
-    """The same update in rational arithmetic (noise-free)."""
+def update_exact(bank: PolicyBank, belief: list[Fraction], bit: int, done: int, *,
+                 hazard: Fraction = Fraction(0)) -> tuple[list[Fraction], bool]:
+    """The same update in rational arithmetic (noise-free); ``hazard`` as in :func:`update`."""
     lik = [g.pi_exact(bit, done) for g in bank.goals]
-    post = [p * b for p, b in zip(lik, belief, strict=True)]
+    prior = switch_prior_exact(belief, Fraction(hazard))
+    post = [p * b for p, b in zip(lik, prior, strict=True)]
     z = sum(post)
     if z == 0:
-        return list(belief), True
+        return prior, True
     return [p / z for p in post], False
 
 

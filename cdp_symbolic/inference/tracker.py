@@ -73,6 +73,8 @@ class Tracker:
     # A learned goal predictor standing in for the exact filter (Sec. 4.3.1): maps the
     # human's steps so far (never the robot's) to b(.|H). None: the exact Bayes filter.
     predictor: Callable[[list[str]], np.ndarray] | None = None
+    # goal-switching hazard of the exact filter (SPEC §11); 0: the human keeps one goal
+    hazard: float = 0.0
 
     def __post_init__(self) -> None:
         if not self.history:
@@ -82,7 +84,7 @@ class Tracker:
     def copy(self) -> Tracker:
         return Tracker(self.task, self.bank, self.human, self.epsilon, self.state, self.done,
                        self.belief.copy(), list(self.history), self.inconsistent,
-                       self.predictor)
+                       self.predictor, self.hazard)
 
     def human_steps(self) -> list[int]:
         """Action indices the human can do now (applicable, step not yet done)."""
@@ -112,7 +114,8 @@ class Tracker:
         result = None
         if agent == self.human and bit is not None:
             n_app = len(self.human_steps()) if self.epsilon > 0 else 0
-            result = update(self.bank, self.belief, bit, self.done, self.epsilon, n_app)
+            result = update(self.bank, self.belief, bit, self.done, self.epsilon, n_app,
+                            hazard=self.hazard)
             self.belief = result.belief
             self.inconsistent += result.inconsistent
         self.state = self.task.successor(self.state, a)
