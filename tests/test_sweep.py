@@ -38,7 +38,7 @@ def test_smoke_table_shape(smoke_run) -> None:
     ties = head.index("ties")
     assert [ln.split(",")[ties] for ln in lines[1:]] == ["order"] * 3 + ["random"] * 3
     summary = (smoke_run / "summary.md").read_text()
-    assert "mean ± sd" in summary and "| 1 | order | 3 |" in summary
+    assert "mean ± sd" in summary and "| 1 | order | 3 |" in summary and "ties decided" in summary
     assert (smoke_run / "furniture-methods.png").read_bytes()[:4] == b"\x89PNG"
     pq = pytest.importorskip("pyarrow.parquet")
     table = pq.read_table(smoke_run / "runs.parquet")

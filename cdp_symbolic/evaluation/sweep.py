@@ -102,15 +102,22 @@ class SweepPlan:
         return [j for j, k in zip(self.jobs, self.keys, strict=True) if k not in self.cached]
 
 
+# sources that cannot change a row: the command line, output writing, tables and plots
+_PRESENTATION = ("cli.py", "artifacts.py", "commands/", "evaluation/report.py",
+                 "evaluation/sweep_output.py")
+
+
 def toolkit_version() -> str:
-    """``__version__`` plus a digest of the package's source, so that a code change
-    never serves rows computed by older code from the cache."""
+    """``__version__`` plus a digest of the package's source (all but presentation), so
+    that a code change never serves rows computed by older code from the cache."""
     import cdp_symbolic
 
     root = Path(cdp_symbolic.__file__).parent
     h = hashlib.sha256()
     for f in sorted(root.rglob("*.py")):
-        h.update(str(f.relative_to(root)).encode() + b"\0" + f.read_bytes() + b"\0")
+        rel = f.relative_to(root).as_posix()
+        if not rel.startswith(_PRESENTATION):
+            h.update(rel.encode() + b"\0" + f.read_bytes() + b"\0")
     return f"{cdp_symbolic.__version__}+{h.hexdigest()[:16]}"
 
 
@@ -204,7 +211,10 @@ def _read_cached(cache: Path, key: str) -> list[dict[str, Any]] | None:
         data = json.loads(p.read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return None  # a damaged entry is recomputed
-    return data["rows"] if data.get("key") == key else None
+    rows = data.get("rows") if data.get("key") == key else None
+    if not isinstance(rows, list) or any(set(columns()) - set(r) for r in rows):
+        return None  # written for other columns: recomputed
+    return rows
 
 
 def _write_cached(cache: Path, key: str, cell: Cell, rows: list[dict[str, Any]]) -> None:

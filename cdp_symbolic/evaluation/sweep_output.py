@@ -118,16 +118,19 @@ def summary(plan: SweepPlan, rows: list[dict[str, Any]], plots: list[str]) -> st
                   f"{', '.join(bank.names[g] for g in plan.goals[dom])}.", ""]
         if fixed:
             lines += [f"Fixed: {'; '.join(fixed)}.", ""]
-        head = ["cell", *vary, "episodes", *(LABELS[m] for m in PANELS)]
+        head = ["cell", *vary, "episodes", *(LABELS[m] for m in PANELS),
+                "ties decided (% of robot turns)"]
         lines += ["| " + " | ".join(head) + " |",
-                  "|" + "---|" * (len(vary) + 1) + "---:|" * (1 + len(PANELS))]
+                  "|" + "---|" * (len(vary) + 1) + "---:|" * (2 + len(PANELS))]
         for k, (vals, rs) in enumerate(_cells(drows, factor_names()).items(), 1):
             row = dict(zip(factor_names(), vals, strict=True))
             stats = [mean_sd([float(r[m]) for r in rs]) for m in PANELS]
+            turns = sum(r["robot_turns"] for r in rs)
+            tied = 100.0 * sum(r["tie_decisions"] for r in rs) / turns if turns else 0.0
             lines.append("| " + " | ".join([str(k), *(row[f] or "default" for f in vary),
                                             str(len(rs)),
                                             *(f"{st['mean']:.2f} ± {st['sd']:.2f}"
-                                              for st in stats)]) + " |")
+                                              for st in stats), f"{tied:.1f}"]) + " |")
         lines.append("")
         for name in plots:
             if name.startswith(f"{_slug(dom)}-"):
@@ -166,9 +169,10 @@ def _chart(title: str, levels: list[str], methods: list[str], pick: Any,
     fig = Figure(figsize=(3.3 * len(PANELS), 3.6))
     axes = fig.subplots(1, len(PANELS))
     width = 0.8 / len(methods)
+    groups = {(lv, m): pick(lv, m) for lv in levels for m in methods}  # once, not per panel
     for ax, metric in zip(axes, PANELS, strict=True):
         for i, m in enumerate(methods):
-            stats = [mean_sd([float(r[metric]) for r in pick(lv, m)]) for lv in levels]
+            stats = [mean_sd([float(r[metric]) for r in groups[lv, m]]) for lv in levels]
             means = [st["mean"] for st in stats]
             low = [min(st["sd"], st["mean"]) for st in stats]  # no bar below zero
             xs = [k + (i - (len(methods) - 1) / 2) * width for k in range(len(levels))]
