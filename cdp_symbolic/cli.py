@@ -114,11 +114,28 @@ OUTPUTS = (("out", "folder"), ("gif", "file"), ("plot", "file"))
 
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("-v", "--verbose", action="store_true", help="log each stage's timing")
+    if any(a.dest == "domain_dir" for a in p._actions):  # the commands that ground a domain
+        from cdp_symbolic.grounding.ground import DEFAULT_MAX_GROUND_ACTIONS
+
+        p.add_argument("--max-ground-actions", type=_at_least_one, metavar="N",
+                       default=DEFAULT_MAX_GROUND_ACTIONS,
+                       help="refuse domains estimated to ground into more actions "
+                            f"(default: {DEFAULT_MAX_GROUND_ACTIONS:,})")
     dests = {a.dest for a in p._actions}  # noqa: SLF001
     if any(d in dests for d, _ in OUTPUTS):
         p.add_argument("--force", action="store_true",
                        help="replace an output folder this toolkit wrote even if it holds "
                             "other files (never an unmarked folder; default: off)")
+
+
+def _at_least_one(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {n}")
+    return n
 
 
 def _output_policy(parser: argparse.ArgumentParser, args: argparse.Namespace, command: str):
@@ -150,6 +167,7 @@ def _run(argv: Sequence[str] | None, only: str | None) -> int:
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(name)s: %(message)s", stream=sys.stderr)
+    logging.getLogger("cdp_symbolic.progress").setLevel(logging.INFO)  # slow stages, always
     command = only or args.command
     run: Callable[[argparse.Namespace], int] = _module(command).run
     try:

@@ -33,7 +33,7 @@ def run(args: argparse.Namespace) -> int:
     if not 0.0 < args.val_fraction < 1.0:
         raise CdpInputError(f"expected 0 < val fraction < 1, found {args.val_fraction}",
                             path="--val-fraction")
-    dom = load(args.domain_dir, args.specs)
+    dom = load(args.domain_dir, args.specs, max_ground_actions=args.max_ground_actions)
     with progress_bar() as progress:
         card = build_dataset(dom.bank, Path(args.out), per_goal=args.per_goal, seed=args.seed,
                              domain=dom.name, domain_hash=domain_hash(dom),

@@ -35,7 +35,7 @@ def run(args: argparse.Namespace) -> int:
     from cdp_symbolic.learning.metrics import evaluate
     from cdp_symbolic.learning.predictor import domain_hash, load_predictor
 
-    dom = load(args.domain_dir, args.specs)
+    dom = load(args.domain_dir, args.specs, max_ground_actions=args.max_ground_actions)
     card = read_card(args.data)
     check_domain(card["domain_hash"], domain_hash(dom), Path(args.data) / "dataset.json",
                  "the dataset")

@@ -96,7 +96,7 @@ def run_collaborative(args: argparse.Namespace) -> int:
         "lambda2": args.lambda2, "human_model": args.human_model})
     if args.trials < 1:
         raise CdpInputError(f"expected --trials >= 1, found {args.trials}", path="--trials")
-    dom = load(args.domain_dir, args.specs)
+    dom = load(args.domain_dir, args.specs, max_ground_actions=args.max_ground_actions)
     goals = None
     if args.goals:
         goals = []

@@ -22,7 +22,7 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     model = load_domain(args.domain_dir, args.problem)
     t1 = time.perf_counter()
-    task = ground(model)
+    task = ground(model, args.max_ground_actions)
     t2 = time.perf_counter()
     by = Counter((a.schema, a.agent or "-") for a in task.actions)
     summary = {

@@ -36,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
     if args.method not in METHODS:
         raise CdpInputError(f"unknown method {args.method!r}", path="--method",
                             hint=suggest(args.method, list(METHODS)))
-    dom = load(args.domain_dir, args.specs)
+    dom = load(args.domain_dir, args.specs, max_ground_actions=args.max_ground_actions)
     goal = args.goal or dom.bank.names[0]
     if goal not in dom.bank.names:
         raise CdpInputError(f"unknown goal {goal!r}", path="--goal",

@@ -21,7 +21,7 @@ def run(args: argparse.Namespace) -> int:
     from cdp_symbolic.errors import CdpInputError, suggest
     from cdp_symbolic.policies.sampling import sample_steps
 
-    dom = load(args.domain_dir, args.specs)
+    dom = load(args.domain_dir, args.specs, max_ground_actions=args.max_ground_actions)
     if args.goal not in dom.bank.names:
         raise CdpInputError(f"unknown goal {args.goal!r}", path="--goal",
                             hint=suggest(args.goal, dom.bank.names))

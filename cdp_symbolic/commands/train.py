@@ -65,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
     from cdp_symbolic.learning.io import check_domain, read_card, read_split, subsample_rows
     from cdp_symbolic.learning.predictor import domain_hash, predictor_class
 
-    dom = load(args.domain_dir, args.specs)
+    dom = load(args.domain_dir, args.specs, max_ground_actions=args.max_ground_actions)
     card = read_card(args.data)
     expected = domain_hash(dom)
     check_domain(card["domain_hash"], expected, Path(args.data) / "dataset.json", "the dataset")

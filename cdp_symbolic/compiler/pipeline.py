@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from cdp_symbolic.grounding import GroundTask, ground
+from cdp_symbolic.grounding.ground import DEFAULT_MAX_GROUND_ACTIONS
 from cdp_symbolic.htn import GoalSet, check_goals, find_specs, load_specs
 from cdp_symbolic.htn.loader import spec_files
 from cdp_symbolic.policies.bank import PolicyBank, build_bank
@@ -63,22 +64,28 @@ class Domain:
 
 
 def load(domain_dir: Path | str, specs: Path | str | None = None,
-         problem: str | None = None, timer: Timer | None = None) -> Domain:
-    """parse -> ground -> load specs -> static checks -> policy banks."""
+         problem: str | None = None, timer: Timer | None = None, *,
+         max_ground_actions: int = DEFAULT_MAX_GROUND_ACTIONS) -> Domain:
+    """parse -> ground -> load specs -> static checks -> policy banks.
+
+    Grounding refuses (CdpInputError) past ``max_ground_actions`` estimated actions.
+    """
     from cdp_symbolic.pddl import load_domain
+    from cdp_symbolic.pddl.progress import heartbeat
 
     timer = timer or Timer()
     domain_dir = Path(domain_dir)
     with timer.stage("parse"):
         model = load_domain(domain_dir, problem)
     with timer.stage("ground"):
-        task = ground(model)
+        task = ground(model, max_ground_actions)
     with timer.stage("load specs"):
         specs_path = Path(specs) if specs is not None else find_specs(domain_dir)
-        goals = load_specs(specs_path)
-    with timer.stage("static checks"):
+        with heartbeat(f"loading specs {specs_path}"):
+            goals = load_specs(specs_path)
+    with timer.stage("static checks"), heartbeat("checking specs against the domain"):
         check_goals(task, goals)
-    with timer.stage("policy banks"):
+    with timer.stage("policy banks"), heartbeat(f"building {len(goals)} policy banks"):
         bank = build_bank(goals, task.steps)
     return Domain(domain_dir, model, task, goals, bank, specs_path, timer)
 

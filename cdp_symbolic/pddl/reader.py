@@ -5,6 +5,10 @@ parentheses), lift the sections, refuse constructs outside the fragment, check n
 and arities, then hand the text to unified-planning's ``PDDLReader`` and re-check its
 problem kind. Every stage raises :class:`~cdp_symbolic.errors.CdpInputError` with a
 location; unified-planning is imported only when a file is actually read.
+
+unified-planning's grammar reads about 30 kB of PDDL a second, so a file larger than
+:data:`MAX_PDDL_BYTES` is refused before anything is parsed, and a parse that runs
+longer than two seconds is announced on the progress logger (which file, how large).
 """
 
 from __future__ import annotations
@@ -19,11 +23,15 @@ from cdp_symbolic.errors import CdpInputError, UnsupportedError, line_col_of, su
 from cdp_symbolic.pddl.checks import check_domain, check_problem
 from cdp_symbolic.pddl.fragment import check_domain_fragment, check_problem_fragment
 from cdp_symbolic.pddl.outline import outline_domain, outline_problem
+from cdp_symbolic.pddl.progress import heartbeat, size_text
 from cdp_symbolic.pddl.sexpr import parse_sexpr, read_text
 
 DOMAIN_FILE = "domain.pddl"
 PROBLEM_FILE = "problem.pddl"
 PROBLEMS_DIR = "problems"
+# Largest domain or problem file read. unified-planning needs about a minute a
+# megabyte (5 MB: 199 s), and its memory grows with the text too.
+MAX_PDDL_BYTES = 2_000_000
 
 
 @dataclass(frozen=True, slots=True)
@@ -64,9 +72,10 @@ def problem_files(domain_dir: Path | str) -> list[Path]:
     return found
 
 
-def load_domain(domain_dir: Path | str, problem: str | None = None) -> PddlModel:
+def load_domain(domain_dir: Path | str, problem: str | None = None, *,
+                max_bytes: int = MAX_PDDL_BYTES) -> PddlModel:
     """Read ``domain_dir/domain.pddl`` with the problem named ``problem`` (file name or
-    stem among :func:`problem_files`; default: the first)."""
+    stem among :func:`problem_files`; default: the first); see :func:`read_pddl`."""
     folder = Path(domain_dir)
     files = problem_files(folder)
     chosen = files[0]
@@ -79,12 +88,18 @@ def load_domain(domain_dir: Path | str, problem: str | None = None) -> PddlModel
                 f"no problem named '{problem}' in the domain folder", folder, hint=hint
             )
         chosen = matches[0]
-    return read_pddl(folder / DOMAIN_FILE, chosen)
+    return read_pddl(folder / DOMAIN_FILE, chosen, max_bytes=max_bytes)
 
 
-def read_pddl(domain_path: Path | str, problem_path: Path | str) -> PddlModel:
-    """Check and parse one domain file and one problem file (see the module docstring)."""
+def read_pddl(domain_path: Path | str, problem_path: Path | str, *,
+              max_bytes: int = MAX_PDDL_BYTES) -> PddlModel:
+    """Check and parse one domain file and one problem file (see the module docstring).
+
+    Either file larger than ``max_bytes`` is refused (CdpInputError) unread.
+    """
     domain_path, problem_path = Path(domain_path), Path(problem_path)
+    for path in (domain_path, problem_path):
+        _check_size(path, max_bytes)
     domain_text = read_text(domain_path)
     domain = outline_domain(parse_sexpr(domain_text, domain_path), domain_text, domain_path)
     check_domain_fragment(domain, domain_text, domain_path)
@@ -93,9 +108,30 @@ def read_pddl(domain_path: Path | str, problem_path: Path | str) -> PddlModel:
     problem = outline_problem(parse_sexpr(problem_text, problem_path), problem_text, problem_path)
     check_problem_fragment(problem, problem_text, problem_path)
     check_problem(problem, domain, problem_text, problem_path)
-    up_problem = _parse_with_up(domain_text, problem_text, domain_path, problem_path)
+    size = size_text(len(problem_text.encode("utf-8")))
+    with heartbeat(f"parsing {_shown(problem_path)} ({size}) with unified-planning"):
+        up_problem = _parse_with_up(domain_text, problem_text, domain_path, problem_path)
     check_kind(up_problem, domain_text, domain_path)
     return PddlModel(domain_path, problem_path, up_problem, domain_text, problem_text)
+
+
+def _check_size(path: Path, max_bytes: int) -> None:
+    try:
+        size = path.stat().st_size
+    except OSError:
+        return  # read_text reports a missing or unreadable file
+    if size > max_bytes:
+        raise CdpInputError(
+            f"file too large: {size_text(size)}, over the {size_text(max_bytes)} limit"
+            f" (unified-planning parses about 30 kB a second)",
+            path,
+            hint="split the problem, or raise max_bytes of read_pddl / load_domain",
+        )
+
+
+def _shown(path: Path) -> str:
+    """``problems/p1.pddl``: the file with its folder, enough to tell problems apart."""
+    return str(Path(path.parent.name, path.name)) if path.parent.name else path.name
 
 
 def _up_parse(domain_text: str, problem_text: str | None) -> Any:

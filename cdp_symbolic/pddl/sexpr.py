@@ -3,7 +3,9 @@
 unified-planning's pyparsing grammar reports a missing ``)`` wherever the grammar
 first stumbles, often one section later. This small reader runs first: it decodes
 the bytes itself (bad UTF-8 gets a line and column), refuses empty files, and for
-unbalanced parentheses names the paren that never closed.
+unbalanced parentheses names the paren that never closed. Nesting is bounded by
+:data:`MAX_DEPTH`: unified-planning's recursive grammar (and every recursive walk over
+formulas after it) would otherwise end in a ``RecursionError`` on a deep file.
 """
 
 from __future__ import annotations
@@ -22,6 +24,10 @@ SECTIONS = frozenset(
 )
 # Keywords that only ever appear directly inside an action.
 ACTION_KEYS = frozenset(":parameters :precondition :effect :duration :condition".split())
+# Deepest list nesting accepted, ``(define`` being level 1. Real domains stay below 10
+# (pddlgym's deepest: 8); unified-planning 1.3's grammar overflows Python's default
+# recursion limit near 48.
+MAX_DEPTH = 32
 
 
 @dataclass(frozen=True, slots=True)
@@ -152,6 +158,13 @@ def parse_sexpr(text: str, path: Path) -> SList:
                 hint="is there one ')' too many before this point?",
             )
         if token == "(":
+            if len(stack) >= MAX_DEPTH:
+                raise reader.error(
+                    f"lists nested more than {MAX_DEPTH} levels deep",
+                    offset,
+                    hint=f"at most {MAX_DEPTH} levels are supported;"
+                    " nested (and ...) can be merged into one",
+                )
             stack.append((offset, []))
         elif token == ")":
             if not stack:

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from cdp_symbolic.errors import CdpError, CdpInputError
 from cdp_symbolic.grounding import GroundTask, ground, iter_bits
+from cdp_symbolic.grounding.ground import DEFAULT_MAX_GROUND_ACTIONS
 from cdp_symbolic.pddl import load_domain
 from cdp_symbolic.scenarios.hide_seek.grid import AGENTS, Cell, GridMap, Heading
 from cdp_symbolic.scenarios.hide_seek.pddl_export import problem_pddl
@@ -128,10 +129,11 @@ def _heading(src: Cell, dst: Cell) -> int:
     return -1 if heading is None else int(heading)
 
 
-def ground_map(map_dir: Path | str, grid: GridMap) -> GridTask:
+def ground_map(map_dir: Path | str, grid: GridMap, *,
+               max_ground_actions: int = DEFAULT_MAX_GROUND_ACTIONS) -> GridTask:
     """Read and ground ``map_dir``'s ``domain.pddl`` + ``problem.pddl`` (the committed ones)."""
     model = load_domain(map_dir)
-    return grid_task(ground(model), grid, model.problem_path)
+    return grid_task(ground(model, max_ground_actions), grid, model.problem_path)
 
 
 def ground_grid(grid: GridMap, domain_file: Path | str) -> GridTask:
