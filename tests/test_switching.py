@@ -285,3 +285,185 @@ def test_at_most_one_switch_and_the_filter_agree_at_zero_hazard() -> None:
     zero = Fraction(0)
     assert sequence_posterior(langs, hist, zero, max_switches=1) == \
         sequence_posterior(langs, hist, zero) == run_filter(_bank(ONE_SWITCH), hist, zero)[0]
+
+
+# -- datasets of a human who changes their mind (cdp dataset --switch-prob) ------------
+
+def _switching_sample(bank, p, k, n, seed):
+    from cdp_symbolic.learning.sampler import switching_batch
+
+    rng = np.random.default_rng(seed)
+    parts = [switching_batch(bank, gi, rng, n, len(bank.vocab), p, k)
+             for gi in range(len(bank))]
+    return parts
+
+
+@pytest.mark.parametrize("name", ["kitchen", "furniture"])
+def test_switching_posteriors_are_the_exact_filter(name, request) -> None:
+    from cdp_symbolic.learning.posterior import PosteriorEngine
+
+    bank = request.getfixturevalue(name).bank
+    h = 0.3
+    engine = PosteriorEngine(bank)
+    worst = 0.0
+    for seqs, lens, _ in _switching_sample(bank, h, 2, 2, seed=11):
+        post = engine.switching_posteriors(seqs, lens, h)
+        for i in range(len(seqs)):
+            exact, done = [Fraction(1, len(bank))] * len(bank), 0
+            for t in range(int(lens[i])):
+                bit = int(seqs[i, t])
+                exact, _ = update_exact(bank, exact, bit, done, hazard=Fraction(h))
+                done |= 1 << bit
+                worst = max(worst, float(np.max(np.abs(post[i, t] - [float(e) for e in exact]))))
+            # past the length the last belief repeats
+            assert (post[i, lens[i]:] == post[i, lens[i] - 1]).all()
+    assert worst < 1e-12
+
+
+@pytest.mark.parametrize("name", ["kitchen", "furniture"])
+def test_the_switching_human_follows_its_current_goal(name, request) -> None:
+    from cdp_symbolic.learning.sampler import completable
+
+    bank = request.getfixturevalue(name).bank
+    seen_switch = 0
+    for gi, (seqs, lens, switches) in enumerate(_switching_sample(bank, 0.2, 2, 5, seed=3)):
+        for row, n, sw in zip(seqs.tolist(), lens.tolist(), switches, strict=True):
+            assert len(sw) <= 2 and [k for k, _ in sw] == sorted(k for k, _ in sw)
+            at = dict(sw)
+            z, done = gi, 0
+            for t, bit in enumerate(row[:n]):
+                if t in at:
+                    assert at[t] != z and completable(bank.goals[at[t]], done)
+                    z = at[t]
+                    seen_switch += 1
+                assert bank.goals[z].pi_exact(bit, done) > 0  # z's next step, under D
+                done |= 1 << bit
+            assert bank.goals[z].is_complete(done)  # ends when the current goal is done
+            assert len(set(row[:n])) == n
+    assert seen_switch > 0
+
+
+def _process_law(bank, start, p, k):
+    """{(steps, switches): probability} of the switching human, by enumeration; a goal
+    it may switch to is one not complete yet (chain/clique goals can always absorb D)."""
+    def completable(goal, done):
+        return not goal.is_complete(done)
+
+    law: dict[tuple, Fraction] = {}
+
+    def turn(z, done, steps, sw, w):
+        if bank.goals[z].is_complete(done):
+            key = (tuple(steps), tuple(sw))
+            law[key] = law.get(key, Fraction(0)) + w
+            return
+        stay = Fraction(1)
+        if len(sw) < k:
+            others = [g for g in range(len(bank)) if g != z and completable(bank.goals[g], done)]
+            if others:
+                stay = 1 - p
+                for g in others:
+                    act(g, done, steps, [*sw, (len(steps), g)], w * p / len(others))
+        act(z, done, steps, sw, w * stay)
+
+    def act(z, done, steps, sw, w):
+        for b in bank.goals[z].enabled(done):
+            turn(z, done | (1 << b), [*steps, b], sw, w * bank.goals[z].pi_exact(b, done))
+
+    turn(start, 0, [], [], Fraction(1))
+    return law
+
+
+def test_the_switching_human_has_the_stated_law() -> None:
+    from cdp_symbolic.learning.sampler import sample_switching
+
+    goals = GoalSet((Goal("a", chain("(x)", "(y)", "(z)")),
+                     Goal("b", Node(NodeKind.CLIQUE, children=(
+                         Node(NodeKind.STEP, step="(y)"), Node(NodeKind.STEP, step="(w)")))),
+                     Goal("c", chain("(w)", "(x)")),
+                     Goal("d", chain("(x)"))))  # complete after x: never switched to then
+    bank = build_bank(goals)
+    p, n = Fraction(2, 5), 6000
+    law = _process_law(bank, 0, p, 1)
+    assert sum(law.values()) == 1
+    rng = np.random.default_rng(0)
+    counts: dict[tuple, int] = {}
+    for _ in range(n):
+        steps, sw = sample_switching(bank, 0, rng, float(p), 1)
+        key = (tuple(steps), tuple(sw))
+        assert key in law
+        counts[key] = counts.get(key, 0) + 1
+    for key, prob in law.items():
+        q = float(prob)
+        assert abs(counts.get(key, 0) / n - q) < 4.5 * (q * (1 - q) / n) ** 0.5 + 1e-3, key
+
+
+GOLDEN = {  # `cdp dataset DOMAIN --per-goal 40 --seed 5` before --switch-prob existed (6b51018)
+    "kitchen": {"train.jsonl": "0a1af040c13b7edb8dd63237864ff86b6bc1b3e6a1df53c009408dd47fb2590b",
+                "val.jsonl": "d5e02b37c23e997876b648a21130f877bd956f7aab7c240c330a5e4e29dd62a3"},
+    "furniture": {"train.jsonl": "e625c08cd730b68a773d54c0e9265bc26f4bf36339936d2f883678e77ef853fc",
+                  "val.jsonl": "cff253c4fc2ec007c85d8468076ab99c6c29a44b51598d25920d255250e321fc"},
+}
+CARD_KEYS = ["format", "file_format", "domain", "domain_hash", "seed", "per_goal", "val_fraction",
+             "split", "files", "counts", "mean_length", "goals", "vocab", "schema",
+             "posterior_digits", "workers", "seconds"]
+
+
+@pytest.mark.parametrize("name", ["kitchen", "furniture"])
+def test_zero_switch_prob_gives_todays_bytes(name, request, tmp_path) -> None:
+    import hashlib
+
+    from cdp_symbolic.learning import build_dataset, domain_hash
+
+    dom = request.getfixturevalue(name)
+    card = build_dataset(dom.bank, tmp_path / "d", per_goal=40, seed=5, domain=dom.name,
+                         domain_hash=domain_hash(dom), switch_prob=0.0, max_switches=3)
+    for f, digest in GOLDEN[name].items():
+        assert hashlib.sha256((tmp_path / "d" / f).read_bytes()).hexdigest() == digest
+    assert list(card) == CARD_KEYS
+
+
+def test_switching_dataset_train_and_eval_predictor(tmp_path, capsys, root, furniture) -> None:
+    import json
+
+    from cdp_symbolic.cli import _run
+    from cdp_symbolic.learning import read_split
+
+    dom = str(root / "domains" / "furniture")
+    data, model = tmp_path / "data", tmp_path / "ngram"
+    assert _run(["dataset", dom, "--per-goal", "60", "--seed", "2", "--out", str(data),
+                 "--switch-prob", "0.2", "--max-switches", "2", "--json"], None) == 0
+    card = json.loads(capsys.readouterr().out)
+    sw = card["switches"]
+    assert sw["switch_prob"] == sw["hazard"] == 0.2 and sw["max_switches"] == 2
+    assert 0 < sw["sequences_with_a_switch"] <= sw["total"] <= 2 * 180
+    bank = furniture.bank
+    records = [json.loads(line) for line in (data / "train.jsonl").read_text().splitlines()]
+    assert sum(len(r["switches"]) for r in records) > 0
+    for r in records[:40]:
+        final = r["switches"][-1][1] if r["switches"] else r["start_goal"]
+        assert r["goal"] == final and len(r["switches"]) <= 2
+        exact, done = [Fraction(1, len(bank))] * len(bank), 0
+        for step, row in zip(r["steps"], r["posteriors"], strict=True):
+            bit = bank.vocab.index[step]
+            exact, _ = update_exact(bank, exact, bit, done, hazard=Fraction(0.2))
+            done |= 1 << bit
+            np.testing.assert_allclose(row, [float(e) for e in exact], rtol=1e-7, atol=1e-12)
+    assert len(read_split(data, "val")) == card["counts"]["val"]
+    assert _run(["train", dom, "--data", str(data), "--model", "ngram", "--out", str(model)],
+                None) == 0
+    capsys.readouterr()
+    assert _run(["eval-predictor", dom, "--data", str(data), "--model", str(model),
+                 "--no-plot", "--json"], None) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["prefixes"] == card["counts"]["val_prefixes"]
+    assert 0.0 <= res["kl_to_bayes"] and 0.0 <= res["agreement_with_bayes_top1"] <= 1.0
+
+
+def test_switching_refuses_parquet(furniture, tmp_path) -> None:
+    from cdp_symbolic.errors import CdpInputError
+    from cdp_symbolic.learning import Format, build_dataset
+
+    with pytest.raises(CdpInputError, match="JSONL only"):
+        build_dataset(furniture.bank, tmp_path / "d", per_goal=2, seed=0, domain="f",
+                      domain_hash="x", fmt=Format.PARQUET, switch_prob=0.1)
+    assert not (tmp_path / "d").exists()

@@ -1,4 +1,8 @@
-"""``cdp dataset DOMAIN_DIR --per-goal N --seed S --out DIR``: predictor training data."""
+"""``cdp dataset DOMAIN_DIR --per-goal N --seed S --out DIR``: predictor training data.
+
+``--switch-prob p [--max-switches K]``: a sampled human who may change goal, with
+the switch points and the exact switching-filter posteriors (docs/switching.md).
+"""
 
 from __future__ import annotations
 
@@ -18,6 +22,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=int, default=1, help="processes (the bytes do not depend "
                                                           "on it)")
     p.add_argument("--val-fraction", type=float, default=0.2)
+    p.add_argument("--switch-prob", type=float, default=0.0,
+                   help="before each step the human switches goal with this probability, to "
+                        "a goal drawn uniformly from the other goals it can still complete; "
+                        "posteriors use the switching filter with this hazard (default 0: "
+                        "one goal, today's data)")
+    p.add_argument("--max-switches", type=int, default=1,
+                   help="at most this many switches per sequence (default 1; only with "
+                        "--switch-prob)")
     p.add_argument("--specs")
     p.add_argument("--json", action="store_true", help="print the dataset card as JSON")
 
@@ -38,7 +50,8 @@ def run(args: argparse.Namespace) -> int:
         card = build_dataset(dom.bank, Path(args.out), per_goal=args.per_goal, seed=args.seed,
                              domain=dom.name, domain_hash=domain_hash(dom),
                              fmt=Format(args.format), workers=args.workers,
-                             val_fraction=args.val_fraction, progress=progress)
+                             val_fraction=args.val_fraction, progress=progress,
+                             switch_prob=args.switch_prob, max_switches=args.max_switches)
     if args.json:
         print_json(card)
         return 0
@@ -50,4 +63,11 @@ def run(args: argparse.Namespace) -> int:
     out.print(f"{len(card['goals'])} goals x {card['per_goal']} sequences, mean length "
               f"{card['mean_length']:.2f} steps, seed {card['seed']}, {card['seconds']:.1f} s "
               f"with {card['workers']} worker(s)")
+    if "switches" in card:
+        sw = card["switches"]
+        n = c["train"] + c["val"]
+        out.print(f"switching human: p = {sw['switch_prob']:g} per step, at most "
+                  f"{sw['max_switches']} switch(es); {sw['sequences_with_a_switch']} of {n} "
+                  f"sequences switched ({sw['total']} switches); posteriors: switching filter "
+                  f"with hazard {sw['hazard']:g}")
     return 0

@@ -13,6 +13,11 @@ predecessor mask is done; otherwise it is the product over s's clique ancestors 
 number of done steps in each column at each time is an exclusive cumulative sum of a
 table lookup, so one goal costs a few array operations of size (batch, T, columns).
 Goals with a ``choice`` or a non-interleaving clique use ``GoalBank.pi`` (memoised).
+
+:meth:`PosteriorEngine.switching_posteriors` is the goal-switching filter of SPEC §11
+(:func:`cdp_symbolic.inference.belief.update` with ``hazard``) over the same
+likelihoods, unpruned (a goal with likelihood 0 can come back after a switch) and one
+step at a time, since the switch prior does not factor into a product.
 """
 
 from __future__ import annotations
@@ -178,6 +183,35 @@ class PosteriorEngine:
         if prune and bad.any():
             rows = np.flatnonzero(bad)
             post[rows] = _filter(self.likelihoods(seqs[rows], lengths[rows], False))[0]
+        return post
+
+
+    def switching_posteriors(self, seqs: np.ndarray, lengths: np.ndarray,
+                             hazard: float) -> np.ndarray:
+        """(B, T, G) the switching filter's belief after each prefix (hazard h, SPEC §11).
+
+        Before each step ``b⁻ = (1 - h) b + h (sum(b) - b) / (G - 1)``, then
+        ``b ∝ b⁻ pi_g(s | D)``; an update where every goal gets 0 keeps ``b⁻``, as
+        :func:`~cdp_symbolic.inference.belief.update` does. Rows past a length repeat
+        the last belief.
+        """
+        seqs = np.asarray(seqs)
+        lengths = np.asarray(lengths)
+        lik = self.likelihoods(seqs, lengths, prune=False)     # (G, T, B)
+        g, t, b = lik.shape
+        post = np.empty((b, t, g))
+        belief = np.full((b, g), 1.0 / g) if g else np.empty((b, 0))
+        valid = np.arange(t) < lengths[:, None]                # (B, T)
+        for k in range(t):
+            prior = belief if g < 2 else \
+                (1.0 - hazard) * belief + hazard * ((belief.sum(axis=1, keepdims=True)
+                                                     - belief) / (g - 1))
+            cand = prior * lik[:, k].T
+            z = cand.sum(axis=1)
+            ok = z > 0.0
+            new = np.where(ok[:, None], cand / np.where(ok, z, 1.0)[:, None], prior)
+            belief = np.where(valid[:, k, None], new, belief)
+            post[:, k] = belief
         return post
 
 

@@ -6,6 +6,15 @@ uniformly permuted row of child labels (every interleaving equally likely); a
 non-interleaving clique orders whole blocks by a uniform permutation. Networks with
 a ``choice`` fall back to :func:`cdp_symbolic.policies.sampling.sample_sequence`
 (exact integer draws), one sequence at a time.
+
+:func:`sample_switching` draws a human who may change their mind (``cdp dataset
+--switch-prob p``, docs/switching.md): it starts on one goal; before each of its
+steps, while it has switched fewer than ``max_switches`` times, with probability p it
+switches to a goal drawn uniformly from the *other* goals that can still be
+completed given the done-set (:func:`completable`); then it takes its current goal's
+next step with ``pi_g(s | D) = C_g(D + {s}) / C_g(D)`` (restriction semantics: steps
+of g already done count as done for g), that is, it follows a uniform linearization
+of the rest of its current goal. The sequence ends when the current goal is complete.
 """
 
 from __future__ import annotations
@@ -13,9 +22,9 @@ from __future__ import annotations
 import numpy as np
 
 from cdp_symbolic.htn.model import NodeKind
-from cdp_symbolic.policies.bank import GoalBank
+from cdp_symbolic.policies.bank import GoalBank, PolicyBank
 from cdp_symbolic.policies.compiled import CNode
-from cdp_symbolic.policies.sampling import sample_sequence
+from cdp_symbolic.policies.sampling import randbelow, sample_sequence
 
 
 def _batch(n: CNode, rng: np.random.Generator, size: int) -> np.ndarray:
@@ -54,3 +63,62 @@ def sample_batch(goal: GoalBank, rng: np.random.Generator, size: int,
     for i, r in enumerate(rows):
         seqs[i, :len(r)] = r
     return seqs, lengths
+
+
+def completable(goal: GoalBank, done: int) -> bool:
+    """g can still be completed from ``done`` and has a step left: ``C_g(D) > 0`` (its
+    remaining tree absorbs what is done) and g is not complete already."""
+    return goal.count(done) > 0 and not goal.is_complete(done)
+
+
+def _next_step(goal: GoalBank, done: int, rng: np.random.Generator) -> int:
+    """One step drawn with pi_g(s | D) = C_g(D + {s}) / C_g(D), exact integer draws."""
+    en = goal.enabled(done)
+    counts = [goal.count(done | (1 << b)) for b in en]
+    r = randbelow(rng, sum(counts))
+    for bit, c in zip(en, counts, strict=True):
+        if r < c:
+            return bit
+        r -= c
+    return en[-1]
+
+
+def sample_switching(bank: PolicyBank, start: int, rng: np.random.Generator, p: float,
+                     max_switches: int) -> tuple[list[int], list[tuple[int, int]]]:
+    """One sequence of a human who starts on goal ``start`` and may switch goal.
+
+    Returns (step bits, switches); a switch ``(k, g)`` means goal g was taken up just
+    before step k (0-based). The switch coin is tossed before every step while fewer
+    than ``max_switches`` switches happened; heads with no other completable goal is
+    no switch.
+    """
+    z, done = start, 0
+    steps: list[int] = []
+    switches: list[tuple[int, int]] = []
+    while not bank.goals[z].is_complete(done):
+        if len(switches) < max_switches and rng.random() < p:
+            others = [g for g in range(len(bank)) if g != z and completable(bank.goals[g], done)]
+            if others:
+                z = others[randbelow(rng, len(others))]
+                switches.append((len(steps), z))
+        bit = _next_step(bank.goals[z], done, rng)
+        steps.append(bit)
+        done |= 1 << bit
+    return steps, switches
+
+
+def switching_batch(bank: PolicyBank, start: int, rng: np.random.Generator, size: int,
+                    pad: int, p: float, max_switches: int
+                    ) -> tuple[np.ndarray, np.ndarray, list[list[tuple[int, int]]]]:
+    """``size`` :func:`sample_switching` sequences: (steps padded with ``pad``, lengths,
+    switches per sequence)."""
+    rows, switches = [], []
+    for _ in range(size):
+        r, sw = sample_switching(bank, start, rng, p, max_switches)
+        rows.append(r)
+        switches.append(sw)
+    lengths = np.array([len(r) for r in rows], dtype=np.int32)
+    seqs = np.full((size, int(lengths.max()) if size else 0), pad, dtype=np.int32)
+    for i, r in enumerate(rows):
+        seqs[i, :len(r)] = r
+    return seqs, lengths, switches
