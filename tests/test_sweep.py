@@ -64,9 +64,10 @@ def _cache(out: Path) -> Path:
     return out.parent / f".{out.name}.sweep-cache"
 
 
-def test_resume_recomputes_only_the_missing_cell(capsys, smoke_run, tmp_path) -> None:
+def test_resume_recomputes_only_the_missing_cell(capsys, tmp_path) -> None:
     out = tmp_path / "r"
     assert _sweep(capsys, SMOKE, out)[0] == 0
+    first = (out / "runs.csv").read_bytes()
     entries = sorted(_cache(out).glob("*.json"))
     assert len(entries) == 2
     entries[0].unlink()
@@ -74,7 +75,7 @@ def test_resume_recomputes_only_the_missing_cell(capsys, smoke_run, tmp_path) ->
     code, text, _ = _sweep(capsys, SMOKE, out)
     assert code == 0 and "1 cells cached, 1 to run" in text and "reused 1" in text
     assert entries[1].stat().st_mtime_ns == kept  # the finished cell was not rewritten
-    assert (out / "runs.csv").read_bytes() == (smoke_run / "runs.csv").read_bytes()
+    assert (out / "runs.csv").read_bytes() == first
     code, text, _ = _sweep(capsys, SMOKE, out)  # all finished: nothing runs
     assert code == 0 and "ran 0 cells, reused 2" in text
 

@@ -17,7 +17,7 @@ import hashlib
 import json
 import os
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -78,7 +78,7 @@ def describe(cell: Cell) -> str:
     return f"{cell.domain}/{cell.method}" + (f"[{', '.join(diff)}]" if diff else "")
 
 
-@dataclass
+@dataclass(frozen=True, slots=True)
 class SweepPlan:
     """A study bound to its loaded domains, its cells, their keys and the cache."""
 
@@ -88,7 +88,7 @@ class SweepPlan:
     jobs: list[CellJob]
     keys: list[str]
     cache_dir: Path
-    cached: set[str] = field(default_factory=set)
+    cached: frozenset[str] = frozenset()
 
     def episodes(self, job: CellJob) -> int:
         return len(job.goals) * job.trials
@@ -178,9 +178,10 @@ def plan_sweep(study: Study, out: Path, max_episodes: int = MAX_EPISODES) -> Swe
                  "trials": j.trials, "seed": j.seed, "toolkit": version,
                  "domain_input": hashes[j.cell.domain]}
         keys.append(hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest())
-    plan = SweepPlan(study, domains, goals, jobs, keys, cache_dir_for(out))
+    cache = cache_dir_for(out)
+    plan = SweepPlan(study, domains, goals, jobs, keys, cache,
+                     frozenset(k for k in keys if _read_cached(cache, k) is not None))
     check_output(out, output_policy_for(plan))  # before any cell runs or the cache is made
-    plan.cached = {k for k in keys if _read_cached(plan.cache_dir, k) is not None}
     return plan
 
 
