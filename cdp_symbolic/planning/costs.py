@@ -7,8 +7,10 @@ transposition table, so a state reached by different orders is scored once.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from enum import Enum
+from typing import ClassVar
 
 import numpy as np
 
@@ -55,7 +57,7 @@ class CostOptions:
 def generality(root: Root, leaf: Node) -> float:
     """G(F): P(the joint sequence continues with F | it reached H) under the bank with
     equal weights = sum_g b(g|H) prod_{s in F} pi_g(s | D)."""
-    return float(np.clip(root.belief @ leaf.lik, 0.0, 1.0))
+    return min(1.0, max(0.0, float(root.belief @ leaf.lik)))
 
 
 def scaled_generality(root: Root, leaf: Node, scale: GScale) -> float:
@@ -76,7 +78,8 @@ def future_belief(leaf: Node) -> np.ndarray:
 
 
 def cosine(a: np.ndarray, b: np.ndarray) -> float:
-    na, nb = float(np.linalg.norm(a)), float(np.linalg.norm(b))
+    # sqrt(x . x) is exactly what np.linalg.norm computes for a 1-D float vector
+    na, nb = math.sqrt(float(a @ a)), math.sqrt(float(b @ b))
     return float(a @ b) / (na * nb) if na > 0 and nb > 0 else 0.0
 
 
@@ -97,10 +100,23 @@ class CdpCost:
     lambda2: float = 10.0
     informativeness: Informativeness = Informativeness.SIMILARITY
     g_scale: GScale = GScale.PROBABILITY
+    uses_leaf_belief: ClassVar[bool] = False
+    constant_when_impossible: ClassVar[bool] = True  # J depends on F only via P_g(F)
+    # (root, |b(.|H)|) of the last root scored: one norm per search, not per leaf
+    _norm: list = field(default_factory=list, compare=False, repr=False)
 
     def __call__(self, root: Root, leaf: Node) -> tuple[float, dict[str, float]]:
         g = scaled_generality(root, leaf, self.g_scale)
-        sim = cosine(root.belief, future_belief(leaf))
+        b = root.belief
+        memo = self._norm
+        if not memo or memo[0] is not root:
+            memo[:] = [root, math.sqrt(float(b @ b))]
+        # cosine(b, bel(F)), computed with exactly its operations
+        lik = leaf.lik
+        z = lik.sum()
+        fb = lik / z if z > 0 else np.zeros_like(lik)
+        na, nb = memo[1], math.sqrt(float(fb @ fb))
+        sim = float(b @ fb) / (na * nb) if na > 0 and nb > 0 else 0.0
         info = 1.0 - sim if self.informativeness is Informativeness.SIMILARITY else sim
         j = self.lambda1 * (1.0 - g) + self.lambda2 * info
         return j, {"G": g, "cos": sim, "J": j}
@@ -178,6 +194,7 @@ class DelegationCost:
     (robot's or the expected human reply) that fits the most likely goal."""
 
     bank: PolicyBank
+    uses_leaf_belief: ClassVar[bool] = False
 
     def __call__(self, root: Root, leaf: Node) -> tuple[float, dict[str, float]]:
         goal = self.bank.goals[map_goal(root.belief)]

@@ -57,37 +57,90 @@ def search(expander: Expander, root: Root, cost: CostFn,
     by_first: dict[str, float] = {}
     best_of: dict[str, tuple[float, Node, dict[str, float]]] = {}
     leaves = 0
-    # (node, ply, fresh): a node passed on by a robot with nothing to do is not fresh
-    stack: list[tuple[Node, int, bool]] = [(start, 0, True)]
-    while stack:
-        node, ply, fresh = stack.pop()
-        if ply < depth:
-            end = expander.done_leaf(node, ply) if fresh else None
-            robot_turn = ply % 2 == 0
-            moves = expander.robot_moves(node) if robot_turn else expander.human_moves(node, rng)
-            pending = [(expander.child(node, m), ply + 1, True) for m in moves]
-            if not pending and robot_turn and ply + 1 < depth:
-                pending = [(node, ply + 1, False)]  # the robot has nothing to do: it passes
-            if end is not None:
-                pending.insert(0, (end, depth, False))
-            if pending:
-                stack.extend(reversed(pending))
-                if len(pending) > 1 or end is None:
-                    continue
-                # only the done-leaf: this node is a leaf as well; score it, then that
+    robot = expander.robot
+    # costs that never read a leaf's belief let the last ply skip its update
+    leaf_belief = getattr(cost, "uses_leaf_belief", True)
+
+    def score(node: Node) -> None:
+        nonlocal best, leaves
         if not node.path:
-            continue
+            return
         j, terms = cost(root, node)
         if not np.isfinite(j):
             raise ValueError(f"cost is not finite for path {[m.step for m in node.path]}")
         leaves += 1
-        first = _root_move(node, expander.robot)
-        if first is not None:
-            by_first[first.step] = min(by_first.get(first.step, np.inf), j)
-            if first.step not in best_of or j < best_of[first.step][0]:
-                best_of[first.step] = (j, node, terms)
+        first = node.path[0]
+        if first.agent == robot:
+            step = first.step
+            got = best_of.get(step)
+            if got is None or j < got[0]:
+                best_of[step] = (j, node, terms)
+                by_first[step] = j
         if best is None or j < best[0]:
             best = (j, leaves, node, terms)
+
+    # a cost that depends on F only through P_g(F) scores every leaf below an impossible
+    # node (P_g(F) = 0 for every goal) alike: score one, count the rest
+    flat = getattr(cost, "constant_when_impossible", False)
+    counts: dict[tuple[int, int, bytes, int], int] = {}
+
+    def count(node: Node, ply: int) -> int:
+        """The leaves below ``node``, expanded exactly as the loop below would."""
+        if ply >= depth:
+            return 1 if node.path else 0
+        key = (node.state, node.done, node.belief.tobytes(), ply)
+        got = counts.get(key)
+        if got is not None:
+            return got
+        robot_turn = ply % 2 == 0
+        moves = expander.robot_moves(node) if robot_turn else expander.human_moves(node, rng)
+        if ply + 1 == depth or (not moves and not robot_turn):
+            got = len(moves) if moves else (1 if node.path else 0)
+        elif not moves:
+            got = count(node, ply + 1)
+        else:
+            got = sum(count(expander.child(node, m), ply + 1) for m in moves)
+        counts[key] = got
+        return got
+
+    # (node, ply, fresh): a node passed on by a robot with nothing to do is not fresh
+    stack: list[tuple[Node, int, bool]] = [(start, 0, True)]
+    while stack:
+        node, ply, fresh = stack.pop()
+        if ply >= depth:
+            score(node)
+            continue
+        if flat and node.path and not node.lik.any():
+            k = count(node, ply)
+            if k:
+                score(node)
+                leaves += k - 1
+            continue
+        end = expander.done_leaf(node, ply) if fresh else None
+        robot_turn = ply % 2 == 0
+        moves = expander.robot_moves(node) if robot_turn else expander.human_moves(node, rng)
+        if ply + 1 == depth:  # the children are leaves: score them in order, at once
+            if moves:
+                if end is not None:
+                    score(end)
+                for m in moves:
+                    score(expander.child(node, m, leaf_belief))
+            else:  # this node is a leaf as well; score it, then its done-leaf
+                score(node)
+                if end is not None:
+                    score(end)
+            continue
+        if not moves and not robot_turn:  # no human reply: a leaf, then its done-leaf
+            score(node)
+            if end is not None:
+                score(end)
+            continue
+        pending = [(expander.child(node, m), ply + 1, True) for m in moves]
+        if not pending:
+            pending = [(node, ply + 1, False)]  # the robot has nothing to do: it passes
+        if end is not None:
+            pending.insert(0, (end, depth, False))
+        stack.extend(reversed(pending))
     if best is None:
         return Plan(None, 0.0, {}, (), 0)
     j, _, node, terms = best

@@ -85,6 +85,10 @@ class Node:
         return self.path
 
 
+def _by_step(m: Move) -> str:
+    return m.step
+
+
 @dataclass
 class Expander:
     """Candidate generation with caches shared across one search (the transposition
@@ -100,6 +104,11 @@ class Expander:
     _lik: dict[tuple[int, int], np.ndarray] = field(default_factory=dict)
     _cands: dict[tuple[int, int, str], list[Move]] = field(default_factory=dict)
     _open: dict[int, np.ndarray] = field(default_factory=dict)
+    _step_lik: dict[tuple[int, int], np.ndarray] = field(default_factory=dict)
+    _share: dict[int, int] = field(default_factory=dict)
+    _replies: dict[tuple[int, int, bytes], list[Move]] = field(default_factory=dict)
+    # one Move per ground action index; at -1 - bit, the human's Move for that step
+    _acts: dict[int, Move | None] = field(default_factory=dict)
 
     def unfinished(self, done: int) -> np.ndarray:
         """1.0 for every goal not complete at ``done``, 0.0 for the finished ones."""
@@ -123,17 +132,30 @@ class Expander:
         key = (state, done, agent)
         got = self._cands.get(key)
         if got is None:
-            idx = self.bank.vocab.index
-            got = []
+            # one pass over the applicable actions fills the entry of every agent
+            acts, per = self._acts, {}
             for a in self.task.applicable(state):
-                act = self.task.actions[a]
-                if act.agent == agent:
-                    bit = idx[act.step]
-                    if not (done >> bit) & 1:
-                        got.append(Move(agent, act.step, a, bit))
-            got.sort(key=lambda m: m.step)
-            self._cands[key] = got
+                mv = acts.get(a)
+                if mv is None:
+                    act = self.task.actions[a]
+                    mv = Move(act.agent, act.step, a, self.bank.vocab.index[act.step])
+                    acts[a] = mv
+                if not (done >> mv.bit) & 1:
+                    per.setdefault(mv.agent, []).append(mv)
+            for who in {agent, self.robot, self.human, *per}:
+                lst = per.get(who, [])
+                lst.sort(key=_by_step)
+                self._cands[(state, done, who)] = lst
+            got = self._cands[key]
         return got
+
+    def share(self, bit: int) -> int:
+        """How many goals contain the step (the robot width's second key)."""
+        n = self._share.get(bit)
+        if n is None:
+            n = sum(1 for g in self.bank.goals if (g.mask >> bit) & 1)
+            self._share[bit] = n
+        return n
 
     def mixture(self, moves: list[Move], done: int, belief: np.ndarray,
                 use_map: bool = False) -> np.ndarray:
@@ -156,8 +178,7 @@ class Expander:
             score = self._ngram_scores(moves, node)
         if score is None or not score.any():
             score = self.mixture(moves, node.done, node.belief)
-        share = np.array([sum(1 for g in self.bank.goals if (g.mask >> m.bit) & 1)
-                          for m in moves])
+        share = [self.share(m.bit) for m in moves]
         order = sorted(range(len(moves)), key=lambda i: (-score[i], -share[i], moves[i].step))
         return [moves[i] for i in order[:top]]
 
@@ -170,8 +191,53 @@ class Expander:
         return np.array([dist.get(m.step, 0.0) for m in moves])
 
     def human_moves(self, node: Node, rng: np.random.Generator | None) -> list[Move]:
-        moves = self.moves(node.state, node.done, self.human)
         cfg = self.config
+        if cfg.human_model in (HumanModel.MIXTURE, HumanModel.MAP):
+            # a transposition table: the replies depend on (state, done, belief) only
+            key = (node.state, node.done, node.belief.tobytes())
+            got = self._replies.get(key)
+            if got is None:
+                got = self._human_moves(node, rng)
+                self._replies[key] = got
+            return got
+        return self._human_moves(node, rng)
+
+    def _human_action(self, bit: int) -> Move | None:
+        """The human's Move for a step bit (None: the human cannot do that step)."""
+        key = -1 - bit  # shares _acts with the action-indexed entries
+        mv = self._acts.get(key)
+        if mv is None and key not in self._acts:
+            a = self.task.step_action(self.human, self.bank.vocab.steps[bit])
+            mv = None if a is None else Move(self.human, self.bank.vocab.steps[bit], a, bit)
+            self._acts[key] = mv
+        return mv
+
+    def _live_replies(self, node: Node) -> list[Move]:
+        """Mixture/MAP replies without listing every applicable action: the steps with
+        positive mixture mass whose human action is applicable, ranked as
+        ``_human_moves`` ranks them (the same set, the same order)."""
+        cfg = self.config
+        w = node.belief
+        if cfg.human_model is HumanModel.MAP:
+            w = np.zeros_like(node.belief)
+            w[int(np.argmax(node.belief))] = 1.0
+        dense = self.bank.mixture(node.done, w)
+        acts = self.task.actions
+        live = []
+        for bit in np.flatnonzero(dense > 0).tolist():
+            if (node.done >> bit) & 1:
+                continue
+            mv = self._human_action(bit)
+            if mv is not None and acts[mv.action].applicable(node.state):
+                live.append((-dense[bit], mv.step, mv))
+        live.sort(key=lambda t: (t[0], t[1]))
+        return [mv for _, _, mv in live[: cfg.human_top]]
+
+    def _human_moves(self, node: Node, rng: np.random.Generator | None) -> list[Move]:
+        cfg = self.config
+        if cfg.human_model in (HumanModel.MIXTURE, HumanModel.MAP):
+            return self._live_replies(node)
+        moves = self.moves(node.state, node.done, self.human)
         if cfg.human_model is HumanModel.NGRAM:
             score = self._ngram_scores(moves, node)
             if not score.any():  # the paper's fallback: the belief's likely goals
@@ -188,11 +254,17 @@ class Expander:
         live.sort(key=lambda i: (-score[i], moves[i].step))
         return [moves[i] for i in live[: cfg.human_top]]
 
-    def child(self, node: Node, move: Move) -> Node:
+    def child(self, node: Node, move: Move, update_belief: bool = True) -> Node:
+        """The node after ``move``; ``update_belief=False`` keeps the parent's belief (a
+        leaf whose cost never reads it)."""
         # a goal finished at node.done has only its virtual "done" move left
-        lik_step = self.likelihood(move.bit, node.done) * self.unfinished(node.done)
+        key = (move.bit, node.done)
+        lik_step = self._step_lik.get(key)
+        if lik_step is None:
+            lik_step = self.likelihood(move.bit, node.done) * self.unfinished(node.done)
+            self._step_lik[key] = lik_step
         belief = node.belief
-        if move.agent == self.human:
+        if update_belief and move.agent == self.human:
             post = belief * lik_step
             z = post.sum()
             belief = post / z if z > 0 else belief
