@@ -67,9 +67,8 @@ def _with_defaults(p: argparse.ArgumentParser) -> None:
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # exit 2 without a traceback, as argparse does
-        self.print_usage(sys.stderr)
-        sys.stderr.write(f"{self.prog}: error: {message}\n")
+    def error(self, message: str) -> None:  # exit 2, one line, no traceback
+        sys.stderr.write(f"{self.prog}: error: {message} (see {self.prog} --help)\n")
         raise SystemExit(2)
 
 
@@ -117,7 +116,7 @@ def _common(p: argparse.ArgumentParser) -> None:
     if any(a.dest == "domain_dir" for a in p._actions):  # the commands that ground a domain
         from cdp_symbolic.grounding.ground import DEFAULT_MAX_GROUND_ACTIONS
 
-        p.add_argument("--max-ground-actions", type=_at_least_one, metavar="N",
+        p.add_argument("--max-ground-actions", type=int, metavar="N",
                        default=DEFAULT_MAX_GROUND_ACTIONS,
                        help="refuse domains estimated to ground into more actions "
                             f"(default: {DEFAULT_MAX_GROUND_ACTIONS:,})")
@@ -126,16 +125,6 @@ def _common(p: argparse.ArgumentParser) -> None:
         p.add_argument("--force", action="store_true",
                        help="replace an output folder this toolkit wrote even if it holds "
                             "other files (never an unmarked folder; default: off)")
-
-
-def _at_least_one(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {n}")
-    return n
 
 
 def _output_policy(parser: argparse.ArgumentParser, args: argparse.Namespace, command: str):

@@ -76,15 +76,15 @@ def _limit_memory() -> None:
     resource.setrlimit(resource.RLIMIT_AS, (LIMIT_BYTES, LIMIT_BYTES))
 
 
-def _cdp(*args: str | Path, usage: bool = False) -> subprocess.CompletedProcess[str]:
-    """``cdp ARGS`` under the 2 GB / 60 s bounds; asserts the outcome is clean (argparse
-    errors, ``usage``, come after its usage lines)."""
+def _cdp(*args: str | Path) -> subprocess.CompletedProcess[str]:
+    """``cdp ARGS`` under the 2 GB / 60 s bounds; asserts the outcome is clean: exit 0, or
+    exit 2 with one error line."""
     cmd = [sys.executable, "-m", "cdp_symbolic.cli", *map(str, args)]
     run = subprocess.run(cmd, capture_output=True, text=True, timeout=TIMEOUT,
                          preexec_fn=_limit_memory)  # noqa: PLW1509 - no threads yet
     assert run.returncode in (0, 2), (run.returncode, run.stderr[-2000:])
     assert "Traceback" not in run.stderr and "MemoryError" not in run.stderr, run.stderr[-2000:]
-    if run.returncode == 2 and not usage:
+    if run.returncode == 2:
         assert len(_errors(run)) == 1, run.stderr
     return run
 
@@ -125,8 +125,9 @@ def test_max_ground_actions_lowers_and_raises_the_limit(tmp_path: Path) -> None:
     assert "up to 8,000 ground actions" in low.stderr and "over the limit of 7,999" in low.stderr
     high = _cdp("ground", folder, "--max-ground-actions", "8000", "--json")
     assert high.returncode == 0 and '"ground_actions": 8000' in high.stdout
-    bad = _cdp("ground", folder, "--max-ground-actions", "0", usage=True)
-    assert bad.returncode == 2 and "must be at least 1" in _errors(bad)[-1]
+    bad = _cdp("ground", folder, "--max-ground-actions", "0")  # the argument table's rule
+    assert bad.returncode == 2 and "--max-ground-actions" in _errors(bad)[0]
+    assert "expected an integer in [1, " in _errors(bad)[0]
 
 
 def _nested(depth: int) -> str:
