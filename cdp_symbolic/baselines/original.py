@@ -40,16 +40,17 @@ def bd_likelihood(ex: Expander, state: int, done: int, bit: int,
                   beta: float = BD_BETA) -> np.ndarray:
     """P_g(a | s) = softmax_a(-beta Q_g(s, a)) over the human's applicable steps, at the
     step taken. Q_g(s, a) = 1 + (g's remaining steps after a); a step counts as
-    progress only if g's network allows it now, so P_g(a) ∝ exp(beta [a enabled in g])."""
+    progress only if g's network allows it now, so P_g(a) ∝ exp(beta [a enabled in g]).
+    Their form, softmax(beta (Q_taken - Q_a)) at the taken action, needs only the
+    differences Q_taken - Q_a = [a enabled] - [taken enabled] (the remaining count
+    cancels exactly)."""
     moves = ex.moves(state, done, ex.human)
     out = np.empty(len(ex.bank))
     for i, g in enumerate(ex.bank.goals):
         en = set(g.enabled(done))
-        rem = g.remaining(done)
-        q = np.array([1.0 + rem - (1.0 if m.bit in en else 0.0) for m in moves])
-        q_taken = 1.0 + rem - (1.0 if bit in en else 0.0)
-        # their form: softmax(beta * (Q_taken - Q_a)) evaluated at the taken action
-        z = np.exp(beta * (q_taken - q)).sum()
+        e = np.array([1.0 if m.bit in en else 0.0 for m in moves])
+        e_taken = 1.0 if bit in en else 0.0
+        z = np.exp(beta * (e - e_taken)).sum()
         out[i] = 1.0 / z if z > 0 else 0.0
     return out
 
@@ -63,26 +64,23 @@ class BdOriginalPolicy:
     memo: dict = field(default_factory=dict, compare=False, repr=False)
 
     def belief(self, ctx: Context) -> np.ndarray:
+        """The delegator's own belief after the joint history, updated on the human's
+        steps only, replayed from where the last call stopped."""
         tr, ex = ctx.tracker, ctx.expander
-        hist = tr.history
-        key = tuple((t.agent, t.step) for t in hist)
-        got = self.memo.get(key)
-        if got is not None:
-            return got
-        # replay the joint history on the grounded task, updating on human steps only
+        hist = [(t.agent, t.step) for t in tr.history]
         task, idx = ex.task, ex.bank.vocab.index
-        state, done = task.init, 0
-        b = bd_prior(ex, 0)
-        for t in hist:
-            bit = idx[t.step]
-            if t.agent == ex.human:
+        seen, state, done, b = self.memo.get("at", ([], task.init, 0, bd_prior(ex, 0)))
+        if hist[: len(seen)] != seen:
+            seen, state, done, b = [], task.init, 0, bd_prior(ex, 0)
+        for agent, step in hist[len(seen):]:
+            bit = idx[step]
+            if agent == ex.human:
                 post = b * bd_likelihood(ex, state, done, bit, self.beta)
                 z = post.sum()
                 b = post / z if z > 0 else b
-            act = task.step_action(t.agent, t.step)
-            state, done = task.successor(state, act), done | (1 << bit)
-        self.memo.clear()
-        self.memo[key] = b
+            state = task.successor(state, task.step_action(agent, step))
+            done |= 1 << bit
+        self.memo["at"] = (hist, state, done, b)
         return b
 
     def decide(self, ctx: Context, rng: np.random.Generator) -> Decision:

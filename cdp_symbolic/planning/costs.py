@@ -139,12 +139,25 @@ class GeneralCost:
     lambda2: float = 10.0
     divergence: str = "tv"
     table: dict = field(default_factory=dict, compare=False, repr=False)
+    # (goal, its done steps) -> remaining steps: robot steps outside a goal leave it alone
+    remaining: dict = field(default_factory=dict, compare=False, repr=False)
+
+    def _remaining(self, done: int) -> np.ndarray:
+        out = []
+        for i, g in enumerate(self.bank.goals):
+            k = (i, done & g.mask)
+            r = self.remaining.get(k)
+            if r is None:
+                r = g.remaining(done)
+                self.remaining[k] = r
+            out.append(r)
+        return np.array(out, float)
 
     def __call__(self, root: Root, leaf: Node) -> tuple[float, dict[str, float]]:
         key = _key(leaf)
         got = self.table.get(key)
         if got is None:
-            rem = np.array([g.remaining(leaf.done) for g in self.bank.goals], float)
+            rem = self._remaining(leaf.done)
             c_task = float(leaf.belief @ rem)
             m = score(self.bank, leaf.done, leaf.belief, self.divergence, History.CONDITIONED)
             got = (c_task, m)
