@@ -76,7 +76,7 @@ def paired(per_episode: Mapping[str, Sequence[Mapping[str, Any]]], methods: Sequ
             else:
                 lo = hi = mean = 0.0
             row[metric] = {"mean_diff": round(mean, 6), "ci95": [round(lo, 6), round(hi, 6)],
-                           "sign_p": round(sign_test(d.tolist()), 6),
+                           "sign_p": float(f"{sign_test(d.tolist()):.3g}"),
                            "below": int((d < 0).sum()), "above": int((d > 0).sum())}
         out["methods"][m] = row
     return out
