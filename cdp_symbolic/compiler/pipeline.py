@@ -7,9 +7,6 @@
 from __future__ import annotations
 
 import logging
-import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -21,25 +18,9 @@ from cdp_symbolic.grounding.ground import DEFAULT_MAX_GROUND_ACTIONS
 from cdp_symbolic.htn import GoalSet, check_goals, find_specs, load_specs
 from cdp_symbolic.htn.loader import spec_files
 from cdp_symbolic.policies.bank import PolicyBank, build_bank
+from cdp_symbolic.timing import Timer  # re-exported: Timer now lives in cdp_symbolic.timing
 
 log = logging.getLogger("cdp_symbolic")
-
-Progress = Callable[[str, int, int], None]
-
-
-class Timer:
-    """Times named stages into a dict and logs each one."""
-
-    def __init__(self) -> None:
-        self.timings: dict[str, float] = {}
-
-    @contextmanager
-    def stage(self, name: str) -> Iterator[None]:
-        t0 = time.perf_counter()
-        yield
-        dt = time.perf_counter() - t0
-        self.timings[name] = round(dt, 4)
-        log.info("%-14s %.3f s", name, dt)
 
 
 @dataclass
@@ -66,8 +47,10 @@ class Domain:
 def load(domain_dir: Path | str, specs: Path | str | None = None,
          problem: str | None = None, timer: Timer | None = None, *,
          max_ground_actions: int = DEFAULT_MAX_GROUND_ACTIONS) -> Domain:
-    """parse -> ground -> load specs -> static checks -> policy banks.
+    """load specs -> parse -> ground -> static checks -> policy banks.
 
+    The specs come first: they are cheap to read, so a missing or broken spec is
+    reported in well under a second, before unified-planning parses the PDDL.
     Grounding refuses (CdpInputError) past ``max_ground_actions`` estimated actions.
     """
     from cdp_symbolic.pddl import load_domain
@@ -75,14 +58,14 @@ def load(domain_dir: Path | str, specs: Path | str | None = None,
 
     timer = timer or Timer()
     domain_dir = Path(domain_dir)
-    with timer.stage("parse"):
-        model = load_domain(domain_dir, problem)
-    with timer.stage("ground"):
-        task = ground(model, max_ground_actions)
     with timer.stage("load specs"):
         specs_path = Path(specs) if specs is not None else find_specs(domain_dir)
         with heartbeat(f"loading specs {specs_path}"):
             goals = load_specs(specs_path)
+    with timer.stage("parse"):
+        model = load_domain(domain_dir, problem)
+    with timer.stage("ground"):
+        task = ground(model, max_ground_actions)
     with timer.stage("static checks"), heartbeat("checking specs against the domain"):
         check_goals(task, goals)
     with timer.stage("policy banks"), heartbeat(f"building {len(goals)} policy banks"):
