@@ -182,6 +182,21 @@ def test_study_report_pairs_episodes_and_shows_every_configuration(tmp_path) -> 
     (tmp_path / "s" / "runs.csv").write_text("\n".join(lines) + "\n")
     page = mod.report(tmp_path / "s", "cdp", 0, 500)
     assert "| kitchen | igm | 1 / 1 / 1 |" in page
-    assert "| order | 5 | −2.00 [−2.00, −2.00] ahead |" in page
+    assert "| order | 5 | −2.00 [−2.00, −2.00] ahead (p 0.0625) |" in page
     assert "| random | 5 | +2.20 [" in page and "behind" in page
-    assert "| cand | 5 | +0.00 [+0.00, +0.00] level |" in page
+    assert "| cand | 5 | +0.00 [+0.00, +0.00] level (p 1) |" in page
+
+
+def test_blocks_exclude_and_old_method_names(tmp_path) -> None:
+    from cdp_symbolic.baselines.registry import ALIASES
+    from cdp_symbolic.evaluation.sweep_study import load_study
+
+    old, new = next(iter(ALIASES.items()))
+    study = tmp_path / "s.yaml"
+    study.write_text(f"seed: 0\ntrials: 1\ndomains: [x]\ngrid:\n"
+                     f"  - {{method: cdp, ties: [order, random]}}\n"
+                     f"  - {{method: [{old}, cdp]}}\n"
+                     f"exclude:\n  - {{method: cdp, ties: random}}\n")
+    s = load_study(study)
+    assert [(m, o.ties.value) for m, o in s.configs] == [("cdp", "order"), (new, "order")]
+    assert s.notices == (f"{study}:6:15: note: method {old!r} is now called {new!r}",)

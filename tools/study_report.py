@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cdp_symbolic.evaluation.paired import bootstrap_ci, sign_test
 from cdp_symbolic.evaluation.report import LABELS
 
 HIGHER_IS_BETTER = {"pct_correct", "pct_correct_top3"}
@@ -34,15 +35,6 @@ def read_runs(folder: Path) -> tuple[list[str], list[dict[str, str]]]:
     with open(folder / "runs.csv", newline="", encoding="utf-8") as fh:
         reader = csv.DictReader(fh)
         return list(reader.fieldnames or []), list(reader)
-
-
-def bootstrap_ci(d: np.ndarray, rng: np.random.Generator, resamples: int) -> tuple[float, float]:
-    """95 % percentile CI of the mean of ``d``, resampling the pairs with replacement."""
-    if len(d) < 2 or np.all(d == d[0]):
-        return float(d.mean()), float(d.mean())
-    means = d[rng.integers(0, len(d), size=(resamples, len(d)))].mean(axis=1)
-    lo, hi = np.percentile(means, [2.5, 97.5])
-    return float(lo), float(hi)
 
 
 def verdict(metric: str, lo: float, hi: float) -> str:
@@ -71,7 +63,7 @@ def compare(rows: list[dict[str, str]], config_cols: list[str], ours: str, other
         for m in metrics:
             d = np.array([float(a[m]) - float(b[m]) for a, b in pairs])
             lo, hi = bootstrap_ci(d, np.random.default_rng(seed), resamples)
-            res[m] = (float(d.mean()), lo, hi, verdict(m, lo, hi))
+            res[m] = (float(d.mean()), lo, hi, verdict(m, lo, hi), sign_test(d.tolist()))
         out[cfg] = res
     return out
 
@@ -173,7 +165,8 @@ def report(folder: Path, ours: str, seed: int, resamples: int,
              f"and `python tools/study_report.py {folder} --out PAGE`.", "",
              f"Each cell: the mean paired difference {ours} − other over episodes that share "
              f"domain, goal, trial and every non-method factor (the same human draws), with a "
-             f"95 % percentile bootstrap CI ({resamples} resamples, seed {seed}). *ahead*: the "
+             f"95 % percentile bootstrap CI ({resamples} resamples, seed {seed}) and the exact "
+             f"two-sided sign test's p (`cdp_symbolic.evaluation.paired`). *ahead*: the "
              f"CI lies wholly on {ours}'s better side (fewer steps or turns, more % correct); "
              f"*behind*: wholly on the worse side; *level*: the CI holds 0.", ""]
     comps = {o: compare(rows, config_cols, ours, o, metrics, seed, resamples) for o in others}
@@ -212,8 +205,8 @@ def report(folder: Path, ours: str, seed: int, resamples: int,
                 if cfg[0] != dom:
                     continue
                 vals = dict(zip(config_cols, cfg, strict=True))
-                cells = [f"{_fmt(v[m][0])} [{_fmt(v[m][1])}, {_fmt(v[m][2])}] {v[m][3]}"
-                         for m in shown]
+                cells = [f"{_fmt(v[m][0])} [{_fmt(v[m][1])}, {_fmt(v[m][2])}] {v[m][3]} "
+                         f"(p {v[m][4]:.3g})" for m in shown]
                 lines.append("| " + " | ".join([*(_label(vals[c]) for c in vary), str(v["n"]),
                                                 *cells]) + " |")
             lines.append("")

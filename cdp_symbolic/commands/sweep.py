@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from cdp_symbolic.commands.output import console, progress_bar
@@ -42,6 +43,8 @@ def run(args: argparse.Namespace) -> int:
         out.print(text, markup=False, highlight=False)
 
     study = load_study(args.study)
+    for note in study.notices:
+        sys.stderr.write(note + "\n")
     plan = plan_sweep(study, Path(args.out), args.max_episodes)
     per = sorted({plan.episodes(j) for j in plan.jobs})
     say(f"{args.study}: {len(plan.jobs)} cells x {'/'.join(map(str, per))} episodes = "

@@ -77,6 +77,7 @@ class Study:
     trials: int
     domains: tuple[DomainRef, ...]
     configs: tuple[tuple[str, EvalOptions], ...]  # (method, options) in canonical order
+    notices: tuple[str, ...] = ()  # e.g. an old method alias, for the CLI to show
 
     def cells(self, domain_names: list[str]) -> list[Cell]:
         return [Cell(d, m, o) for d in domain_names for m, o in self.configs]
@@ -88,6 +89,7 @@ class _Reader:
     def __init__(self, path: Path) -> None:
         self.path = path
         self._construct = yaml.SafeLoader("")
+        self.notices: list[str] = []
 
     def where(self, node: yaml.Node) -> str:
         return f"{self.path}:{node.start_mark.line + 1}:{node.start_mark.column + 1}"
@@ -176,7 +178,8 @@ def load_study(path: Path | str) -> Study:
     description = str(r.value(top["description"][1], "a description")) \
         if "description" in top else ""
     return Study(path, text, description, r.integer(top["seed"][1], "seed", 0),
-                 r.integer(top["trials"][1], "trials", 1), domains, tuple(configs))
+                 r.integer(top["trials"][1], "trials", 1), domains, tuple(configs),
+                 tuple(dict.fromkeys(r.notices)))
 
 
 def _goal_list(r: _Reader, node: yaml.Node) -> tuple[tuple[str, str], ...]:
@@ -215,6 +218,8 @@ def _methods(r: _Reader, node: yaml.Node) -> list[str]:
     out = []
     for n, v in pairs:
         name = aliases.get(str(v), str(v))
+        if name != str(v):
+            r.notices.append(f"{r.where(n)}: note: method {v!r} is now called {name!r}")
         if name not in known:
             raise r.err(n, f"unknown method {v!r}; expected one of {', '.join(known)} or "
                            f"{ALL_METHODS!r}", hint=suggest(str(v), [*known, *aliases]))
