@@ -87,6 +87,27 @@ def test_every_divergence_matches_its_formula(name, a, b, c) -> None:
     assert informativeness(mat, name, w) == pytest.approx(wt, abs=1e-9)
 
 
+@pytest.mark.parametrize("name", sorted(DIVERGENCES))
+@settings(max_examples=30, deadline=None)
+@given(probs, probs, probs)
+def test_every_divergence_record_keeps_its_fields(name, a, b, c) -> None:
+    """The fields callers read (not the name) hold for every registry entry."""
+    d = DIVERGENCES[name]
+    assert d.name == name
+    mat = np.array([a, b, c], float)
+    mat /= mat.sum(axis=1, keepdims=True)
+    dm = d.matrix(mat)
+    assert dm.shape == (3, 3) and np.allclose(dm, dm.T) and np.allclose(np.diag(dm), 0.0)
+    assert dm.max() <= d.pair_max + 1e-12
+    if d.count_form:
+        assert set(np.unique(dm)) <= {0.0, 1.0}
+        assert default_theta(name, 3) == default_theta(name, 30) == 4.0
+    else:
+        assert default_theta(name, 4) == pytest.approx(3.0 * d.pair_max)
+    if d.tv_multiple is not None:
+        assert dm == pytest.approx(d.tv_multiple * DIVERGENCES["tv"].matrix(mat), abs=1e-12)
+
+
 def _bank():
     goals = GoalSet((
         Goal("oatmeal", chain(clique("(gather oats)", "(gather salt)"), "(cook oats)")),

@@ -24,7 +24,7 @@ import numpy as np
 
 from cdp_symbolic import __version__
 from cdp_symbolic.artifacts import dumps, input_hash, write_dir_atomic
-from cdp_symbolic.compiler.pipeline import Domain, Progress, Timer, default_out, load, rng_for
+from cdp_symbolic.compiler.pipeline import Domain, default_out, load, rng_for
 from cdp_symbolic.errors import CdpInputError
 from cdp_symbolic.inference.cdp import decisive_steps
 from cdp_symbolic.inference.divergence import DIVERGENCES
@@ -32,6 +32,7 @@ from cdp_symbolic.inference.precompute import CdpTable, precompute
 from cdp_symbolic.policies.checks import CheckResult, check_executable, input_error
 from cdp_symbolic.policies.deadends import DeadEnds, check_dead_ends
 from cdp_symbolic.policies.gymcompat import GymCompat, check_gym_compat
+from cdp_symbolic.timing import Progress, Timer
 
 FORMAT = 1
 FD_CACHE = "fd_cache.json"

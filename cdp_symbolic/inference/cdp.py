@@ -8,14 +8,18 @@ every goal, each projected onto its own done steps.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Hashable, Mapping, Sequence
 from dataclasses import dataclass
 from enum import Enum
+from typing import TypeVar
 
 import numpy as np
 
 from cdp_symbolic.inference.divergence import DIVERGENCES
 from cdp_symbolic.policies.bank import PolicyBank
+from cdp_symbolic.types import DoneSet
+
+K = TypeVar("K", bound=Hashable)
 
 
 class History(Enum):
@@ -23,7 +27,7 @@ class History(Enum):
     AGNOSTIC = "agnostic"
 
 
-def dist_matrix(bank: PolicyBank, done: int,
+def dist_matrix(bank: PolicyBank, done: DoneSet,
                 goals: Sequence[int]) -> tuple[np.ndarray, list[int]]:
     """Rows: the goals' next-step distributions over the union of their supports.
 
@@ -43,18 +47,22 @@ def dist_matrix(bank: PolicyBank, done: int,
 
 def informativeness(mat: np.ndarray, divergence: str = "tv",
                     weights: np.ndarray | None = None) -> float:
-    """Sum over row pairs i<j of D(row_i, row_j), optionally times w_i w_j."""
+    """Sum over row pairs i<j of D(row_i, row_j), optionally times w_i w_j.
+
+    ``divergence`` is a key of :data:`DIVERGENCES`; a multiple of TV takes the closed form.
+    """
     n = mat.shape[0]
     if n < 2:
         return 0.0
-    if weights is None and divergence in ("tv", "l1"):
+    d = DIVERGENCES[divergence]
+    if weights is None and d.tv_multiple is not None:
         # sum_{i<j} TV_ij = C(n,2) - sum_k sum_{i<j} min(p_ik, p_jk); with a column
         # sorted ascending, sum_{i<j} min = sum_i v_i (n - 1 - i).
         srt = np.sort(mat, axis=0)
         mins = float(np.arange(n - 1, -1, -1, dtype=float) @ srt.sum(axis=1))
         tv = max(0.0, n * (n - 1) / 2 - mins)
-        return tv if divergence == "tv" else 2.0 * tv
-    dm = DIVERGENCES[divergence](mat)
+        return tv * d.tv_multiple
+    dm = d.matrix(mat)
     if weights is not None:
         dm = dm * np.outer(weights, weights)
     # the matrices are symmetric with a zero diagonal: half the total is the i<j sum
@@ -67,7 +75,7 @@ def participants(bank: PolicyBank, belief: np.ndarray | None, mode: History) -> 
     return [i for i in range(len(bank)) if belief[i] > 0]
 
 
-def score(bank: PolicyBank, done: int, belief: np.ndarray | None = None,
+def score(bank: PolicyBank, done: DoneSet, belief: np.ndarray | None = None,
           divergence: str = "tv", mode: History = History.CONDITIONED,
           weighted: bool = False) -> float:
     """M(s, H) at done-set ``done`` with belief ``b(.|H)``."""
@@ -86,7 +94,7 @@ class Decisive:
     probs: tuple[float, ...]
 
 
-def decisive_steps(bank: PolicyBank, done: int, goals: Sequence[int],
+def decisive_steps(bank: PolicyBank, done: DoneSet, goals: Sequence[int],
                    limit: int = 8) -> list[Decisive]:
     """Next steps prescribed by some but not all of ``goals``, most balanced split first."""
     mat, support = dist_matrix(bank, done, goals)
@@ -104,11 +112,7 @@ def decisive_steps(bank: PolicyBank, done: int, goals: Sequence[int],
             for _, bit, c, who in out[:limit]]
 
 
-def cdp_set(scores: dict[int, float], theta: float) -> set[int]:
-    """S_CDP = { s : M(s) > theta } (Eq. 9)."""
+def cdp_set(scores: Mapping[K, float], theta: float) -> set[K]:
+    """S_CDP = { s : M(s) > theta } (Eq. 9); ``s`` a done-set here, a grid cell in
+    hide-and-seek."""
     return {s for s, m in scores.items() if m > theta}
-
-
-def top_k(scores: dict[int, float], k: int) -> list[tuple[int, float]]:
-    """The k most informative states, ties broken by the done-set's bits."""
-    return sorted(scores.items(), key=lambda t: (-t[1], t[0]))[:k]

@@ -1,17 +1,25 @@
-"""Symmetric divergences between next-step distributions, as a registry (SPEC §4).
+"""Symmetric divergences between next-step distributions, as a registry of records (SPEC §4).
 
-Every function takes two aligned probability vectors (numpy arrays over the same
-support) and returns a finite float. ``pairwise`` computes the full matrix for a
-stack of distributions at once.
+Each :class:`Divergence` carries its ``matrix`` function, which takes a stack of aligned
+probability vectors (an ``(n, k)`` array, one row a distribution over the same support)
+and returns the ``(n, n)`` symmetric matrix of pairwise divergences with a zero
+diagonal, together with the properties the rest of the code needs: ``pair_max`` (the
+most one pair can contribute, which scales the default threshold), ``count_form`` (the
+paper's 0/1 count divergence or its set form, where theta >= 4 applies) and
+``tv_multiple`` (when the divergence is a fixed multiple of total variation, so ``M``
+has a closed form over sorted columns). Callers name a divergence by its key in
+:data:`DIVERGENCES` and read these fields, never the name.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
-Divergence = Callable[[np.ndarray, np.ndarray], float]
+#: The paper's threshold for the count divergence (theta >= 4).
+COUNT_THETA = 4.0
 
 
 def _pairs(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -65,30 +73,42 @@ def disjoint_matrix(p: np.ndarray) -> np.ndarray:
     return (s @ s.T == 0).astype(float)
 
 
-DIVERGENCES: dict[str, Callable[[np.ndarray], np.ndarray]] = {
-    "tv": tv_matrix,
-    "l1": l1_matrix,
-    "js": js_matrix,
-    "hellinger": hellinger_matrix,
-    "count": count_matrix,
-    "disjoint": disjoint_matrix,
-}
+@dataclass(frozen=True, slots=True)
+class Divergence:
+    """One registered divergence: its pairwise matrix and the properties callers read.
 
-# Largest value one pair can contribute, to scale default thresholds.
-PAIR_MAX: dict[str, float] = {"tv": 1.0, "l1": 2.0, "js": 1.0, "hellinger": 1.0, "count": 1.0,
-                             "disjoint": 1.0}
+    ``tv_multiple`` is ``c`` when ``D = c * TV`` exactly (``None`` otherwise).
+    """
+
+    name: str
+    matrix: Callable[[np.ndarray], np.ndarray]
+    pair_max: float
+    count_form: bool = False
+    tv_multiple: float | None = None
+
+
+DIVERGENCES: dict[str, Divergence] = {d.name: d for d in (
+    Divergence("tv", tv_matrix, 1.0, tv_multiple=1.0),
+    Divergence("l1", l1_matrix, 2.0, tv_multiple=2.0),
+    Divergence("js", js_matrix, 1.0),
+    Divergence("hellinger", hellinger_matrix, 1.0),
+    Divergence("count", count_matrix, 1.0, count_form=True),
+    Divergence("disjoint", disjoint_matrix, 1.0, count_form=True),
+)}
 
 
 def divergence(name: str, p: np.ndarray, q: np.ndarray) -> float:
     """D(p, q) for one pair of aligned distributions."""
-    return float(DIVERGENCES[name](np.stack([p, q]))[0, 1])
+    return float(DIVERGENCES[name].matrix(np.stack([p, q]))[0, 1])
 
 
 def default_theta(name: str, n_goals: int) -> float:
     """A documented default CDP threshold: half the largest possible M for ``n_goals``.
 
-    For ``count`` (and its set form ``disjoint``) the paper's theta = 4 is used instead.
+    For a count form (``count``, and its set form ``disjoint``) the paper's theta = 4 is
+    used instead.
     """
-    if name in ("count", "disjoint"):
-        return 4.0
-    return 0.5 * PAIR_MAX[name] * n_goals * (n_goals - 1) / 2
+    d = DIVERGENCES[name]
+    if d.count_form:
+        return COUNT_THETA
+    return 0.5 * d.pair_max * n_goals * (n_goals - 1) / 2

@@ -5,9 +5,10 @@ reach (the order ideals of its network). Below ``limit`` states it is enumerated
 exactly; otherwise prefixes of ``samples`` uniformly drawn linearizations per goal are
 scored, and the table says so.
 
-For interleaving chain/clique goals (the bank's fast ``pi`` table) with ``tv`` or
-``l1`` both the enumeration and the scores run in numpy over blocks of done-sets
-(:class:`Rows`, :func:`agnostic_scores`); each score is computed with the same floating
+For interleaving chain/clique goals (the bank's fast ``pi`` table) with a divergence
+that is a multiple of TV (its ``tv_multiple``: ``tv``, ``l1``) both the enumeration and
+the scores run in numpy over blocks of done-sets (:class:`Rows`,
+:func:`agnostic_scores`); each score is computed with the same floating
 operations, in the same order, as :func:`~cdp_symbolic.inference.cdp.score`, so the
 table is bit-for-bit the one the per-state loop gives. Other goals and divergences
 take that loop.
@@ -22,8 +23,10 @@ import numpy as np
 
 from cdp_symbolic.grounding.task import iter_bits
 from cdp_symbolic.inference.cdp import History, score
+from cdp_symbolic.inference.divergence import DIVERGENCES
 from cdp_symbolic.policies.bank import PolicyBank
 from cdp_symbolic.policies.sampling import sample_sequence
+from cdp_symbolic.types import DoneSet
 
 QUANTILE = 0.95
 
@@ -35,10 +38,10 @@ class CdpTable:
     divergence: str
     theta: float
     exact: bool
-    scores: dict[int, float]
+    scores: dict[DoneSet, float]
     samples_per_goal: int = 0
 
-    def cdps(self) -> dict[int, float]:
+    def cdps(self) -> dict[DoneSet, float]:
         return {s: m for s, m in self.scores.items() if m > self.theta}
 
 
@@ -53,8 +56,10 @@ def _fast(g: object) -> Fast | None:
 
 
 def vectorisable(bank: PolicyBank, divergence: str) -> bool:
-    """Whether :func:`agnostic_scores` applies: tv/l1 and every goal has a fast table."""
-    return divergence in ("tv", "l1") and all(_fast(g) is not None for g in bank.goals)
+    """Whether :func:`agnostic_scores` applies: a multiple of TV, every goal a fast table."""
+    d = DIVERGENCES.get(divergence)
+    return (d is not None and d.tv_multiple is not None
+            and all(_fast(g) is not None for g in bank.goals))
 
 
 @dataclass(frozen=True, slots=True)
@@ -293,7 +298,8 @@ def agnostic_scores(bank: PolicyBank, rows: Rows, divergence: str,
         out[block] = _tv_of_block(plan, _entry_values(plan, rows.matrix(block)), n)
         if progress is not None:
             progress(block.stop, len(rows))
-    return out if divergence == "tv" else 2.0 * out
+    times = DIVERGENCES[divergence].tv_multiple
+    return out if times == 1.0 else times * out
 
 
 def reachable_done_sets(bank: PolicyBank, limit: int) -> set[int] | None:

@@ -16,6 +16,7 @@ import numpy as np
 from cdp_symbolic.grounding.task import iter_bits
 from cdp_symbolic.htn.model import Goal, GoalSet, NodeKind
 from cdp_symbolic.policies.compiled import CNode, compile_node, count_poly, enabled_bits
+from cdp_symbolic.types import DoneSet
 
 _CACHE_LIMIT = 1 << 17
 
@@ -32,13 +33,13 @@ class StepVocab:
     def __len__(self) -> int:
         return len(self.steps)
 
-    def mask(self, steps: Iterable[str]) -> int:
+    def mask(self, steps: Iterable[str]) -> DoneSet:
         m = 0
         for s in steps:
             m |= 1 << self.index[s]
-        return m
+        return DoneSet(m)
 
-    def names(self, mask: int) -> list[str]:
+    def names(self, mask: DoneSet) -> list[str]:
         return [self.steps[b] for b in iter_bits(mask)]
 
 
@@ -100,9 +101,10 @@ class GoalBank:
 
     @property
     def max_length(self) -> int:
+        """Steps of the longest policy (choices: the longest branch)."""
         return max(self._lengths)
 
-    def count(self, done: int) -> int:
+    def count(self, done: DoneSet) -> int:
         """C_g(D): linearizations of g restricted to its steps not in ``done``."""
         key = done & self.mask
         got = self._count.get(key)
@@ -113,7 +115,7 @@ class GoalBank:
             self._count[key] = got
         return got
 
-    def realized_length(self, done: int) -> int:
+    def realized_length(self, done: DoneSet) -> int:
         """Steps of the branch that ``done`` completes (choices: the first complete one)."""
         def need(n: CNode) -> int:
             if n.kind is NodeKind.STEP:
@@ -125,12 +127,12 @@ class GoalBank:
 
         return need(self.root) if self.root.has_choice else len(self.bits)
 
-    def remaining(self, done: int) -> int:
+    def remaining(self, done: DoneSet) -> int:
         """How many of g's steps are still to do (on the shortest consistent branch)."""
         lens = count_poly(self.root, done & self.mask)
         return min(lens) if lens else 0
 
-    def is_complete(self, done: int) -> bool:
+    def is_complete(self, done: DoneSet) -> bool:
         """All of g's steps (of one consistent branch, with choices) are done."""
         if not self.root.has_choice:
             return not self.mask & ~done
@@ -138,7 +140,7 @@ class GoalBank:
         return 0 in lens
 
     # -- next-step distribution -----------------------------------------------
-    def enabled(self, done: int) -> list[int]:
+    def enabled(self, done: DoneSet) -> list[int]:
         """enabled_g(D) as step bits, ascending."""
         if self._fast is not None:
             rem = ~done
@@ -146,7 +148,7 @@ class GoalBank:
                     if (rem >> b) & 1 and not self._fast[b][0] & rem]
         return sorted(enabled_bits(self.root, done & self.mask))
 
-    def pi(self, bit: int, done: int) -> float:
+    def pi(self, bit: int, done: DoneSet) -> float:
         """pi_g(s | D) for step bit ``s`` (0 when s is not enabled)."""
         fast = self._fast
         if fast is not None:
@@ -161,19 +163,19 @@ class GoalBank:
         num, den = self._ratio(bit, done)
         return num / den if den else 0.0
 
-    def pi_exact(self, bit: int, done: int) -> Fraction:
+    def pi_exact(self, bit: int, done: DoneSet) -> Fraction:
         """pi_g(s | D) as an exact rational."""
         num, den = self._ratio(bit, done)
         return Fraction(num, den) if den else Fraction(0)
 
-    def _ratio(self, bit: int, done: int) -> tuple[int, int]:
+    def _ratio(self, bit: int, done: DoneSet) -> tuple[int, int]:
         en = enabled_bits(self.root, done & self.mask)
         if bit not in en:
             return 0, 1
         den = sum(self.count(done | (1 << b)) for b in en)
         return self.count(done | (1 << bit)), den
 
-    def distribution(self, done: int) -> dict[int, float]:
+    def distribution(self, done: DoneSet) -> dict[int, float]:
         """The next-step distribution {step bit: probability} at ``done``."""
         en = self.enabled(done)
         if self._fast is not None:
@@ -182,7 +184,7 @@ class GoalBank:
         total = sum(counts)
         return {b: c / total for b, c in zip(en, counts, strict=True)} if total else {}
 
-    def support(self, done: int) -> tuple[np.ndarray, np.ndarray]:
+    def support(self, done: DoneSet) -> tuple[np.ndarray, np.ndarray]:
         """The next-step distribution as arrays (bits, probabilities), cached per D & mask."""
         key = done & self.mask
         got = self._dist.get(key)
@@ -217,7 +219,7 @@ class PolicyBank:
             for b in g.bits:
                 self._owners[b] = self._owners.get(b, ()) + (i,)
 
-    def likelihood(self, bit: int, done: int) -> np.ndarray:
+    def likelihood(self, bit: int, done: DoneSet) -> np.ndarray:
         """pi_g(s | D) for every goal g, as one vector (Eq. 2's likelihood)."""
         out = np.zeros(len(self.goals))
         rem = ~done
@@ -238,7 +240,7 @@ class PolicyBank:
             out[i] = p
         return out
 
-    def mixture(self, done: int, weights: np.ndarray) -> np.ndarray:
+    def mixture(self, done: DoneSet, weights: np.ndarray) -> np.ndarray:
         """sum_g w_g pi_g(. | D) as a dense vector over the step vocabulary."""
         out = np.zeros(len(self.vocab))
         for i in np.flatnonzero(weights):

@@ -19,6 +19,7 @@ from cdp_symbolic.grounding.task import GroundAction, GroundTask
 from cdp_symbolic.htn.model import NodeKind
 from cdp_symbolic.policies.bank import GoalBank, PolicyBank
 from cdp_symbolic.policies.sampling import sample_sequence
+from cdp_symbolic.types import State
 
 MAX_LINES = 5
 """Failing goals given a line each in one error; the rest are counted ("and N more")."""
@@ -61,7 +62,7 @@ class CheckResult:
         return "condition" in self.reason
 
 
-def unmet_preconditions(task: GroundTask, act: GroundAction, state: int) -> tuple[str, ...]:
+def unmet_preconditions(task: GroundTask, act: GroundAction, state: State) -> tuple[str, ...]:
     """The positive preconditions of ``act`` false in ``state``, then ``(not a)`` for the
     negative ones true in it."""
     pos = [task.atoms[i] for i in range(len(task.atoms)) if (act.pre_pos >> i) & 1
@@ -71,7 +72,7 @@ def unmet_preconditions(task: GroundTask, act: GroundAction, state: int) -> tupl
     return (*pos, *neg)
 
 
-def unmet_condition(task: GroundTask, goal: GoalBank, state: int) -> tuple[str, ...]:
+def unmet_condition(task: GroundTask, goal: GoalBank, state: State) -> tuple[str, ...]:
     out = []
     for positive, atom in goal.goal.condition:
         idx = task.atom_index(atom)
@@ -112,7 +113,7 @@ def input_error(bank: PolicyBank, failures: list[CheckResult]) -> CdpInputError:
     return CdpInputError("\n".join(lines), path=first.path, line=first.line, col=first.col)
 
 
-def _condition_ok(task: GroundTask, goal: GoalBank, state: int) -> bool:
+def _condition_ok(task: GroundTask, goal: GoalBank, state: State) -> bool:
     for positive, atom in goal.goal.condition:
         idx = task.atom_index(atom)
         holds = idx is not None and bool((state >> idx) & 1)

@@ -21,9 +21,9 @@ from cdp_symbolic.artifacts import write_file_atomic
 from cdp_symbolic.errors import CdpInputError
 from cdp_symbolic.inference.cdp import cdp_set as core_cdp_set
 from cdp_symbolic.inference.cdp import informativeness
-from cdp_symbolic.inference.divergence import DIVERGENCES
+from cdp_symbolic.inference.divergence import COUNT_THETA, DIVERGENCES
 from cdp_symbolic.scenarios.hide_seek.grid import Cell, GridMap
-from cdp_symbolic.scenarios.hide_seek.strategies import COUNT_FORMS, DEFAULT_THETA, HiderPolicy
+from cdp_symbolic.scenarios.hide_seek.strategies import HiderPolicy
 from cdp_symbolic.scenarios.hide_seek.world import World
 
 #: At most this share of the free cells may be CDPs (the theta rule, ``choose_theta``).
@@ -68,8 +68,8 @@ def choose_theta(values: Mapping[Cell, float], divergence: str = "disjoint") -> 
     def above(t: float) -> int:
         return sum(v > t for v in vals)
 
-    if divergence in COUNT_FORMS:
-        theta = DEFAULT_THETA
+    if DIVERGENCES[divergence].count_form:
+        theta = COUNT_THETA
         while above(theta) > limit:
             theta += 1.0
         return theta

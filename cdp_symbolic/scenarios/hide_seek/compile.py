@@ -14,9 +14,9 @@ from pathlib import Path
 from typing import Any
 
 from cdp_symbolic.artifacts import dumps, input_hash, write_dir_atomic
-from cdp_symbolic.compiler.pipeline import Timer, default_out
+from cdp_symbolic.compiler.pipeline import default_out
 from cdp_symbolic.errors import CdpInputError
-from cdp_symbolic.inference.divergence import DIVERGENCES
+from cdp_symbolic.inference.divergence import COUNT_THETA, DIVERGENCES
 from cdp_symbolic.scenarios.hide_seek.cdp_map import (
     CDP_SHARE,
     cdp_map,
@@ -28,18 +28,14 @@ from cdp_symbolic.scenarios.hide_seek.game import default_spec_path
 from cdp_symbolic.scenarios.hide_seek.grid import GridMap
 from cdp_symbolic.scenarios.hide_seek.grounded import GridTask, ground_map
 from cdp_symbolic.scenarios.hide_seek.mapfile import load_map
-from cdp_symbolic.scenarios.hide_seek.strategies import (
-    COUNT_FORMS,
-    DEFAULT_THETA,
-    compile_policies,
-    load_strategy_spec,
-)
+from cdp_symbolic.scenarios.hide_seek.strategies import compile_policies, load_strategy_spec
 from cdp_symbolic.scenarios.hide_seek.world import build_world
+from cdp_symbolic.timing import Timer
 
 FORMAT = 1
 FILES = ("manifest.json", "cdp_map.json", "cdp_heatmap.png")
 THETA_RULE = (
-    f"count forms: the least integer theta >= {DEFAULT_THETA:g} leaving at most "
+    f"count forms: the least integer theta >= {COUNT_THETA:g} leaving at most "
     f"{CDP_SHARE:.0%} of the free cells above it; other divergences: the least M value that does"
 )
 
@@ -106,7 +102,7 @@ def compile_map(
             "theta_chosen_by": how,
             "theta_rule": THETA_RULE,
             "theta_by_rule": choose_theta(values, div),
-            "cdps_at_theta_4": len(cdp_set(values, DEFAULT_THETA)),
+            "cdps_at_theta_4": len(cdp_set(values, COUNT_THETA)),
             "M": {"min": vals[0], "median": statistics.median(vals), "max": vals[-1],
                   "mean": round(statistics.fmean(vals), 6)},
             "num_cdps": len(cdps),
@@ -128,7 +124,7 @@ def _theta(values: dict, div: str, given: float | None, spec_div: str, spec_thet
            spec_file: Path) -> tuple[float, str]:
     """The threshold and a sentence saying where it came from."""
     if given is not None:
-        if div in COUNT_FORMS and given < DEFAULT_THETA:
+        if DIVERGENCES[div].count_form and given < COUNT_THETA:
             raise CdpInputError(f"theta {given:g} is below 4, the paper's least for the count "
                                 "divergence", path="--theta")
         return float(given), "given (--theta)"

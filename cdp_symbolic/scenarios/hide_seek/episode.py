@@ -11,12 +11,12 @@ cell (capture) or after ``max_steps`` steps.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from cdp_symbolic.evaluation.metrics import mean_se
 from cdp_symbolic.scenarios.hide_seek.game import Observation, Scenario, SeekerPolicy, sample
 from cdp_symbolic.scenarios.hide_seek.grid import Cell, Heading
 from cdp_symbolic.scenarios.hide_seek.grounded import IllegalMoveError
@@ -126,17 +126,10 @@ class CatchStats:
 
 
 def catch_time_stats(results: Sequence[EpisodeResult]) -> CatchStats:
-    """Mean time to catch (capped at ``max_steps``) and its standard error."""
-    steps = [r.steps for r in results]
-    n = len(steps)
-    caught = sum(r.caught for r in results)
-    if n == 0:
-        return CatchStats(0.0, 0.0, 0, 0)
-    mean = math.fsum(steps) / n
-    if n == 1:
-        return CatchStats(mean, 0.0, 1, caught)
-    var = math.fsum((x - mean) ** 2 for x in steps) / (n - 1)
-    return CatchStats(mean, math.sqrt(var / n), n, caught)
+    """Mean time to catch (capped at ``max_steps``) and its standard error
+    (``evaluation.metrics.mean_se``, the cooking experiments' rule)."""
+    ms = mean_se([r.steps for r in results])
+    return CatchStats(ms["mean"], ms["se"], int(ms["n"]), sum(r.caught for r in results))
 
 
 def cells_of(trace: Sequence[Frame]) -> list[tuple[Cell, Cell]]:

@@ -9,7 +9,7 @@ episodes) and come back in that order.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -28,11 +28,10 @@ from cdp_symbolic.scenarios.hide_seek.game import Scenario
 from cdp_symbolic.scenarios.hide_seek.grid import GridMap
 from cdp_symbolic.scenarios.hide_seek.seekers import SEEKERS, make_seeker
 from cdp_symbolic.scenarios.hide_seek.world import Pose
+from cdp_symbolic.timing import Progress
 
 #: The paper's three seekers, ours first.
 METHODS = ("cdp", "random-explore", "min-distance")
-
-Progress = Callable[[str, int, int], None]
 
 
 @dataclass(frozen=True, slots=True)

@@ -25,17 +25,16 @@ import numpy as np
 import yaml
 
 from cdp_symbolic.errors import CdpInputError, suggest
-from cdp_symbolic.inference.divergence import DIVERGENCES
+from cdp_symbolic.inference.divergence import COUNT_THETA, DIVERGENCES
 from cdp_symbolic.scenarios.hide_seek.grid import Cell, GridMap
 from cdp_symbolic.scenarios.hide_seek.visibility import VisibilityTable, visibility_table
 from cdp_symbolic.scenarios.hide_seek.world import TIE_EPS, World
 
 _TOP_KEYS = ("strategies", "evasion", "cdp")
 DEFAULT_EVASION_STEPS = 2
-DEFAULT_THETA = 4.0  # paper: theta >= 4 with the count divergence
+DEFAULT_THETA = COUNT_THETA  # paper: theta >= 4 with the count divergence
 #: The count form for tied (set-valued) moves: a pair counts when it shares no move.
 DEFAULT_DIVERGENCE = "disjoint"
-COUNT_FORMS = ("count", "disjoint")
 
 
 @dataclass(frozen=True, slots=True)
@@ -194,7 +193,7 @@ def load_strategy_spec(
     theta = cdp.get("theta", DEFAULT_THETA)
     if not isinstance(theta, int | float) or isinstance(theta, bool):
         raise fail("'theta' must be a number", "cdp", "theta")
-    if divergence in COUNT_FORMS and theta < DEFAULT_THETA:
+    if DIVERGENCES[divergence].count_form and theta < COUNT_THETA:
         raise fail(f"theta {theta} is below 4, the paper's least for the count divergence",
                    "cdp", "theta")
     return StrategySpec(tuple(out), Evasion(steps), float(theta), str(path), divergence)
