@@ -221,7 +221,9 @@ def test_cli_dataset_train_eval(tmp_path, capsys):
     data, model = tmp_path / "d", tmp_path / "m"
     assert _run(["dataset", dom, "--per-goal", "20", "--out", str(data), "--json"], None) == 0
     card = json.loads(capsys.readouterr().out)
-    assert card["counts"]["val"] == 12
+    counts = card["counts"]  # split by sequence hash: 20 % in expectation, 17 here
+    assert counts["train"] + counts["val"] == 60 and 0 < counts["val"] < 30
+    assert len((data / "val.jsonl").read_text().splitlines()) == counts["val"]
     assert _run(["train", dom, "--data", str(data), "--model", "ngram", "--out", str(model)],
                 None) == 0
     capsys.readouterr()
