@@ -75,7 +75,7 @@ def resolve(name: str) -> tuple[str, str | None]:
     new = ALIASES.get(name)
     if new is None:
         return name, None
-    return new, f"note: method {name!r} is now called {new!r} ({METHODS[new].description})"
+    return new, f"note: method {name!r} is now called {new!r} (see docs/methods.md)"
 
 
 def get(name: str) -> Method:

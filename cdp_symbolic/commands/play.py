@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 from cdp_symbolic.commands.output import console, print_json, table
 
@@ -26,13 +27,16 @@ def run(args: argparse.Namespace) -> int:
         from cdp_symbolic.commands.hide_seek_eval import play_hide_and_seek
 
         return play_hide_and_seek(args)
-    from cdp_symbolic.baselines.registry import METHODS
+    from cdp_symbolic.baselines.registry import METHODS, resolve
     from cdp_symbolic.compiler.pipeline import load
     from cdp_symbolic.errors import CdpInputError, suggest
     from cdp_symbolic.evaluation.metrics import episode_metrics
     from cdp_symbolic.evaluation.options import EvalOptions
     from cdp_symbolic.evaluation.runner import Job, _run_chunk
 
+    args.method, notice = resolve(args.method)
+    if notice:
+        sys.stderr.write(notice + "\n")
     if args.method not in METHODS:
         raise CdpInputError(f"unknown method {args.method!r}", path="--method",
                             hint=suggest(args.method, list(METHODS)))
