@@ -101,3 +101,30 @@ def test_the_two_tie_conventions_agree() -> None:
         for k in (1, 3):
             assert rec.credit(k) == pytest.approx(
                 float(topk_credit(b[None, :], np.array([g]), k)[0]), abs=1e-12)
+
+
+def test_ece_of_an_exact_posterior_and_its_stored_copy_agree() -> None:
+    """Issue 11: `--model bayes` (exact floats) and `bayes_ece` (the 8-digit stored copy)
+    gave 0.00510 vs 0.00414: exact beliefs such as 1/5 and 1/3 sit on the edges of 15
+    bins, and rounding moved them across. Bins now snap to the upper edge."""
+    import numpy as np
+
+    from cdp_symbolic.learning.metrics import ece
+
+    rng = np.random.default_rng(0)
+    rows, truth = [], []
+    for _ in range(400):
+        k = int(rng.integers(1, 7))  # k goals tied at the top: confidence 1/k (an edge)
+        p = np.zeros(8)
+        p[rng.choice(8, size=k, replace=False)] = 1.0
+        p = p / p.sum()
+        rows.append(p)
+        truth.append(int(rng.choice(np.flatnonzero(p))) if rng.random() < 0.8 else
+                     int(rng.integers(8)))
+    exact = np.array(rows)
+    # the same numbers computed another way (sum of k copies of 1/k ... differs in ulps)
+    noisy = exact * (1 + 1e-15 * rng.standard_normal(exact.shape))
+    stored = np.vectorize(lambda x: float(f"{x:.8g}"))(exact)
+    t = np.array(truth)
+    assert abs(ece(exact, t) - ece(stored, t)) < 1e-9
+    assert abs(ece(exact, t) - ece(noisy, t)) < 1e-9
