@@ -113,14 +113,18 @@ def test_ece_of_an_exact_posterior_and_its_stored_copy_agree() -> None:
 
     rng = np.random.default_rng(0)
     rows, truth = [], []
-    for _ in range(400):
-        k = int(rng.integers(1, 7))  # k goals tied at the top: confidence 1/k (an edge)
-        p = np.zeros(8)
-        p[rng.choice(8, size=k, replace=False)] = 1.0
-        p = p / p.sum()
-        rows.append(p)
-        truth.append(int(rng.choice(np.flatnonzero(p))) if rng.random() < 0.8 else
-                     int(rng.integers(8)))
+    for k in (3, 5):  # k goals tied at the top: confidence 1/k, on a bin edge
+        for _ in range(100):
+            p = np.zeros(8)
+            p[:k] = 1.0 / k
+            rows.append(p)
+            truth.append(7)  # never among them: credit 0, below its confidence
+    # just below each edge, right half the time (credit 1/2 above the confidence): a
+    # belief moved across the edge into their bin changes the ECE
+    for top in (0.32, 0.19):
+        for _ in range(100):
+            rows.append(np.array([top, top] + [(1 - 2 * top) / 6] * 6))
+            truth.append(0)
     exact = np.array(rows)
     # the same numbers computed another way (sum of k copies of 1/k ... differs in ulps)
     noisy = exact * (1 + 1e-15 * rng.standard_normal(exact.shape))
