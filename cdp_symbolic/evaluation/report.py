@@ -42,8 +42,10 @@ def results(episodes: Sequence[Episode], methods: Sequence[str],
 
 def markdown(res: dict[str, Any]) -> str:
     cols = list(METRICS)
-    lines = ["| method | episodes | " + " | ".join(LABELS[c] for c in cols) + " |",
-             "|---|---:|" + "---:|" * len(cols)]
+    domain = res.get("config", {}).get("domain")
+    lines = [f"## {domain}: collaborative results", ""] if domain else []
+    lines += ["| method | episodes | " + " | ".join(LABELS[c] for c in cols) + " |",
+              "|---|---:|" + "---:|" * len(cols)]
     for m, r in res["methods"].items():
         cells = [f"{r[c]['mean']:.2f} ± {r[c]['sd']:.2f}" for c in cols]
         lines.append(f"| {m} | {r['episodes']} | " + " | ".join(cells) + " |")
