@@ -189,3 +189,22 @@ def test_heartbeat_is_silent_when_quick_and_speaks_when_slow(
     assert caplog.messages[0] == "slow stage ..."
     assert caplog.messages[-1].startswith("slow stage ... done in ")
     assert len(caplog.messages) >= 3
+
+
+@pytest.mark.parametrize("argv", [
+    ["compile", "domains/furniture", "--no-fd"],
+    ["compile", "domains/hide_and_seek/small-dense-room"],
+    ["eval", "domains/hide_and_seek/small-dense-room", "--episodes", "1"],
+    ["diagnose", "domains/furniture"],
+    ["play", "domains/furniture"],
+])
+def test_every_domain_command_honours_max_ground_actions(tmp_path: Path, capsys, argv) -> None:
+    from cdp_symbolic.cli import _run
+
+    root = Path(__file__).resolve().parent.parent
+    argv = [argv[0], str(root / argv[1]), *argv[2:], "--max-ground-actions", "5"]
+    if argv[0] in ("compile", "eval"):
+        argv += ["--out", str(tmp_path / "out")]
+    assert _run(argv, None) == 2
+    err = capsys.readouterr().err
+    assert "over the limit of 5" in err and not (tmp_path / "out").exists()

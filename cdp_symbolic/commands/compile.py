@@ -34,7 +34,7 @@ def run_hide_and_seek(args: argparse.Namespace) -> int:
     from cdp_symbolic.scenarios.hide_seek.compile import compile_map
 
     m = compile_map(args.domain_dir, args.out, args.seed, args.divergence, args.theta,
-                    args.specs)
+                    args.specs, max_ground_actions=args.max_ground_actions)
     if args.json:
         print_json(m)
         return 0
@@ -66,7 +66,8 @@ def run(args: argparse.Namespace) -> int:
                    theta=args.theta,
                    fd=not args.no_fd)
     with progress_bar() as prog:
-        rep = compile_domain(args.domain_dir, args.out, args.specs, opts, prog)
+        rep = compile_domain(args.domain_dir, args.out, args.specs, opts, prog,
+                             max_ground_actions=args.max_ground_actions)
     m = rep.manifest
     for warning in rep.warnings:
         print(warning, file=sys.stderr)

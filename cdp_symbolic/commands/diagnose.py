@@ -42,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
                             path="--max-states")
     if args.top < 0:
         raise CdpInputError(f"expected a count >= 0, found {args.top}", path="--top")
-    dom = load(args.domain_dir, args.specs)
+    dom = load(args.domain_dir, args.specs, max_ground_actions=args.max_ground_actions)
     bank = dom.bank
     goals = _parse_goals(args.goals, bank.names)
     t0 = time.perf_counter()

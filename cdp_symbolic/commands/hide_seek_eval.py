@@ -17,7 +17,8 @@ from cdp_symbolic.commands.output import console, print_json, progress_bar
 def _scenario(args: argparse.Namespace):  # noqa: ANN202 - Scenario, imported lazily
     from cdp_symbolic.scenarios.hide_seek.game import load_scenario
 
-    return load_scenario(args.domain_dir, getattr(args, "specs", None))
+    return load_scenario(args.domain_dir, getattr(args, "specs", None),
+                         max_ground_actions=args.max_ground_actions)
 
 
 def _methods(text: str | None) -> list[str]:

@@ -26,6 +26,7 @@ from cdp_symbolic import __version__
 from cdp_symbolic.artifacts import dumps, input_hash, write_dir_atomic
 from cdp_symbolic.compiler.pipeline import Domain, default_out, load, rng_for
 from cdp_symbolic.errors import CdpInputError
+from cdp_symbolic.grounding.ground import DEFAULT_MAX_GROUND_ACTIONS
 from cdp_symbolic.inference.cdp import decisive_steps
 from cdp_symbolic.inference.divergence import DIVERGENCES
 from cdp_symbolic.inference.precompute import CdpTable, precompute
@@ -63,8 +64,12 @@ class CompileReport:
 
 def compile_domain(domain_dir: Path | str, out: Path | str | None = None,
                    specs: Path | str | None = None, opts: Options = Options(),
-                   progress: Progress | None = None) -> CompileReport:
-    """Run every stage; a failed check raises (CdpInputError) and nothing is written."""
+                   progress: Progress | None = None, *,
+                   max_ground_actions: int = DEFAULT_MAX_GROUND_ACTIONS) -> CompileReport:
+    """Run every stage; a failed check raises (CdpInputError) and nothing is written.
+
+    ``max_ground_actions`` bounds grounding (not part of the input hash: it changes
+    whether a domain compiles, never what it compiles to)."""
     if opts.divergence not in DIVERGENCES:
         raise CdpInputError(f"unknown divergence {opts.divergence!r}; expected one of "
                             f"{sorted(DIVERGENCES)}", path="--divergence")
@@ -75,7 +80,7 @@ def compile_domain(domain_dir: Path | str, out: Path | str | None = None,
         prev = _previous(out_dir, digest)
     if prev is not None:
         return CompileReport({**prev, "timings": dict(timer.timings)}, out_dir, False)
-    dom = load(domain_dir, specs, timer=timer)
+    dom = load(domain_dir, specs, timer=timer, max_ground_actions=max_ground_actions)
     rng = rng_for(opts.seed)
     stop = threading.Event()
     with ThreadPoolExecutor(max_workers=2) as pool:

@@ -16,6 +16,7 @@ from typing import Any
 from cdp_symbolic.artifacts import dumps, input_hash, write_dir_atomic
 from cdp_symbolic.compiler.pipeline import default_out
 from cdp_symbolic.errors import CdpInputError
+from cdp_symbolic.grounding.ground import DEFAULT_MAX_GROUND_ACTIONS
 from cdp_symbolic.inference.divergence import COUNT_THETA, DIVERGENCES
 from cdp_symbolic.scenarios.hide_seek.cdp_map import (
     CDP_SHARE,
@@ -47,6 +48,8 @@ def compile_map(
     divergence: str | None = None,
     theta: float | None = None,
     spec_path: Path | str | None = None,
+    *,
+    max_ground_actions: int = DEFAULT_MAX_GROUND_ACTIONS,
 ) -> dict[str, Any]:
     """Check and compile one map folder; write the artifacts into ``out_dir`` (None:
     ``build/hide_and_seek/<map>`` beside ``domains/``); return the manifest.
@@ -63,7 +66,7 @@ def compile_map(
     with timer.stage("map"):
         grid = load_map(map_dir)
     with timer.stage("ground"):
-        gt = ground_map(map_dir, grid)
+        gt = ground_map(map_dir, grid, max_ground_actions=max_ground_actions)
     with timer.stage("visibility"):
         world = build_world(grid, gt)
     with timer.stage("strategies"):

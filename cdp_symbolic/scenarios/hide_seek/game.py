@@ -13,6 +13,7 @@ from typing import Protocol
 
 import numpy as np
 
+from cdp_symbolic.grounding.ground import DEFAULT_MAX_GROUND_ACTIONS
 from cdp_symbolic.scenarios.hide_seek.cdp_map import cdp_map, cdp_set
 from cdp_symbolic.scenarios.hide_seek.grid import Cell
 from cdp_symbolic.scenarios.hide_seek.grounded import ground_map
@@ -59,15 +60,17 @@ def make_scenario(world: World, spec: StrategySpec) -> Scenario:
     return Scenario(world, spec, policies, values, cdp_set(values, spec.theta))
 
 
-def load_world(map_dir: Path | str) -> World:
+def load_world(map_dir: Path | str, *,
+               max_ground_actions: int = DEFAULT_MAX_GROUND_ACTIONS) -> World:
     """``map.txt`` plus the grounded ``domain.pddl`` / ``problem.pddl`` of the folder."""
     grid = load_map(map_dir)
-    return build_world(grid, ground_map(map_dir, grid))
+    return build_world(grid, ground_map(map_dir, grid, max_ground_actions=max_ground_actions))
 
 
-def load_scenario(map_dir: Path | str, spec_path: Path | str | None = None) -> Scenario:
+def load_scenario(map_dir: Path | str, spec_path: Path | str | None = None, *,
+                  max_ground_actions: int = DEFAULT_MAX_GROUND_ACTIONS) -> Scenario:
     """Load map, PDDL, views, strategies (default: ``default_spec_path``) and the CDP map."""
-    world = load_world(map_dir)
+    world = load_world(map_dir, max_ground_actions=max_ground_actions)
     spec = load_strategy_spec(spec_path or default_spec_path(map_dir), world.grid, world.vis)
     return make_scenario(world, spec)
 
