@@ -200,3 +200,17 @@ def test_blocks_exclude_and_old_method_names(tmp_path) -> None:
     s = load_study(study)
     assert [(m, o.ties.value) for m, o in s.configs] == [("cdp", "order"), (new, "order")]
     assert s.notices == (f"{study}:6:15: note: method {old!r} is now called {new!r}",)
+
+
+def test_a_billion_laughs_study_is_refused_at_once(tmp_path, capsys):
+    from cdp_symbolic.cli import _run
+
+    rows = ["a: &a [x, x, x, x, x, x, x, x, x, x]"]
+    for prev, name in zip("abcdef", "bcdefg", strict=True):
+        rows.append(f"{name}: &{name} [" + ", ".join([f"*{prev}"] * 10) + "]")
+    study = tmp_path / "bomb.yaml"
+    study.write_text("\n".join(rows) + "\n")
+    assert _run(["sweep", str(study), "--out", str(tmp_path / "o")], None) == 2
+    err = capsys.readouterr().err
+    assert "expands the file past" in err and err.count("\n") == 1
+    assert not (tmp_path / "o").exists()

@@ -1,6 +1,7 @@
 """Study files for ``cdp sweep``: domains, a factorial grid, trials and a seed.
 
-A study is YAML, read with ``yaml.compose`` so that every error names ``path:line:col``::
+A study is YAML, read with the spec loader's bounded composer (alias expansion and
+nesting have limits), so that every error names ``path:line:col``::
 
     seed: 0
     trials: 3
@@ -33,6 +34,7 @@ import yaml
 
 from cdp_symbolic.errors import CdpInputError, suggest
 from cdp_symbolic.evaluation.options import EvalOptions
+from cdp_symbolic.htn.yamlread import compose
 
 TOP_KEYS = ("description", "seed", "trials", "domains", "goals", "grid", "exclude")
 DOMAIN_KEYS = ("path", "specs", "goals")
@@ -153,15 +155,7 @@ def load_study(path: Path | str) -> Study:
         raise CdpInputError("study file not found", path=path) from err
     except (OSError, UnicodeDecodeError) as err:
         raise CdpInputError(f"cannot read the study file: {err}", path=path) from err
-    try:
-        doc = yaml.compose(text, Loader=yaml.SafeLoader)
-    except yaml.MarkedYAMLError as err:
-        mark = err.problem_mark or err.context_mark
-        raise CdpInputError(f"YAML syntax error: {err.problem or err.context}", path=path,
-                            line=mark.line + 1 if mark else None,
-                            col=mark.column + 1 if mark else None) from err
-    except yaml.YAMLError as err:
-        raise CdpInputError(f"YAML error: {err}", path=path) from err
+    doc = compose(text, path)  # bounded: aliases and nesting have limits, no recursion
     if doc is None:
         raise CdpInputError("empty study file: expected a mapping with 'domains' and 'grid'",
                             path=path)
