@@ -516,3 +516,18 @@ def test_pddlgym_reads_the_small_map(tmp_path: Path) -> None:
     acts = {str(a) for a in env.action_space.all_ground_literals(obs)}
     assert "stay(c03_04:cell,hider:agent)" in acts
     assert "move(c07_07:cell,c06_07:cell,seeker:agent)" in acts
+
+
+def test_a_billion_laughs_strategy_spec_is_refused_at_once(tmp_path: Path) -> None:
+    import time
+
+    rows = ["a: &a [x, x, x, x, x, x, x, x, x, x]"]
+    for prev, name in zip("abcdef", "bcdefg", strict=True):
+        rows.append(f"{name}: &{name} [" + ", ".join([f"*{prev}"] * 10) + "]")
+    spec = tmp_path / "bomb.yaml"
+    spec.write_text("\n".join(rows) + "\n")
+    grid = load_world(ROOT / "domains/hide_and_seek/small-dense-room").grid
+    t0 = time.perf_counter()
+    with pytest.raises(CdpInputError, match="expands the file past"):
+        load_strategy_spec(spec, grid)
+    assert time.perf_counter() - t0 < 5

@@ -25,6 +25,7 @@ import numpy as np
 import yaml
 
 from cdp_symbolic.errors import CdpInputError, suggest
+from cdp_symbolic.htn.yamlread import compose
 from cdp_symbolic.inference.divergence import COUNT_THETA, DIVERGENCES
 from cdp_symbolic.scenarios.hide_seek.grid import Cell, GridMap
 from cdp_symbolic.scenarios.hide_seek.visibility import VisibilityTable, visibility_table
@@ -113,8 +114,16 @@ def load_strategy_spec(
     """
     try:
         text = Path(path).read_text(encoding="utf-8")
+        # the bounded composer first: it refuses alias bombs and deep nesting, after
+        # which safe_load's expansion is bounded too
+        try:
+            root = compose(text, Path(path))
+        except CdpInputError as err:  # keep this loader's wording for syntax errors
+            if not err.message.startswith("YAML syntax error: "):
+                raise
+            raise CdpInputError("not valid YAML: " + err.message.removeprefix(
+                "YAML syntax error: "), path=err.path, line=err.line, col=err.col) from err
         data = yaml.safe_load(text)
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
     except OSError as err:
         raise CdpInputError(f"cannot read strategies: {err.strerror}", path=path) from err
     except yaml.YAMLError as err:
