@@ -34,6 +34,7 @@ BAD_CASES: dict[str, tuple[str | None, int | None, tuple[str, ...]]] = {
     "empty_file": ("domain.pddl", None, ("empty",)),
     "missing_problem": (None, None, ("no problem file",)),
     "non_utf8": ("domain.pddl", 3, ("UTF-8", "0xe9")),
+    "deep_nesting": ("domain.pddl", 28, ("nested more than 32",)),
 }
 
 
