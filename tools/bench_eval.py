@@ -96,7 +96,9 @@ def main() -> None:
     if not args.skip_grid:
         hashes = {}
         for w in (1, 2):
-            wall, cpu, digest, n = grid(dom, methods, args.trials, args.seed, w)
+            # a fresh load each time: the first run's caches would bloat what is shipped
+            # to the workers of the second
+            wall, cpu, digest, n = grid(load(args.domain), methods, args.trials, args.seed, w)
             out[f"grid_workers_{w}"] = {"wall_s": round(wall, 1),
                                         "main_process_cpu_s": round(cpu, 1), "episodes": n}
             hashes[w] = digest

@@ -91,7 +91,10 @@ def run_jobs(task: GroundTask, bank: PolicyBank, jobs: Sequence[Job], seed: int,
     """Every job's episode, in job order, under one study configuration ``options``.
     ``predictor`` (a learned goal predictor with ``predict_proba``) replaces the exact
     belief b(.|H) of the robot."""
-    chunks = [list(jobs[i:i + 4]) for i in range(0, len(jobs), 4)]
+    # about 8 chunks per worker: each chunk ships the task and bank to a worker once.
+    # Chunking changes only which caches are shared, never an episode's bytes.
+    size = max(4, -(-len(jobs) // (8 * max(1, workers))))
+    chunks = [list(jobs[i:i + size]) for i in range(0, len(jobs), size)]
     results: list[Episode] = []
 
     def gen() -> Iterator[list[Episode]]:
