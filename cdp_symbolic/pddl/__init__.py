@@ -4,5 +4,6 @@
 """
 
 from cdp_symbolic.pddl.reader import PddlModel, load_domain, problem_files, read_pddl
+from cdp_symbolic.pddl.source import Source
 
-__all__ = ["PddlModel", "load_domain", "problem_files", "read_pddl"]
+__all__ = ["PddlModel", "Source", "load_domain", "problem_files", "read_pddl"]

@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import re
 from collections.abc import Iterable
-from pathlib import Path
 
-from cdp_symbolic.errors import CdpInputError, UnsupportedError, line_col_of, suggest
+from cdp_symbolic.errors import CdpInputError, UnsupportedError, suggest
 from cdp_symbolic.pddl.outline import DomainOutline, Node, ProblemOutline
 from cdp_symbolic.pddl.sexpr import Atom, SList
+from cdp_symbolic.pddl.source import Source
 
 REFUSED_SECTIONS = {
     ":durative-action": "durative actions",
@@ -65,24 +65,18 @@ _COMPOUND = frozenset(("and", "or", "not", "imply", "exists", "forall", "when"))
 class _Walk:
     """Walk the formulas of one file and refuse the first construct outside the fragment."""
 
-    def __init__(self, text: str, path: Path) -> None:
-        self.text, self.path = text, path
+    def __init__(self, src: Source) -> None:
+        self.src = src
 
-    def refuse(self, what: str, node: Node, trail: tuple[str, ...] = ()) -> UnsupportedError:
-        """Refuse ``what``, located at ``node``."""
-        line, col = line_col_of(self.text, node.start)
-        return UnsupportedError(
+    def refuse(self, what: str, node: Node, trail: tuple[str, ...] = ()) -> CdpInputError:
+        """Refuse ``what`` (an :class:`UnsupportedError`), located at ``node``."""
+        return self.src.error(
             f"unsupported construct: {what}; the supported fragment is STRIPS with typing,"
             " constants, negative preconditions and equality",
-            self.path,
-            line,
-            col,
+            node.start,
             trail=trail,
+            kind=UnsupportedError,
         )
-
-    def malformed(self, expected: str, node: Node, trail: tuple[str, ...]) -> CdpInputError:
-        line, col = line_col_of(self.text, node.start)
-        return CdpInputError(f"expected {expected}", self.path, line, col, trail=trail)
 
     def terms(self, node: SList, trail: tuple[str, ...]) -> None:
         for arg in node.items[1:]:
@@ -91,12 +85,12 @@ class _Walk:
 
     def condition(self, node: Node, trail: tuple[str, ...], negated: bool = False) -> None:
         if not isinstance(node, SList):
-            raise self.malformed("a formula in parentheses", node, trail)
+            raise self.src.error("expected a formula in parentheses", node.start, trail=trail)
         head = node.head
         if not node.items:
             return  # the empty precondition "()"
         if head is None:
-            raise self.malformed("a formula such as '(pred ?x)'", node, trail)
+            raise self.src.error("expected a formula such as '(pred ?x)'", node.start, trail=trail)
         if head in REFUSED_CONDITIONS:
             raise self.refuse(REFUSED_CONDITIONS[head], node, trail)
         if head == "and" and not negated:
@@ -104,7 +98,9 @@ class _Walk:
                 self.condition(child, trail)
         elif head == "not" and not negated:
             if len(node.items) != 2:
-                raise self.malformed("'(not FORMULA)' with one formula", node, trail)
+                raise self.src.error(
+                    "expected '(not FORMULA)' with one formula", node.start, trail=trail
+                )
             inner = node.items[1]
             if isinstance(inner, SList) and inner.head in _COMPOUND:
                 raise self.refuse(
@@ -122,12 +118,12 @@ class _Walk:
 
     def effect(self, node: Node, trail: tuple[str, ...]) -> None:
         if not isinstance(node, SList):
-            raise self.malformed("an effect in parentheses", node, trail)
+            raise self.src.error("expected an effect in parentheses", node.start, trail=trail)
         head = node.head
         if not node.items:
             return
         if head is None:
-            raise self.malformed("an effect such as '(pred ?x)'", node, trail)
+            raise self.src.error("expected an effect such as '(pred ?x)'", node.start, trail=trail)
         if head in REFUSED_EFFECTS:
             raise self.refuse(REFUSED_EFFECTS[head], node, trail)
         if head == "and":
@@ -138,7 +134,9 @@ class _Walk:
             if isinstance(inner, SList) and inner.head == "=":
                 raise self.refuse(REFUSED_EFFECTS["="], inner, trail)
             if not isinstance(inner, SList) or inner.head is None or inner.head in _COMPOUND:
-                raise self.malformed("'(not (pred ...))' around one atom", node, trail)
+                raise self.src.error(
+                    "expected '(not (pred ...))' around one atom", node.start, trail=trail
+                )
             self.terms(inner, trail)
         elif head == "increase":
             self.cost(node, trail)
@@ -169,12 +167,9 @@ def _check_sections(walk: _Walk, sections: Iterable[SList]) -> None:
                     raise walk.refuse(f"requirement {flag.text}", flag)
                 if not isinstance(flag, Atom) or flag.text not in KNOWN_REQUIREMENTS:
                     word = flag.text if isinstance(flag, Atom) else "(...)"
-                    line, col = line_col_of(walk.text, flag.start)
-                    raise CdpInputError(
+                    raise walk.src.error(
                         f"unknown requirement '{word}'",
-                        walk.path,
-                        line,
-                        col,
+                        flag.start,
                         hint=suggest(word, KNOWN_REQUIREMENTS),
                         trail=("requirements",),
                     )
@@ -184,9 +179,9 @@ def _check_sections(walk: _Walk, sections: Iterable[SList]) -> None:
                     raise walk.refuse("numeric fluents (:functions)", fn, ("functions",))
 
 
-def check_domain_fragment(domain: DomainOutline, text: str, path: Path) -> None:
+def check_domain_fragment(domain: DomainOutline, src: Source) -> None:
     """Raise :class:`UnsupportedError` at the first construct outside the fragment."""
-    walk = _Walk(text, path)
+    walk = _Walk(src)
     _check_sections(walk, domain.sections)
     for action in domain.actions:
         trail = (f"action {action.sig.name}",)
@@ -212,13 +207,15 @@ def _has_cost(node: Node | None) -> bool:
     return node.head == "increase"
 
 
-def check_problem_fragment(problem: ProblemOutline, text: str, path: Path) -> None:
+def check_problem_fragment(problem: ProblemOutline, src: Source) -> None:
     """Like :func:`check_domain_fragment`, for the init, goal and metric of a problem."""
-    walk = _Walk(text, path)
+    walk = _Walk(src)
     _check_sections(walk, problem.sections)
     for fact in problem.init:
         if not isinstance(fact, SList) or fact.head is None:
-            raise walk.malformed("a fact such as '(pred obj ...)'", fact, ("init",))
+            raise walk.src.error(
+                "expected a fact such as '(pred obj ...)'", fact.start, trail=("init",)
+            )
         if fact.head == "=":
             target = fact.items[1] if len(fact.items) == 3 else None
             if not (isinstance(target, SList) and target.head == "total-cost"):

@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
-from pathlib import Path
 
-from cdp_symbolic.errors import CdpInputError, UnsupportedError, line_col_of, suggest
+from cdp_symbolic.errors import UnsupportedError, suggest
 from cdp_symbolic.pddl.sexpr import SECTIONS, Atom, SList
+from cdp_symbolic.pddl.source import Source
 
 Node = Atom | SList
 
@@ -90,16 +90,10 @@ class ProblemOutline:
 
 
 class _Lift:
-    """Error helpers bound to one file."""
+    """Lifts the sections of one file, raising at the offending token."""
 
-    def __init__(self, text: str, path: Path) -> None:
-        self.text, self.path = text, path
-
-    def error(
-        self, message: str, offset: int, hint: str | None = None, trail: tuple[str, ...] = ()
-    ) -> CdpInputError:
-        line, col = line_col_of(self.text, offset)
-        return CdpInputError(message, self.path, line, col, hint=hint, trail=trail)
+    def __init__(self, src: Source) -> None:
+        self.src = src
 
     def header(self, top: SList, kind: str) -> tuple[str, tuple[SList, ...]]:
         """``(define (KIND NAME) SECTION...)`` -> NAME and the sections."""
@@ -112,32 +106,36 @@ class _Lift:
             or len(named.items) != 2
             or not isinstance(named.items[1], Atom)
         ):
-            raise self.error(f"expected '(define ({kind} NAME) ...)'", top.start)
+            raise self.src.error(f"expected '(define ({kind} NAME) ...)'", top.start)
         if named.head != kind:
-            raise self.error(f"this is a {named.head} file, expected a {kind} file", named.start)
+            raise self.src.error(
+                f"this is a {named.head} file, expected a {kind} file", named.start
+            )
         order = DOMAIN_ORDER if kind == "domain" else PROBLEM_ORDER
         sections: list[SList] = []
         for item in items[2:]:
             if not isinstance(item, SList) or item.head not in SECTIONS:
                 word = item.head if isinstance(item, SList) else item.text
                 hint = suggest(word or "", SECTIONS)
-                raise self.error(
-                    f"expected a section like '(:action ...)', found '{word}'", item.start, hint
+                raise self.src.error(
+                    f"expected a section like '(:action ...)', found '{word}'",
+                    item.start,
+                    hint=hint,
                 )
             if item.head not in BELONGS[kind]:
                 other = "problem" if kind == "domain" else "domain"
-                raise self.error(
+                raise self.src.error(
                     f"'({item.head}' belongs in a {other} file, not in a {kind} file", item.start
                 )
             rank = order.get(item.head or "", len(order))
             later = [s for s in sections if order.get(s.head or "", len(order)) > rank]
             if later:
-                raise self.error(
+                raise self.src.error(
                     f"'({item.head}' must come before '({later[0].head}' (PDDL's section order)",
                     item.start,
                 )
             if item.head in ONCE and any(s.head == item.head for s in sections):
-                raise self.error(f"'({item.head}' appears twice", item.start)
+                raise self.src.error(f"'({item.head}' appears twice", item.start)
             sections.append(item)
         return self.name(named.items[1], ()), tuple(sections)
 
@@ -146,11 +144,11 @@ class _Lift:
         pattern = r"\?[a-z][a-z0-9_-]*" if variable else r"[a-z][a-z0-9_-]*"
         if not re.fullmatch(pattern, atom.text):
             what = "variable" if variable else "name"
-            raise self.error(
+            raise self.src.error(
                 f"'{atom.text}' is not a valid PDDL {what}",
                 atom.start,
-                "names start with a letter, then letters, digits, '-' or '_'",
-                trail,
+                hint="names start with a letter, then letters, digits, '-' or '_'",
+                trail=trail,
             )
         return atom.text
 
@@ -174,18 +172,20 @@ class _Lift:
             if isinstance(item, Atom) and item.text == "-":
                 kind = items[i + 1] if i + 1 < len(items) else None
                 if isinstance(kind, SList) and kind.head == "either":
-                    line, col = line_col_of(self.text, kind.start)
-                    raise UnsupportedError(
-                        "'either' types are not supported", self.path, line, col, trail=trail
+                    raise self.src.error(
+                        "'either' types are not supported",
+                        kind.start,
+                        trail=trail,
+                        kind=UnsupportedError,
                     )
                 if not isinstance(kind, Atom) or not pending:
-                    raise self.error("expected 'NAME... - TYPE'", item.start, trail=trail)
+                    raise self.src.error("expected 'NAME... - TYPE'", item.start, trail=trail)
                 self.name(kind, trail)
                 done += [Typed(a.text, kind.text, a.start, kind.start) for a in pending]
                 pending, i = [], i + 2
                 continue
             if not isinstance(item, Atom):
-                raise self.error("expected a name, found a list", item.start, trail=trail)
+                raise self.src.error("expected a name, found a list", item.start, trail=trail)
             self.name(item, trail, variable=item.text.startswith("?"))
             pending.append(item)
             i += 1
@@ -193,7 +193,7 @@ class _Lift:
 
     def signature(self, node: Node, trail: tuple[str, ...]) -> Signature:
         if not isinstance(node, SList) or node.head is None:
-            raise self.error("expected '(NAME ?param - type ...)'", node.start, trail=trail)
+            raise self.src.error("expected '(NAME ?param - type ...)'", node.start, trail=trail)
         assert isinstance(node.items[0], Atom)
         name = self.name(node.items[0], trail)
         return Signature(name, node.items[0].start, self.typed_list(node.items[1:], trail))
@@ -201,7 +201,7 @@ class _Lift:
     def action(self, node: SList) -> ActionOutline:
         """``(:action NAME :parameters (...) [:precondition F] [:effect E])``, in that order."""
         if len(node.items) < 2 or not isinstance(node.items[1], Atom):
-            raise self.error("expected '(:action NAME :parameters (...) ...)'", node.start)
+            raise self.src.error("expected '(:action NAME :parameters (...) ...)'", node.start)
         name = node.items[1]
         trail = (f"action {name.text}",)
         self.name(name, trail)
@@ -211,10 +211,12 @@ class _Lift:
             word = key.text if isinstance(key, Atom) else "(...)"
             if word not in ACTION_FIELDS:
                 hint = suggest(word, ACTION_FIELDS)
-                raise self.error(f"unexpected '{word}' in an action", key.start, hint, trail)
+                raise self.src.error(
+                    f"unexpected '{word}' in an action", key.start, hint=hint, trail=trail
+                )
             later = [k for k in fields if ACTION_FIELDS.index(k) > ACTION_FIELDS.index(word)]
             if later or word in fields:
-                raise self.error(
+                raise self.src.error(
                     f"'{word}' is out of place: expected the order"
                     f" {' '.join(ACTION_FIELDS)}, each once",
                     key.start,
@@ -222,14 +224,14 @@ class _Lift:
                 )
             fields[word] = value
         if len(rest) % 2:
-            raise self.error(
+            raise self.src.error(
                 f"'{rest[-1].text if isinstance(rest[-1], Atom) else '(...)'}' has no value",
                 rest[-1].start,
                 trail=trail,
             )
         params = fields.get(":parameters")
         if not isinstance(params, SList):
-            raise self.error(
+            raise self.src.error(
                 "expected ':parameters (?x - type ...)' after the action name",
                 (params or name).start,
                 trail=trail + ("parameters",),
@@ -239,9 +241,9 @@ class _Lift:
         return ActionOutline(sig, node.start, fields.get(":precondition"), fields.get(":effect"))
 
 
-def outline_domain(top: SList, text: str, path: Path) -> DomainOutline:
+def outline_domain(top: SList, src: Source) -> DomainOutline:
     """Lift the declarations out of a parsed domain file."""
-    lift = _Lift(text, path)
+    lift = _Lift(src)
     name, sections = lift.header(top, "domain")
     types: list[Typed] = []
     constants: list[Typed] = []
@@ -261,9 +263,9 @@ def outline_domain(top: SList, text: str, path: Path) -> DomainOutline:
     )
 
 
-def outline_problem(top: SList, text: str, path: Path) -> ProblemOutline:
+def outline_problem(top: SList, src: Source) -> ProblemOutline:
     """Lift the declarations out of a parsed problem file."""
-    lift = _Lift(text, path)
+    lift = _Lift(src)
     name, sections = lift.header(top, "problem")
     domain: Atom | None = None
     objects: list[Typed] = []

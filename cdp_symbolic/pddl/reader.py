@@ -19,12 +19,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from cdp_symbolic.errors import CdpInputError, UnsupportedError, line_col_of, suggest
+from cdp_symbolic.errors import CdpInputError, UnsupportedError, suggest
 from cdp_symbolic.pddl.checks import check_domain, check_problem
 from cdp_symbolic.pddl.fragment import check_domain_fragment, check_problem_fragment
 from cdp_symbolic.pddl.outline import outline_domain, outline_problem
 from cdp_symbolic.pddl.progress import heartbeat, size_text
-from cdp_symbolic.pddl.sexpr import parse_sexpr, read_text
+from cdp_symbolic.pddl.sexpr import parse_sexpr
+from cdp_symbolic.pddl.source import Source
 
 DOMAIN_FILE = "domain.pddl"
 PROBLEM_FILE = "problem.pddl"
@@ -100,26 +101,26 @@ def read_pddl(domain_path: Path | str, problem_path: Path | str, *,
     domain_path, problem_path = Path(domain_path), Path(problem_path)
     for path in (domain_path, problem_path):
         _check_size(path, max_bytes)
-    domain_text = read_text(domain_path)
-    domain = outline_domain(parse_sexpr(domain_text, domain_path), domain_text, domain_path)
-    check_domain_fragment(domain, domain_text, domain_path)
-    check_domain(domain, domain_text, domain_path)
-    problem_text = read_text(problem_path)
-    problem = outline_problem(parse_sexpr(problem_text, problem_path), problem_text, problem_path)
-    check_problem_fragment(problem, problem_text, problem_path)
-    check_problem(problem, domain, problem_text, problem_path)
-    size = size_text(len(problem_text.encode("utf-8")))
+    dom_src = Source.read(domain_path)
+    domain = outline_domain(parse_sexpr(dom_src), dom_src)
+    check_domain_fragment(domain, dom_src)
+    check_domain(domain, dom_src)
+    prob_src = Source.read(problem_path)
+    problem = outline_problem(parse_sexpr(prob_src), prob_src)
+    check_problem_fragment(problem, prob_src)
+    check_problem(problem, domain, prob_src)
+    size = size_text(len(prob_src.text.encode("utf-8")))
     with heartbeat(f"parsing {_shown(problem_path)} ({size}) with unified-planning"):
-        up_problem = _parse_with_up(domain_text, problem_text, domain_path, problem_path)
-    check_kind(up_problem, domain_text, domain_path)
-    return PddlModel(domain_path, problem_path, up_problem, domain_text, problem_text)
+        up_problem = _parse_with_up(dom_src, prob_src)
+    check_kind(up_problem, dom_src)
+    return PddlModel(domain_path, problem_path, up_problem, dom_src.text, prob_src.text)
 
 
 def _check_size(path: Path, max_bytes: int) -> None:
     try:
         size = path.stat().st_size
     except OSError:
-        return  # read_text reports a missing or unreadable file
+        return  # Source.read reports a missing or unreadable file
     if size > max_bytes:
         raise CdpInputError(
             f"file too large: {size_text(size)}, over the {size_text(max_bytes)} limit"
@@ -158,45 +159,40 @@ def _up_parse(domain_text: str, problem_text: str | None) -> Any:
         env.error_used_name = strict
 
 
-def _parse_with_up(
-    domain_text: str, problem_text: str, domain_path: Path, problem_path: Path
-) -> Any:
+def _parse_with_up(domain: Source, problem: Source) -> Any:
     try:
-        return _up_parse(domain_text, problem_text)
+        return _up_parse(domain.text, problem.text)
     except Exception as err:  # UP raises SyntaxError, KeyError, AssertionError, pyparsing...
-        raise _located(err, domain_text, problem_text, domain_path, problem_path) from err
+        raise _located(err, domain, problem) from err
 
 
 _LINE_COL = re.compile(r"line:? (\d+), col:? (\d+)")
 
 
-def _located(
-    err: Exception, domain_text: str, problem_text: str, domain_path: Path, problem_path: Path
-) -> CdpInputError:
+def _located(err: Exception, domain: Source, problem: Source) -> CdpInputError:
     """Map an error unified-planning raised to the file (and place) it came from."""
     from pyparsing import ParseBaseException
 
     # UP's messages do not say which file. It runs the grammar on both files before
     # building anything, so a grammar error is the domain's only if the domain alone
     # fails the grammar too; any other error is the domain's if the domain alone fails.
-    path, text = problem_path, problem_text
+    src = problem
     try:
-        _up_parse(domain_text, None)
+        _up_parse(domain.text, None)
     except ParseBaseException:
-        path, text = domain_path, domain_text
+        src = domain
     except Exception:  # noqa: BLE001 - the domain alone is broken beyond the grammar
         if not isinstance(err, ParseBaseException):
-            path, text = domain_path, domain_text
+            src = domain
     message = str(getattr(err, "msg", None) or err).strip().splitlines()
     first = message[0] if message else type(err).__name__
-    line = col = None
+    first = _LINE_COL.sub("", first).rstrip(" .,:").removesuffix(" found at").strip()
+    text = f"unified-planning could not read this file: {first}"
     loc = getattr(err, "loc", None)
     if isinstance(loc, int):  # pyparsing: an offset; tabs/case changes keep offsets
-        line, col = line_col_of(text, loc)
-    elif match := _LINE_COL.search(str(err)):
-        line, col = int(match[1]), int(match[2])
-    first = _LINE_COL.sub("", first).rstrip(" .,:").removesuffix(" found at").strip()
-    return CdpInputError(f"unified-planning could not read this file: {first}", path, line, col)
+        return src.error(text, loc)
+    match = _LINE_COL.search(str(err))
+    return CdpInputError(text, src.path, *((int(match[1]), int(match[2])) if match else ()))
 
 
 # unified-planning's problem-kind features that the bitmask task can represent. UP 1.3
@@ -208,21 +204,19 @@ SUPPORTED_FEATURES = frozenset(
 )
 
 
-def check_kind(problem: Any, domain_text: str, domain_path: Path) -> None:
+def check_kind(problem: Any, domain: Source) -> None:
     """Safety net after parsing: refuse any problem-kind feature the checks above missed."""
     extra = sorted(set(problem.kind.features) - SUPPORTED_FEATURES)
     if not extra:
         return
     what = extra[0].lower().replace("_", " ")
-    match = re.search(r"\(\s*(increase|when|forall|exists|or|imply)\b", domain_text.lower())
-    line, col = line_col_of(domain_text, match.start()) if match else (None, None)
-    raise UnsupportedError(
+    match = re.search(r"\(\s*(increase|when|forall|exists|or|imply)\b", domain.text.lower())
+    raise domain.error(
         f"unified-planning classifies this problem as using {what} ({', '.join(extra)}),"
         " which is outside the supported STRIPS fragment",
-        domain_path,
-        line,
-        col,
+        match.start() if match else None,
         hint="action costs need '(:metric minimize (total-cost))' in the problem"
         if any("NUMERIC" in f or "FLUENTS" in f for f in extra)
         else None,
+        kind=UnsupportedError,
     )

@@ -1,20 +1,21 @@
 """Read a PDDL file into an s-expression tree that remembers where every token sits.
 
 unified-planning's pyparsing grammar reports a missing ``)`` wherever the grammar
-first stumbles, often one section later. This small reader runs first: it decodes
-the bytes itself (bad UTF-8 gets a line and column), refuses empty files, and for
-unbalanced parentheses names the paren that never closed. Nesting is bounded by
-:data:`MAX_DEPTH`: unified-planning's recursive grammar (and every recursive walk over
-formulas after it) would otherwise end in a ``RecursionError`` on a deep file.
+first stumbles, often one section later. This small reader runs first, on the text
+:meth:`~cdp_symbolic.pddl.source.Source.read` decoded (bad UTF-8 gets a line and
+column there): it refuses empty files, and for unbalanced parentheses names the paren
+that never closed. Nesting is bounded by :data:`MAX_DEPTH`: unified-planning's
+recursive grammar (and every recursive walk over formulas after it) would otherwise
+end in a ``RecursionError`` on a deep file.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass
-from pathlib import Path
 
-from cdp_symbolic.errors import CdpInputError, line_col_of
+from cdp_symbolic.errors import CdpInputError
+from cdp_symbolic.pddl.source import Source
 
 # Sections that only ever appear directly inside ``(define ...)``.
 SECTIONS = frozenset(
@@ -53,27 +54,6 @@ class SList:
         return first.text if isinstance(first, Atom) else None
 
 
-def read_text(path: Path) -> str:
-    """The file's text, decoded as UTF-8 (a BOM is dropped); errors carry a location."""
-    try:
-        data = path.read_bytes()
-    except OSError as err:
-        raise CdpInputError(f"cannot read file: {err.strerror}", path) from err
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError as err:
-        line = data.count(b"\n", 0, err.start) + 1
-        line_start = data.rfind(b"\n", 0, err.start) + 1
-        col = len(data[line_start : err.start].decode("utf-8", errors="replace")) + 1
-        raise CdpInputError(
-            f"not valid UTF-8: byte 0x{data[err.start]:02x} cannot be decoded",
-            path,
-            line,
-            col,
-            hint="save the file as UTF-8",
-        ) from err
-
-
 def _tokens(text: str) -> Iterator[tuple[str, int]]:
     """``(``, ``)`` and atoms with their offsets; ``;`` comments are skipped."""
     i, n = 0, len(text)
@@ -104,23 +84,14 @@ def _preview(items: list[Atom | SList], start: int) -> str:
 class _Reader:
     """One pass over the tokens with a stack of open lists."""
 
-    text: str
-    path: Path
+    src: Source
     stack: list[tuple[int, list[Atom | SList]]]
-
-    def error(self, message: str, offset: int, hint: str | None = None) -> CdpInputError:
-        line, col = line_col_of(self.text, offset)
-        return CdpInputError(message, self.path, line, col, hint=hint)
-
-    def where(self, offset: int) -> str:
-        line, col = line_col_of(self.text, offset)
-        return f"{line}:{col}"
 
     def unclosed(self, depth: int, before: str, offset: int) -> CdpInputError:
         start, items = self.stack[depth]
-        return self.error(
+        return self.src.error(
             f"'{_preview(items, start)}' is never closed:"
-            f" expected ')' before '{before}' at {self.where(offset)}",
+            f" expected ')' before '{before}' at {self.src.where(offset)}",
             start,
         )
 
@@ -137,29 +108,29 @@ class _Reader:
         if ":action" in heads or ":durative-action" in heads:
             raise self.unclosed(-1, atom.text, atom.start)
         if len(self.stack) == 1:
-            raise self.error(
+            raise self.src.error(
                 f"'{atom.text}' outside of any action",
                 atom.start,
                 hint="is there one ')' too many before it?",
             )
 
 
-def parse_sexpr(text: str, path: Path) -> SList:
+def parse_sexpr(src: Source) -> SList:
     """Parse the one top-level ``(define ...)`` list, or raise at the first paren problem."""
-    reader = _Reader(text, path, [])
-    stack = reader.stack
+    stack: list[tuple[int, list[Atom | SList]]] = []
+    reader = _Reader(src, stack)
     top: SList | None = None
-    for token, offset in _tokens(text):
+    for token, offset in _tokens(src.text):
         if top is not None:
-            raise reader.error(
+            raise src.error(
                 f"'{_preview(list(top.items), top.start)}' was closed at"
-                f" {reader.where(top.end - 1)}, but the file goes on with '{token}'",
+                f" {src.where(top.end - 1)}, but the file goes on with '{token}'",
                 top.end - 1,
                 hint="is there one ')' too many before this point?",
             )
         if token == "(":
             if len(stack) >= MAX_DEPTH:
-                raise reader.error(
+                raise src.error(
                     f"lists nested more than {MAX_DEPTH} levels deep",
                     offset,
                     hint=f"at most {MAX_DEPTH} levels are supported;"
@@ -168,7 +139,7 @@ def parse_sexpr(text: str, path: Path) -> SList:
             stack.append((offset, []))
         elif token == ")":
             if not stack:
-                raise reader.error("unexpected ')': no list is open here", offset)
+                raise src.error("unexpected ')': no list is open here", offset)
             start, items = stack.pop()
             node = SList(tuple(items), start, offset + 1)
             if stack:
@@ -176,17 +147,17 @@ def parse_sexpr(text: str, path: Path) -> SList:
             else:
                 top = node
         elif not stack:
-            raise reader.error(f"unexpected '{token}' outside of any parentheses", offset)
+            raise src.error(f"unexpected '{token}' outside of any parentheses", offset)
         else:
             atom = Atom(token.lower(), offset)
             reader.check_atom(atom)
             stack[-1][1].append(atom)
     if stack:
         start, items = stack[-1]
-        raise reader.error(
+        raise src.error(
             f"'{_preview(items, start)}' is never closed: expected ')' before the end of the file",
             start,
         )
     if top is None:
-        raise CdpInputError("the file is empty: expected '(define ...)'", path)
+        raise src.error("the file is empty: expected '(define ...)'", None)
     return top
