@@ -166,6 +166,15 @@ def _run(argv: Sequence[str] | None, only: str | None) -> int:
         with output_policy(_output_policy(sub, args, command)):
             return run(args)
     except CdpInputError as err:
+        if err.param is not None:  # library code names the parameter; show the flag
+            from dataclasses import replace
+
+            from cdp_symbolic.commands.args import flag_of
+
+            flag = flag_of(parser if only else _subparser(parser, command), err.param)
+            if flag == err.param:  # no such option here: argparse's spelling of the name
+                flag = "--" + err.param.replace("_", "-")
+            err = replace(err, path=flag, param=None)
         sys.stderr.write(f"{err.render()}\n")
         return 2
     except CdpError as err:

@@ -36,7 +36,9 @@ class CdpInputError(CdpError):
     """A user-supplied file or argument is wrong.
 
     ``trail`` is a Fast-Downward-style breadcrumb ("action pour -> precondition"),
-    ``hint`` an optional suggestion ("did you mean (gather strawberries)?").
+    ``hint`` an optional suggestion ("did you mean (gather strawberries)?"). ``param``
+    names the bad argument by its Python parameter name (``"epsilon"``); it stands in
+    for the location, and the CLI shows it as the flag (``--epsilon``).
     """
 
     message: str
@@ -45,20 +47,21 @@ class CdpInputError(CdpError):
     col: int | None = None
     hint: str | None = None
     trail: tuple[str, ...] = field(default=())
+    param: str | None = None
 
     def __post_init__(self) -> None:
         Exception.__init__(self, self.render())
 
     def __reduce__(self):  # noqa: ANN204 - keep the fields through pickling (joblib workers)
         return (type(self), (self.message, self.path, self.line, self.col, self.hint,
-                             self.trail))
+                             self.trail, self.param))
 
     @property
     def location(self) -> Location:
         return Location(self.path, self.line, self.col)
 
     def render(self) -> str:
-        text = f"{self.location}: error: "
+        text = f"{self.location if self.param is None else self.param}: error: "
         if self.trail:
             text += " -> ".join(self.trail) + ": "
         text += self.message

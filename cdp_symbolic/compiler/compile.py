@@ -72,7 +72,7 @@ def compile_domain(domain_dir: Path | str, out: Path | str | None = None,
     whether a domain compiles, never what it compiles to)."""
     if opts.divergence not in DIVERGENCES:
         raise CdpInputError(f"unknown divergence {opts.divergence!r}; expected one of "
-                            f"{sorted(DIVERGENCES)}", path="--divergence")
+                            f"{sorted(DIVERGENCES)}", param="divergence")
     timer = Timer()
     out_dir = Path(out) if out is not None else default_out(Path(domain_dir))
     with timer.stage("unchanged?"):

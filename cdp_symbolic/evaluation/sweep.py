@@ -195,7 +195,7 @@ def _open_cache(cache: Path) -> None:
     if cache.exists():
         if not (cache / CACHE_MARKER).is_file():
             raise CdpInputError(f"{cache} exists but was not made by cdp sweep; refusing to "
-                                f"write into it", path="--out")
+                                f"write into it", param="out")
         for p in cache.glob(".tmp-*"):  # left by a killed run
             p.unlink(missing_ok=True)
         return

@@ -219,7 +219,7 @@ def distinctiveness(bank: PolicyBank, goals: Sequence[int] | None = None,
             raise CdpInputError(
                 f"the exact distinctiveness pass passes {max_states:,} (D, L) states at step "
                 f"{t + 1} of at most {horizon} (upper bound {bound:,} done-sets)",
-                path="--max-states", hint="raise --max-states or narrow --goals") from None
+                param="max_states", hint="raise --max-states or narrow --goals") from None
         visited += len(level)
         parents.append(back)
         t += 1

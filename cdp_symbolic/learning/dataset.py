@@ -258,16 +258,16 @@ def build_dataset(bank: PolicyBank, out: Path, *, per_goal: int, seed: int, doma
     see the module docstring. The card then has ``switches``.
     """
     if per_goal < 1:
-        raise CdpInputError(f"expected --per-goal >= 1, found {per_goal}", path="--per-goal")
+        raise CdpInputError(f"expected --per-goal >= 1, found {per_goal}", param="per_goal")
     if workers < 1:
-        raise CdpInputError(f"expected --workers >= 1, found {workers}", path="--workers")
+        raise CdpInputError(f"expected --workers >= 1, found {workers}", param="workers")
     switching = switch_prob > 0.0
     if switching and fmt is Format.PARQUET:
         raise CdpInputError("--switch-prob writes JSONL only (the Parquet schema has no "
-                            "switches); use --format jsonl", path="--format")
+                            "switches); use --format jsonl", param="format")
     if switching and max_switches < 1:
         raise CdpInputError(f"expected --max-switches >= 1, found {max_switches}",
-                            path="--max-switches")
+                            param="max_switches")
     if fmt is Format.PARQUET:
         from cdp_symbolic.learning.io import require_pyarrow
 

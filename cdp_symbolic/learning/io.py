@@ -176,7 +176,7 @@ def require_pyarrow():  # noqa: ANN201
         import pyarrow.parquet as pq
     except ImportError as err:
         raise CdpInputError("--format parquet needs pyarrow (pip install pyarrow); "
-                            "use --format jsonl", path="--format") from err
+                            "use --format jsonl", param="format") from err
     return pq
 
 

@@ -67,7 +67,7 @@ def _batch(seqs: SequenceSet, rows: np.ndarray, soft: bool) -> tuple[torch.Tenso
     live = tokens > 0
     if soft:
         if seqs.posteriors is None:
-            raise CdpInputError("soft labels need the dataset's posteriors", path="--labels")
+            raise CdpInputError("soft labels need the dataset's posteriors", param="labels")
         target = np.zeros((*tokens.shape, len(seqs.goals)), dtype=np.float32)
         idx = seqs.offsets[rows][:, None] + np.arange(tokens.shape[1])
         target[live] = seqs.posteriors[idx[live]]
@@ -103,9 +103,9 @@ class TransformerPredictor(Predictor):
         super().__init__(goals, vocab, domain_hash, config)
         c = self.config
         if c["labels"] not in ("soft", "hard"):
-            raise CdpInputError(f"unknown labels {c['labels']!r}", path="--labels")
+            raise CdpInputError(f"unknown labels {c['labels']!r}", param="labels")
         if c["d_model"] % c["heads"]:
-            raise CdpInputError("--d-model must be a multiple of --heads", path="--heads")
+            raise CdpInputError("--d-model must be a multiple of --heads", param="heads")
         torch.manual_seed(int(c["seed"]))
         self.net = GoalTransformer(len(vocab), len(goals), int(c["max_len"]), int(c["d_model"]),
                                    int(c["heads"]), int(c["layers"]), int(c["ff"]),

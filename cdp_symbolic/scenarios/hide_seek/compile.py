@@ -59,7 +59,7 @@ def compile_map(
     """
     map_dir = Path(map_dir)
     if divergence is not None and divergence not in DIVERGENCES:
-        raise CdpInputError(f"unknown divergence {divergence!r}", path="--divergence",
+        raise CdpInputError(f"unknown divergence {divergence!r}", param="divergence",
                             hint="choose one of " + ", ".join(DIVERGENCES))
     timer = Timer()
     spec_file = Path(spec_path) if spec_path is not None else default_spec_path(map_dir)
@@ -129,7 +129,7 @@ def _theta(values: dict, div: str, given: float | None, spec_div: str, spec_thet
     if given is not None:
         if DIVERGENCES[div].count_form and given < COUNT_THETA:
             raise CdpInputError(f"theta {given:g} is below 4, the paper's least for the count "
-                                "divergence", path="--theta")
+                                "divergence", param="theta")
         return float(given), "given (--theta)"
     if div == spec_div:
         return spec_theta, f"the spec ({spec_file.name}, cdp.theta)"

@@ -88,7 +88,7 @@ def run_experiment(
     """Every method on every draw; joblib processes when ``workers > 1``."""
     for m in methods:
         if m not in SEEKERS:
-            raise CdpInputError(f"unknown seeker {m!r}", path="--methods",
+            raise CdpInputError(f"unknown seeker {m!r}", param="methods",
                                 hint="choose from " + ", ".join(SEEKERS))
     jobs = [(m, d) for m in methods for d in draws]
     total, out = len(jobs), []
