@@ -1,14 +1,17 @@
 """The compiled STRIPS task: integer-indexed atoms, bitmask states, ground actions.
 
-A state is a Python ``int`` whose bit ``i`` says that atom ``i`` holds. Set semantics
-as in pyperplan's ``task.py``: an action applies when all of its positive and none of
-its negative preconditions hold; its successor is ``(s - delete) | add`` (adds win).
+A state (:data:`~cdp_symbolic.types.State`) is a Python ``int`` whose bit ``i`` says
+that atom ``i`` holds. Set semantics as in pyperplan's ``task.py``: an action applies
+when all of its positive and none of its negative preconditions hold; its successor
+is ``(s - delete) | add`` (adds win).
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
+
+from cdp_symbolic.types import State
 
 
 @dataclass(frozen=True, slots=True)
@@ -25,11 +28,11 @@ class GroundAction:
     add: int
     delete: int
 
-    def applicable(self, state: int) -> bool:
+    def applicable(self, state: State) -> bool:
         """All positive and no negative preconditions hold in ``state``."""
         return state & self.pre_pos == self.pre_pos and not state & self.pre_neg
 
-    def apply(self, state: int) -> int:
+    def apply(self, state: State) -> State:
         """The successor: delete effects removed, then add effects set."""
         return (state & ~self.delete) | self.add
 
@@ -75,7 +78,7 @@ class GroundTask:
     name: str
     atoms: tuple[str, ...]
     actions: tuple[GroundAction, ...]
-    init: int
+    init: State
     goal_pos: int
     goal_neg: int
     objects: tuple[tuple[str, str], ...]
@@ -96,7 +99,7 @@ class GroundTask:
         name: str,
         atoms: tuple[str, ...],
         actions: tuple[GroundAction, ...],
-        init: int,
+        init: State,
         goal_pos: int,
         goal_neg: int,
         objects: tuple[tuple[str, str], ...],
@@ -140,7 +143,7 @@ class GroundTask:
         )
 
     # -- successor generation -------------------------------------------------
-    def applicable(self, state: int) -> list[int]:
+    def applicable(self, state: State) -> list[int]:
         """Indices of the actions applicable in ``state``, in ascending order."""
         masks = self._masks
         out = [i for i in self._unkeyed if state & masks[i][0] == masks[i][0]
@@ -159,31 +162,24 @@ class GroundTask:
         out.sort()
         return out
 
-    def successor(self, state: int, action: int) -> int:
+    def successor(self, state: State, action: int) -> State:
         """The state after applying action index ``action`` (not checked for applicability)."""
         act = self.actions[action]
         return (state & ~act.delete) | act.add
 
-    def successors(self, state: int) -> list[tuple[int, int]]:
+    def successors(self, state: State) -> list[tuple[int, State]]:
         """``(action index, successor state)`` for every applicable action."""
         acts = self.actions
         return [(i, (state & ~acts[i].delete) | acts[i].add) for i in self.applicable(state)]
 
-    def is_goal(self, state: int) -> bool:
+    def is_goal(self, state: State) -> bool:
         """The problem's goal condition holds in ``state``."""
         return state & self.goal_pos == self.goal_pos and not state & self.goal_neg
 
     # -- names ----------------------------------------------------------------
-    def state_atoms(self, state: int) -> frozenset[str]:
+    def state_atoms(self, state: State) -> frozenset[str]:
         """The set of true ground atoms of ``state``."""
         return frozenset(self.atoms[i] for i in iter_bits(state))
-
-    def state_from_atoms(self, atoms: Iterable[str]) -> int:
-        """The bitmask of a set of atom names (KeyError names an unknown atom)."""
-        state = 0
-        for a in atoms:
-            state |= 1 << self._atom_index[a]
-        return state
 
     def atom_index(self, atom: str) -> int | None:
         return self._atom_index.get(atom)
