@@ -28,8 +28,8 @@ from cdp_symbolic.scenarios.collab import Context, human_step
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def decision_times(dom, tree, goals, rng, max_decisions) -> list[float]:
-    method = METHODS["cdp"]
+def decision_times(dom, tree, goals, rng, max_decisions, name="cdp") -> list[float]:
+    method = METHODS[name]
     policy = method.build(dom.bank)
     times: list[float] = []
     for goal in goals:
@@ -62,6 +62,14 @@ def main() -> None:
     full = replace(paper, robot_top=None)
     t_full = decision_times(dom, full, goals[:2], np.random.default_rng(args.seed),
                             max(4, args.decisions // 10))
+    # the expectimax planners (issue 16), each on its own depth-4 tree; same goals and seed
+    expect = {}
+    for name in ("expect-entropy", "expect-cdp"):
+        t = decision_times(dom, METHODS[name].tree, goals, np.random.default_rng(args.seed),
+                           args.decisions, name)
+        expect[f"ms_per_decision_{name}"] = round(1e3 * statistics.median(t), 2)
+        expect[f"ms_per_decision_{name}_p90"] = round(1e3 * sorted(t)[int(0.9 * len(t))], 2)
+        expect[f"decisions_{name}"] = len(t)
     print(json.dumps({
         "domain": dom.name, "depth": paper.depth, "B": paper.human_top,
         "decisions_paper": len(t_paper),
@@ -70,6 +78,7 @@ def main() -> None:
         "decisions_full_width": len(t_full),
         "ms_per_decision_full_width": round(1e3 * statistics.median(t_full), 2),
         "full_width_over_paper": round(statistics.median(t_full) / statistics.median(t_paper), 1),
+        **expect,
     }))
 
 

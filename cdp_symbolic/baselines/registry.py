@@ -14,6 +14,7 @@ from cdp_symbolic.baselines.policies import (
     VanillaCdpPolicy,
 )
 from cdp_symbolic.planning.costs import CostOptions, DelegationCost, GeneralCost, IgmCost
+from cdp_symbolic.planning.expectimax import ExpectConfig, ExpectimaxPolicy, LeafTerm
 from cdp_symbolic.planning.tree import HumanModel, TreeConfig
 from cdp_symbolic.policies.bank import PolicyBank
 
@@ -60,6 +61,14 @@ METHODS: dict[str, Method] = {m.name: m for m in (
     Method("bd-original", "Bayesian Delegation after gym-cooking (Wu et al. 2021): "
            "Boltzmann beta = 1.3 likelihood, spatial prior, depth-2 plan for the MAP goal",
            lambda bank, o: BdOriginalPolicy(), BD_TREE),
+    Method("expect-entropy", "expectimax over the exact human replies: E[wasted robot "
+           "steps] + lam E[posterior entropy at the leaf], lam = 1 (--lambda2), depth 4",
+           lambda bank, o: ExpectimaxPolicy(ExpectConfig(o.weights(1.0, 1.0)[1],
+                                                         LeafTerm.ENTROPY)), PAPER_TREE),
+    Method("expect-cdp", "expectimax over the exact human replies: E[wasted robot steps] "
+           "+ lam E[-M(s_leaf, H_leaf)], lam = 1 (--lambda2), depth 4",
+           lambda bank, o: ExpectimaxPolicy(ExpectConfig(o.weights(1.0, 1.0)[1],
+                                                         LeafTerm.CDP)), PAPER_TREE),
     Method("passive", "floor: the most likely goal's next step, or pass",
            lambda bank, o: PassivePolicy(), TreeConfig(depth=1)),
     Method("oracle", "ceiling: knows the goal, does its next step",
