@@ -93,9 +93,8 @@ def test_condition_not_satisfied_names_the_unmet_atoms(tmp_path, root) -> None:
     assert "unmet (at-workspace salt)" in err.message
     assert "(at-workspace oats)" not in err.message.split("unmet")[1]  # that one holds
     lines = spec.read_text().splitlines()
-    # the loader keeps the goal name's line; the condition's own line when it carries it
-    want = "condition:" if hasattr(err, "condition_where") else "name: Gathered"
-    assert want in lines[err.line - 1]
+    # the error points at the `condition:` line, not at the goal's name
+    assert "condition:" in lines[err.line - 1]
 
 
 def test_many_failing_goals_give_one_line_each_then_a_count(tmp_path, root) -> None:
@@ -105,7 +104,8 @@ def test_many_failing_goals_give_one_line_each_then_a_count(tmp_path, root) -> N
     assert len(lines) == MAX_LINES + 1 and lines[-1] == "and 2 more failing goals"
     for k, (text, item) in enumerate(zip(lines, ["oats", "salt", "sugar", "nuts", "apple"],
                                          strict=False)):
-        assert re.match(rf"{re.escape(str(spec))}:{2 + 5 * k}:\d+: error: ", text), text
+        # each line points at its goal's `condition:` line (the goal's name is one above)
+        assert re.match(rf"{re.escape(str(spec))}:{3 + 5 * k}:\d+: error: ", text), text
         assert f"unmet (in {item} pan)" in text
 
 
@@ -171,3 +171,20 @@ def test_kitchen_manifest_says_proved(tmp_path, root) -> None:
     assert m.manifest["checks"]["dead_ends"] == "proved"
     assert m.manifest["checks"]["pddlgym"] == "compatible"
     assert json.loads((tmp_path / "f" / "manifest.json").read_text()) == m.manifest
+
+
+def test_an_unmet_add_condition_points_at_its_own_line(tmp_path, root) -> None:
+    spec = tmp_path / "variant.yaml"
+    spec.write_text(
+        "goals:\n"
+        "  - name: Oats\n"
+        "    condition: \"(and (at-workspace oats))\"\n"
+        "    htn:\n"
+        "      chain:\n"
+        "        - \"(gather oats)\"\n"
+        "  - name: Oats and salt\n"
+        "    extends: Oats\n"
+        "    add_condition: \"(and (at-workspace salt))\"\n")
+    err = _compile_error(root, spec, tmp_path)
+    assert "unmet (at-workspace salt)" in err.message
+    assert err.line == 9 and "add_condition:" in spec.read_text().splitlines()[err.line - 1]

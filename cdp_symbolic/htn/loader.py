@@ -104,7 +104,7 @@ def _build(raw: _Raw, done: dict[str, Goal]) -> Goal:
         if "htn" in m:
             raise ctx.err(m["htn"][0], "a goal with extends edits its base with "
                                        "wrap/insert/remove; it cannot also give its own htn")
-        htn, cond = base.htn, base.condition
+        htn, cond, cond_where = base.htn, base.condition, base.condition_where
         for entry in ctx.seq(m["wrap"][1], "wrap") if "wrap" in m else []:
             htn = read_wrap(ctx, htn, entry)
         for entry in ctx.seq(m["insert"][1], "insert") if "insert" in m else []:
@@ -117,12 +117,15 @@ def _build(raw: _Raw, done: dict[str, Goal]) -> Goal:
         for key in ("wrap", "insert", "remove", "add_condition"):
             if key in m:
                 raise ctx.err(m[key][0], f"{key} is only valid together with extends")
-        htn, cond = parse_node(ctx, m["htn"][1]), ()
+        htn, cond, cond_where = parse_node(ctx, m["htn"][1]), (), ()
     if "condition" in m:
         cond = _condition(ctx, m["condition"][1])
+        cond_where = (ctx.loc(m["condition"][0]),) * len(cond)
     if "add_condition" in m:
-        cond = cond + tuple(c for c in _condition(ctx, m["add_condition"][1]) if c not in cond)
-    return Goal(raw.name, htn, cond, ctx.loc(raw.name_node))
+        new = tuple(c for c in _condition(ctx, m["add_condition"][1]) if c not in cond)
+        cond = cond + new
+        cond_where = cond_where + (ctx.loc(m["add_condition"][0]),) * len(new)
+    return Goal(raw.name, htn, cond, ctx.loc(raw.name_node), cond_where)
 
 
 def _build_all(raws: dict[str, _Raw]) -> dict[str, Goal]:

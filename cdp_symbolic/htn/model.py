@@ -98,6 +98,8 @@ class Goal:
     htn: Node
     condition: tuple[Literal, ...] = ()
     where: Location = field(default=Location(), compare=False)
+    # one per literal of ``condition``: the ``condition``/``add_condition`` line it came from
+    condition_where: tuple[Location, ...] = field(default=(), compare=False)
 
     @property
     def steps(self) -> tuple[str, ...]:

@@ -95,8 +95,8 @@ def failure_location(goal: GoalBank, res: CheckResult) -> Location:
             if n.kind is NodeKind.STEP and n.step == step and n.where.line is not None:
                 return n.where
     if res.is_condition and res.unmet:
-        where = getattr(goal.goal, "condition_where", ())
-        for (positive, atom), loc in zip(goal.goal.condition, where, strict=False):
+        for (positive, atom), loc in zip(goal.goal.condition, goal.goal.condition_where,
+                                         strict=False):
             if (atom if positive else f"(not {atom})") == res.unmet[0]:
                 return loc
     return goal.goal.where
