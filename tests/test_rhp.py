@@ -16,7 +16,8 @@ from cdp_symbolic.planning.costs import cosine, future_belief, generality
 from cdp_symbolic.scenarios.collab import Context, human_step, run_episode
 
 NAMES = {"cdp", "cdp-general", "vanilla-cdp", "igm-best-leaf", "igm-original", "recursive-bayes",
-         "bd-original", "passive", "oracle", "generality-only", "similarity-only"}
+         "bd-original", "passive", "oracle", "generality-only", "similarity-only",
+         "expect-entropy", "expect-cdp"}  # the last two: issue 16's expectimax planners
 
 
 def test_registry_has_exactly_the_methods() -> None:
