@@ -5,6 +5,14 @@ The pipeline (one package per stage, lower never imports higher)::
     pddl -> grounding -> htn -> policies -> inference -> planning
          -> scenarios/baselines -> evaluation -> learning
 
+Hide-and-seek (``scenarios/hide_seek``) is a second pipeline beside that one, not a
+stage of it: map -> grounded grid -> world and views -> hider strategies -> CDP map ->
+seekers -> episodes -> its own results, tables and chart. It shares the PDDL reader,
+``grounding``, the divergences, CDP sets and the Bayes filter of ``inference``,
+``evaluation.metrics``, ``artifacts``, ``timing`` and ``errors``; it has its own policies
+(strategies), planner, episode loop and report. ``scenarios.registry.SCENARIOS`` says
+which pipeline a domain folder belongs to, and the commands dispatch on it.
+
 ``import cdp_symbolic`` loads neither torch nor pddlgym.
 """
 

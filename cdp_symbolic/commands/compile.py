@@ -29,38 +29,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print the manifest as JSON")
 
 
-def run_hide_and_seek(args: argparse.Namespace) -> int:
-    """A map folder (with map.txt): precompute the CDP map and its heatmap."""
-    from cdp_symbolic.scenarios.hide_seek.compile import compile_map
-
-    m = compile_map(args.domain_dir, args.out, args.seed, args.divergence, args.theta,
-                    args.specs, max_ground_actions=args.max_ground_actions)
-    if args.json:
-        print_json(m)
-        return 0
-    out = console()
-    c = m["cdp"]
-    out.print(f"[bold]{m['domain']}[/bold]: {m['map']['rows']}x{m['map']['cols']}, "
-              f"{m['map']['free_cells']} free cells, {len(m['strategies'])} hider strategies, "
-              f"{m['grounding']['actions']} ground actions")
-    out.print(table(None, ["strategy", "waypoints", "hides at"],
-                    [[s["name"], " ".join(s["waypoints"]) or "-", s["hide_at"]]
-                     for s in m["strategies"]]))
-    out.print(f"CDP map ({c['divergence']}, {c['pairs']} strategy pairs): M from "
-              f"{c['M']['min']:g} to {c['M']['max']:g}; theta {c['theta']:g} "
-              f"({c['theta_chosen_by']}): {c['num_cdps']} CDP cells "
-              f"(theta 4 would give {c['cdps_at_theta_4']})")
-    out.print(f"time {sum(m['timings'].values()):.2f} s; artifacts: {', '.join(m['files'])}")
-    return 0
-
-
 def run(args: argparse.Namespace) -> int:
-    from pathlib import Path
+    from cdp_symbolic.scenarios.registry import detect
 
+    return detect(args.domain_dir).compile(args)
+
+
+def compile_cooking(args: argparse.Namespace) -> int:
+    """A cooking domain folder: checks, policy banks and the CDP table."""
     from cdp_symbolic.compiler.compile import Options, compile_domain
 
-    if (Path(args.domain_dir) / "map.txt").is_file():
-        return run_hide_and_seek(args)
     opts = Options(seed=args.seed, samples=args.samples, check_limit=args.check_limit,
                    cdp_limit=args.cdp_limit, divergence=args.divergence or "tv",
                    theta=args.theta,

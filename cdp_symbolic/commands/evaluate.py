@@ -61,19 +61,14 @@ def tree_summary(tree: TreeConfig) -> str:
             f"ties {tree.ties.value}")
 
 
-def _is_hide_and_seek(domain_dir: str) -> bool:
-    return (Path(domain_dir) / "map.txt").is_file()
-
-
 def run(args: argparse.Namespace) -> int:
-    if _is_hide_and_seek(args.domain_dir):
-        from cdp_symbolic.commands.hide_seek_eval import run_hide_and_seek
+    from cdp_symbolic.scenarios.registry import detect
 
-        return run_hide_and_seek(args)
-    return run_collaborative(args)
+    return detect(args.domain_dir).evaluate(args)
 
 
 def run_collaborative(args: argparse.Namespace) -> int:
+    """A cooking domain folder: every goal x trial x method; results, tables, charts."""
     from cdp_symbolic.artifacts import dumps, jsonl, write_dir_atomic
     from cdp_symbolic.baselines.registry import ALIASES, METHODS, resolve
     from cdp_symbolic.compiler.pipeline import load

@@ -1,5 +1,7 @@
-"""``cdp eval`` / ``cdp play`` on a hide-and-seek map folder (one holding a ``map.txt``).
+"""``cdp compile`` / ``eval`` / ``play`` on a hide-and-seek map folder (one holding a
+``map.txt``): the hide-and-seek entry points of ``scenarios.registry.SCENARIOS``.
 
+``cdp compile domains/hide_and_seek/<map>`` precomputes the CDP map and its heatmap;
 ``cdp eval domains/hide_and_seek/<map> --episodes 20 --seed S --out DIR`` writes
 ``results.json``, ``results.md``, ``episodes.jsonl`` and ``results.png`` (time to catch,
 mean ± se per method); ``cdp play ... --method cdp --seed S --trial K`` replays episode
@@ -11,7 +13,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from cdp_symbolic.commands.output import console, print_json, progress_bar
+from cdp_symbolic.commands.output import console, print_json, progress_bar, table
 
 
 def _scenario(args: argparse.Namespace):  # noqa: ANN202 - Scenario, imported lazily
@@ -52,6 +54,31 @@ def _config(scenario, args: argparse.Namespace, methods: list[str]) -> dict:  # 
         "rhp": {"depth": rhp.depth, "lambda_1": rhp.task_weight, "lambda_2": rhp.cdp_weight,
                 "radius": rhp.radius, "prune": rhp.prune},
     }
+
+
+def compile_hide_and_seek(args: argparse.Namespace) -> int:
+    """A map folder (with map.txt): precompute the CDP map and its heatmap."""
+    from cdp_symbolic.scenarios.hide_seek.compile import compile_map
+
+    m = compile_map(args.domain_dir, args.out, args.seed, args.divergence, args.theta,
+                    args.specs, max_ground_actions=args.max_ground_actions)
+    if args.json:
+        print_json(m)
+        return 0
+    out = console()
+    c = m["cdp"]
+    out.print(f"[bold]{m['domain']}[/bold]: {m['map']['rows']}x{m['map']['cols']}, "
+              f"{m['map']['free_cells']} free cells, {len(m['strategies'])} hider strategies, "
+              f"{m['grounding']['actions']} ground actions")
+    out.print(table(None, ["strategy", "waypoints", "hides at"],
+                    [[s["name"], " ".join(s["waypoints"]) or "-", s["hide_at"]]
+                     for s in m["strategies"]]))
+    out.print(f"CDP map ({c['divergence']}, {c['pairs']} strategy pairs): M from "
+              f"{c['M']['min']:g} to {c['M']['max']:g}; theta {c['theta']:g} "
+              f"({c['theta_chosen_by']}): {c['num_cdps']} CDP cells "
+              f"(theta 4 would give {c['cdps_at_theta_4']})")
+    out.print(f"time {sum(m['timings'].values()):.2f} s; artifacts: {', '.join(m['files'])}")
+    return 0
 
 
 def run_hide_and_seek(args: argparse.Namespace) -> int:

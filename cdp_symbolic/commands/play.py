@@ -21,18 +21,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from cdp_symbolic.commands.evaluate import _is_hide_and_seek
+    from cdp_symbolic.scenarios.registry import detect
 
-    if _is_hide_and_seek(args.domain_dir):
-        from cdp_symbolic.commands.hide_seek_eval import play_hide_and_seek
+    return detect(args.domain_dir).play(args)
 
-        return play_hide_and_seek(args)
+
+def play_collaborative(args: argparse.Namespace) -> int:
+    """A cooking domain folder: episode ``--trial`` of ``--goal`` with ``--method``."""
     from cdp_symbolic.baselines.registry import METHODS, resolve
     from cdp_symbolic.compiler.pipeline import load
     from cdp_symbolic.errors import CdpInputError, suggest
     from cdp_symbolic.evaluation.metrics import episode_metrics
     from cdp_symbolic.evaluation.options import EvalOptions
-    from cdp_symbolic.evaluation.runner import Job, _run_chunk
+    from cdp_symbolic.evaluation.runner import Job, run_here
 
     args.method, notice = resolve(args.method)
     if notice:
@@ -45,8 +46,8 @@ def run(args: argparse.Namespace) -> int:
     if goal not in dom.bank.names:
         raise CdpInputError(f"unknown goal {goal!r}", path="--goal",
                             hint=suggest(goal, dom.bank.names))
-    (ep,) = _run_chunk(dom.task, dom.bank, [Job(args.method, dom.bank.index(goal), args.trial)],
-                       args.seed, EvalOptions(epsilon=args.epsilon))
+    (ep,) = run_here(dom.task, dom.bank, [Job(args.method, dom.bank.index(goal), args.trial)],
+                     args.seed, EvalOptions(epsilon=args.epsilon))
     if args.json:
         print_json(ep.to_json())
         return 0

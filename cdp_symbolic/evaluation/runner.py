@@ -78,6 +78,14 @@ def _run_chunk(task: GroundTask, bank: PolicyBank, jobs: Sequence[Job], seed: in
     return out
 
 
+def run_here(task: GroundTask, bank: PolicyBank, jobs: Sequence[Job], seed: int,
+             options: EvalOptions = EvalOptions(),  # noqa: B008 - frozen value
+             predictor: Any = None) -> list[Episode]:
+    """Every job's episode, in job order, in this process: one chunk, no workers (an
+    episode's bytes do not depend on the chunking, see ``run_jobs``)."""
+    return _run_chunk(task, bank, jobs, seed, options, predictor)
+
+
 def plan_jobs(methods: Sequence[str], n_goals: int, trials: int,
               goals: Sequence[int] | None = None) -> list[Job]:
     gs = list(goals) if goals is not None else list(range(n_goals))
