@@ -188,3 +188,15 @@ def test_an_unmet_add_condition_points_at_its_own_line(tmp_path, root) -> None:
     err = _compile_error(root, spec, tmp_path)
     assert "unmet (at-workspace salt)" in err.message
     assert err.line == 9 and "add_condition:" in spec.read_text().splitlines()[err.line - 1]
+
+
+def test_the_manifest_carries_the_cheap_distinctiveness(tmp_path, root, furniture) -> None:
+    from cdp_symbolic.inference.distinct import distinctiveness
+
+    rep = compile_domain(root / "domains" / "furniture", tmp_path / "o", None, Options(fd=False))
+    d = rep.manifest["distinctiveness"]
+    exact = distinctiveness(furniture.bank)
+    assert d["wcd_max"] == exact.wcd_max == 3
+    first = d["most_ambiguous"][0]
+    assert first["goals"] == ["Chair", "Stool"] and first["wcd"] == 3
+    assert len(first["witness"]) == 3

@@ -69,6 +69,13 @@ def compile_cooking(args: argparse.Namespace) -> int:
             done = t["done"]
             shown = ", ".join(done[:4]) + (f", ... ({len(done)} steps)" if len(done) > 4 else "")
             out.print(f"  M={t['M']:.3g} after {{{shown or 'nothing'}}}: {dec}")
+        d = m.get("distinctiveness", {})
+        if "wcd_max" in d:
+            pairs = "; ".join(f"{' / '.join(p['goals'])} {p['wcd']}" for p in d["most_ambiguous"])
+            out.print(f"goal ambiguity: wcd_max {d['wcd_max']} (longest shared prefix); most "
+                      f"ambiguous pairs: {pairs} (cdp diagnose for more)")
+        elif d:
+            out.print(f"goal ambiguity: {d['skipped']}")
         total = sum(m["timings"].values())
         out.print(f"time {total:.2f} s; artifacts "
                   f"{'written to' if rep.written else 'unchanged in'} {rep.out}")

@@ -96,7 +96,11 @@ def compile_domain(domain_dir: Path | str, out: Path | str | None = None,
             stop.set()  # the table thread stops at its next block
             raise
     _refuse_fd_failures(dom, fd)
+    with timer.stage("distinctiveness"):
+        distinct = _distinctiveness(dom)
     manifest = _manifest(dom, opts, digest, results, dead, gym, fd, table, timer)
+    manifest["distinctiveness"] = distinct
+    manifest["timings"] = dict(timer.timings)
     files = {"manifest.json": dumps(manifest), "cdp_table.json": _table_json(table, dom)}
     if fd_cache:
         files[FD_CACHE] = dumps(fd_cache)
@@ -193,6 +197,23 @@ def _refuse_fd_failures(dom: Domain, fd: _FD) -> None:
         more = "".join(f"\n{dom.goals.get(f).where}: error: {ln}"  # type: ignore[union-attr]
                        for f, ln in zip(fail[1:], lines[1:], strict=True))
         raise CdpInputError(lines[0] + more, path=where.path, line=where.line, col=where.col)
+
+
+DISTINCT_STATES = 500_000  # the compile's budget for the exact (D, L) pass
+
+
+def _distinctiveness(dom: Domain) -> dict[str, Any]:
+    """``cdp diagnose``'s cheap part: wcd_max and the three most ambiguous pairs."""
+    from cdp_symbolic.inference.distinct import distinctiveness
+
+    try:
+        d = distinctiveness(dom.bank, max_states=DISTINCT_STATES)
+    except CdpInputError as err:
+        return {"skipped": f"{err.message} (run cdp diagnose with a larger --max-states)"}
+    pairs = [{"goals": [d.goals[i], d.goals[j]], "wcd": d.wcd[i][j],
+              "witness": list(d.witness.get((i, j), ()))} for i, j in d.most_ambiguous(3)]
+    return {"wcd_max": d.wcd_max, "most_ambiguous": pairs,
+            "see": "cdp diagnose for identification times and revealing steps"}
 
 
 def _manifest(dom: Domain, opts: Options, digest: str, results: list[CheckResult],
