@@ -86,9 +86,8 @@ class BdOriginalPolicy:
     def decide(self, ctx: Context, rng: np.random.Generator) -> Decision:
         tr, ex = ctx.tracker, ctx.expander
         b = self.belief(ctx)
-        ex.history = [t.step for t in tr.history]
-        plan = search(ex, Root(tr.state, tr.done, b), DelegationCost(ex.bank), rng,
-                      ctx.tie_rng)
+        root = Root(tr.state, tr.done, b, tuple(t.step for t in tr.history))
+        plan = search(ex, root, DelegationCost(ex.bank), rng, ctx.tie_rng)
         terms = dict(plan.terms, leaves=plan.leaves, ties=plan.ties,
                      b_map=float(b.max()))
         return Decision(plan.move, terms, _considered(plan))
@@ -108,14 +107,14 @@ class IgmOriginalPolicy:
 
     def decide(self, ctx: Context, rng: np.random.Generator) -> Decision:
         tr, ex = ctx.tracker, ctx.expander
-        ex.history = [t.step for t in tr.history]
+        hist = tuple(t.step for t in tr.history)
         start = Node(tr.state, tr.done, tr.belief, np.ones(len(ex.bank)))
         h0 = entropy(tr.belief)
         goal = ex.bank.goals[int(np.argmax(tr.belief))]
-        moves = ex.robot_moves(start)
+        moves = ex.robot_moves(start, hist)
         if not moves:
             return Decision(None, {})
-        vals = [self._value(ex, ex.child(start, m), 1, h0, goal, rng) for m in moves]
+        vals = [self._value(ex, ex.child(start, m), 1, h0, goal, rng, hist) for m in moves]
         best = max(vals)
         tied = [i for i, v in enumerate(vals) if best - v <= 1e-12 * max(1.0, abs(best))]
         pick = tied[0]
@@ -137,7 +136,8 @@ class IgmOriginalPolicy:
         return self.explore * (h0 - entropy(node.belief)) + self.exploit * (fit - off)
 
     def _value(self, ex: Expander, node: Node, ply: int, h0: float, goal,  # noqa: ANN001
-               rng: np.random.Generator) -> float:
+               rng: np.random.Generator, hist: tuple[str, ...]) -> float:
+        """The expectimax value of ``node``; ``hist``: the real history's steps."""
         depth = ex.config.depth
         if ply >= depth:
             return self._leaf(node, h0, goal, ex.robot)
@@ -152,18 +152,19 @@ class IgmOriginalPolicy:
             keep = node.belief * ex.unfinished(node.done)
             node = Node(node.state, node.done, keep / keep.sum(), node.lik, node.path)
         if ply % 2 == 0:
-            kids = [ex.child(node, m) for m in ex.robot_moves(node)]
+            kids = [ex.child(node, m) for m in ex.robot_moves(node, hist)]
             if kids:
-                v = max(self._value(ex, k, ply + 1, h0, goal, rng) for k in kids)
+                v = max(self._value(ex, k, ply + 1, h0, goal, rng, hist) for k in kids)
             else:
-                v = self._value(ex, node, ply + 1, h0, goal, rng)
+                v = self._value(ex, node, ply + 1, h0, goal, rng, hist)
         else:
-            replies: list[Move] = ex.human_moves(node, rng)
+            replies: list[Move] = ex.human_moves(node, rng, hist)
             if not replies:
                 v = self._leaf(node, h0, goal, ex.robot)
             else:
                 w = ex.mixture(replies, node.done, node.belief)
                 w = w / w.sum() if w.sum() > 0 else np.full(len(replies), 1 / len(replies))
-                v = float(sum(wi * self._value(ex, ex.child(node, m), ply + 1, h0, goal, rng)
+                v = float(sum(wi * self._value(ex, ex.child(node, m), ply + 1, h0, goal, rng,
+                                               hist)
                               for wi, m in zip(w, replies, strict=True)))
         return p_end * v_end + (1.0 - p_end) * v

@@ -26,9 +26,8 @@ class RhpPolicy:
 
     def decide(self, ctx: Context, rng: np.random.Generator) -> Decision:
         tr = ctx.tracker
-        ctx.expander.history = [t.step for t in tr.history]
-        plan = search(ctx.expander, Root(tr.state, tr.done, tr.belief), self.cost, rng,
-                      ctx.tie_rng)
+        root = Root(tr.state, tr.done, tr.belief, tuple(t.step for t in tr.history))
+        plan = search(ctx.expander, root, self.cost, rng, ctx.tie_rng)
         return Decision(plan.move, dict(plan.terms, leaves=plan.leaves, ties=plan.ties),
                         _considered(plan))
 

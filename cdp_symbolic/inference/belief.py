@@ -76,6 +76,16 @@ def switch_prior_exact(belief: list[Fraction], hazard: Fraction) -> list[Fractio
     return [(1 - hazard) * b + hazard * (total - b) / (n - 1) for b in belief]
 
 
+def bayes(prior: np.ndarray, lik: np.ndarray) -> np.ndarray | None:
+    """The Bayes step ``lik * prior / Z``; None when ``Z`` is not positive (no goal could
+    have taken the step). The one copy of it: the filter and the planner's tree use it."""
+    post = lik * prior
+    z = post.sum()
+    if not z > 0.0:
+        return None
+    return post / z
+
+
 def update(bank: GoalModels, belief: np.ndarray, bit: int, done: int,
            epsilon: float = 0.0, n_applicable: int = 0, *, hazard: float = 0.0) -> Update:
     """One Bayes step after the human does step ``bit`` at done-set ``done``.
@@ -84,11 +94,10 @@ def update(bank: GoalModels, belief: np.ndarray, bit: int, done: int,
     """
     lik = likelihoods(bank, bit, done, epsilon, n_applicable)
     prior = switch_prior(belief, hazard)
-    post = lik * prior
-    z = post.sum()
-    if not z > 0.0:
+    post = bayes(prior, lik)
+    if post is None:
         return Update(np.array(prior, copy=True), lik, True)
-    return Update(post / z, lik, False)
+    return Update(post, lik, False)
 
 
 def update_exact(bank: PolicyBank, belief: list[Fraction], bit: int, done: int, *,

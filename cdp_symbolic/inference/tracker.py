@@ -17,6 +17,7 @@ from cdp_symbolic.grounding.task import GroundTask
 from cdp_symbolic.htn.sexpr import SExprError, parse_step
 from cdp_symbolic.inference.belief import Update, uniform, update
 from cdp_symbolic.policies.bank import PolicyBank
+from cdp_symbolic.policies.moves import open_moves
 
 _TURN = re.compile(r"\s*([A-Za-z_][\w-]*)\s*:\s*(\([^()]*\))\s*(?:,|$)")
 
@@ -88,14 +89,8 @@ class Tracker:
 
     def human_steps(self) -> list[int]:
         """Action indices the human can do now (applicable, step not yet done)."""
-        vocab = self.bank.vocab.index
-        out = []
-        for i in self.task.applicable(self.state):
-            act = self.task.actions[i]
-            bit = vocab.get(act.step)
-            if act.agent == self.human and (bit is None or not (self.done >> bit) & 1):
-                out.append(i)
-        return out
+        return [m.action for m in open_moves(self.task, self.bank.vocab, self.state, self.done,
+                                             self.human)]
 
     def apply(self, agent: str, step: str) -> Update | None:
         """Do one turn; returns the belief update for a human step, None for others."""

@@ -8,7 +8,7 @@ an update where every goal gets 0 keeps the previous belief, as
 The likelihoods are computed per goal for a whole batch at once. For chain/clique
 networks that interleave, ``pi_g(s | D)`` is 0 unless s is in g, not done, and its
 predecessor mask is done; otherwise it is the product over s's clique ancestors of
-``remaining(child) / remaining(clique)`` (see ``_fast_tables`` in
+``remaining(child) / remaining(clique)`` (the table ``GoalBank.fast`` of
 :mod:`cdp_symbolic.policies.bank`). Every mask in that formula is a *column*; the
 number of done steps in each column at each time is an exclusive cumulative sum of a
 table lookup, so one goal costs a few array operations of size (batch, T, columns).
@@ -44,7 +44,7 @@ class GoalTable:
 
 def goal_table(goal: GoalBank, vocab_size: int) -> GoalTable | None:
     """The lookup tables of ``goal``, or None when it needs the slow path."""
-    fast = goal._fast  # noqa: SLF001 - the bank's own fast-path tables
+    fast = goal.fast
     if fast is None:
         return None
     # column 0: the empty mask (size 0, so "all done"); column 1: constant 1.

@@ -93,6 +93,7 @@ class Expectimax:
     ex: Expander
     config: ExpectConfig
     epsilon: float = 0.0
+    history: tuple[str, ...] = ()  # the real joint history's steps (the n-gram context)
     table: dict[tuple, Value] = field(default_factory=dict)
     _member: dict[int, np.ndarray] = field(default_factory=dict)
     _info: dict[tuple[int, bytes], float] = field(default_factory=dict)
@@ -199,7 +200,8 @@ class Expectimax:
     def robot_moves(self, state: int, done: int, belief: np.ndarray,
                     path: tuple[Move, ...]) -> list[Move]:
         """The tree's robot width rule (top-B by the belief mixture, n-gram, or full)."""
-        return self.ex.robot_moves(Node(state, done, belief, belief, path))  # lik unread
+        # lik unread
+        return self.ex.robot_moves(Node(state, done, belief, belief, path), self.history)
 
     def posterior(self, state: int, done: int, belief: np.ndarray, bit: int) -> np.ndarray:
         """The filter's update after the human does ``bit`` (with its epsilon)."""
@@ -252,8 +254,7 @@ class ExpectimaxPolicy:
         from cdp_symbolic.scenarios.collab import Decision
 
         tr, ex = ctx.tracker, ctx.expander
-        ex.history = [t.step for t in tr.history]
-        search = Expectimax(ex, self.config, tr.epsilon)
+        search = Expectimax(ex, self.config, tr.epsilon, tuple(t.step for t in tr.history))
         scored = search.first_moves(tr.state, tr.done, tr.belief)
         if not scored:
             return Decision(None, {"nodes": 0.0})

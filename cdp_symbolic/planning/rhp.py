@@ -18,11 +18,13 @@ from cdp_symbolic.planning.tree import Expander, Move, Node, Ties
 
 @dataclass(frozen=True, slots=True)
 class Root:
-    """What every leaf is scored against: the current belief b(.|H) and state."""
+    """What every leaf is scored against: the current belief b(.|H) and state; and the
+    real joint history's steps, the n-gram models' context."""
 
     state: int
     done: int
     belief: np.ndarray
+    history: tuple[str, ...] = ()
 
 
 CostFn = Callable[[Root, Node], tuple[float, dict[str, float]]]
@@ -58,6 +60,7 @@ def search(expander: Expander, root: Root, cost: CostFn,
     best_of: dict[str, tuple[float, Node, dict[str, float]]] = {}
     leaves = 0
     robot = expander.robot
+    hist = root.history
     # costs that never read a leaf's belief let the last ply skip its update
     leaf_belief = getattr(cost, "uses_leaf_belief", True)
 
@@ -93,7 +96,8 @@ def search(expander: Expander, root: Root, cost: CostFn,
         if got is not None:
             return got
         robot_turn = ply % 2 == 0
-        moves = expander.robot_moves(node) if robot_turn else expander.human_moves(node, rng)
+        moves = (expander.robot_moves(node, hist) if robot_turn
+                 else expander.human_moves(node, rng, hist))
         if ply + 1 == depth or (not moves and not robot_turn):
             got = len(moves) if moves else (1 if node.path else 0)
         elif not moves:
@@ -118,7 +122,8 @@ def search(expander: Expander, root: Root, cost: CostFn,
             continue
         end = expander.done_leaf(node, ply) if fresh else None
         robot_turn = ply % 2 == 0
-        moves = expander.robot_moves(node) if robot_turn else expander.human_moves(node, rng)
+        moves = (expander.robot_moves(node, hist) if robot_turn
+                 else expander.human_moves(node, rng, hist))
         if ply + 1 == depth:  # the children are leaves: score them in order, at once
             if moves:
                 if end is not None:

@@ -15,7 +15,11 @@ from enum import Enum
 import numpy as np
 
 from cdp_symbolic.grounding.task import GroundTask
+from cdp_symbolic.inference.belief import bayes
 from cdp_symbolic.policies.bank import PolicyBank
+from cdp_symbolic.policies.moves import Move, open_moves
+
+__all__ = ["Expander", "HumanModel", "Move", "Node", "Ties", "TreeConfig", "Width"]
 
 
 class Width(Enum):
@@ -52,14 +56,6 @@ class TreeConfig:
     human_model: HumanModel = HumanModel.MIXTURE
     width: Width = Width.BELIEF
     ties: Ties = Ties.ORDER
-
-
-@dataclass(frozen=True, slots=True)
-class Move:
-    agent: str
-    step: str
-    action: int
-    bit: int
 
 
 @dataclass(frozen=True, slots=True)
@@ -100,15 +96,14 @@ class Expander:
     robot: str = "robot"
     human: str = "human"
     ngram: Callable[[list[str], set[str]], dict[str, float]] | None = None
-    history: list[str] = field(default_factory=list)  # the real joint history (n-gram context)
     _lik: dict[tuple[int, int], np.ndarray] = field(default_factory=dict)
     _cands: dict[tuple[int, int, str], list[Move]] = field(default_factory=dict)
     _open: dict[int, np.ndarray] = field(default_factory=dict)
     _step_lik: dict[tuple[int, int], np.ndarray] = field(default_factory=dict)
     _share: dict[int, int] = field(default_factory=dict)
     _replies: dict[tuple[int, int, bytes], list[Move]] = field(default_factory=dict)
-    # one Move per ground action index; at -1 - bit, the human's Move for that step
-    _acts: dict[int, Move | None] = field(default_factory=dict)
+    # the human's Move for each step bit (None: the human has no action for it)
+    _human_acts: dict[int, Move | None] = field(default_factory=dict)
 
     def unfinished(self, done: int) -> np.ndarray:
         """1.0 for every goal not complete at ``done``, 0.0 for the finished ones."""
@@ -132,21 +127,12 @@ class Expander:
         key = (state, done, agent)
         got = self._cands.get(key)
         if got is None:
-            # one pass over the applicable actions fills the entry of every agent
-            acts, per = self._acts, {}
-            for a in self.task.applicable(state):
-                mv = acts.get(a)
-                if mv is None:
-                    act = self.task.actions[a]
-                    mv = Move(act.agent, act.step, a, self.bank.vocab.index[act.step])
-                    acts[a] = mv
-                if not (done >> mv.bit) & 1:
-                    per.setdefault(mv.agent, []).append(mv)
-            for who in {agent, self.robot, self.human, *per}:
-                lst = per.get(who, [])
-                lst.sort(key=_by_step)
-                self._cands[(state, done, who)] = lst
-            got = self._cands[key]
+            got = open_moves(self.task, self.bank.vocab, state, done, agent)
+            for mv in got:
+                if mv.bit is None:  # the planner scores steps by bit: it needs one
+                    raise KeyError(mv.step)
+            got.sort(key=_by_step)
+            self._cands[key] = got
         return got
 
     def share(self, bit: int) -> int:
@@ -168,48 +154,52 @@ class Expander:
             w[int(np.argmax(belief))] = 1.0
         return self.bank.mixture(done, w)[[m.bit for m in moves]]
 
-    def robot_moves(self, node: Node) -> list[Move]:
+    def robot_moves(self, node: Node, history: tuple[str, ...] = ()) -> list[Move]:
+        """The robot's width rule at ``node``; ``history``: the real joint history's steps
+        before the root (the n-gram width's context)."""
         moves = self.moves(node.state, node.done, self.robot)
         top = self.config.robot_top
         if top is None or self.config.width is Width.FULL or len(moves) <= top:
             return moves
         score = None
         if self.config.width is Width.NGRAM:
-            score = self._ngram_scores(moves, node)
+            score = self._ngram_scores(moves, node, history)
         if score is None or not score.any():
             score = self.mixture(moves, node.done, node.belief)
         share = [self.share(m.bit) for m in moves]
         order = sorted(range(len(moves)), key=lambda i: (-score[i], -share[i], moves[i].step))
         return [moves[i] for i in order[:top]]
 
-    def _ngram_scores(self, moves: list[Move], node: Node) -> np.ndarray:
+    def _ngram_scores(self, moves: list[Move], node: Node,
+                      history: tuple[str, ...]) -> np.ndarray:
         """The n-gram model's next-step probability of each move after H + path."""
         if self.ngram is None:
             raise ValueError("the n-gram width or human model needs Expander.ngram")
-        hist = self.history + [m.step for m in node.path]
+        hist = [*history, *(m.step for m in node.path)]
         dist = self.ngram(hist, set(self.bank.vocab.names(node.done)))
         return np.array([dist.get(m.step, 0.0) for m in moves])
 
-    def human_moves(self, node: Node, rng: np.random.Generator | None) -> list[Move]:
+    def human_moves(self, node: Node, rng: np.random.Generator | None,
+                    history: tuple[str, ...] = ()) -> list[Move]:
+        """The human's expanded replies at ``node``; ``history`` as in :meth:`robot_moves`."""
         cfg = self.config
         if cfg.human_model in (HumanModel.MIXTURE, HumanModel.MAP):
             # a transposition table: the replies depend on (state, done, belief) only
             key = (node.state, node.done, node.belief.tobytes())
             got = self._replies.get(key)
             if got is None:
-                got = self._human_moves(node, rng)
+                got = self._human_moves(node, rng, history)
                 self._replies[key] = got
             return got
-        return self._human_moves(node, rng)
+        return self._human_moves(node, rng, history)
 
     def _human_action(self, bit: int) -> Move | None:
         """The human's Move for a step bit (None: the human cannot do that step)."""
-        key = -1 - bit  # shares _acts with the action-indexed entries
-        mv = self._acts.get(key)
-        if mv is None and key not in self._acts:
-            a = self.task.step_action(self.human, self.bank.vocab.steps[bit])
-            mv = None if a is None else Move(self.human, self.bank.vocab.steps[bit], a, bit)
-            self._acts[key] = mv
+        if bit in self._human_acts:
+            return self._human_acts[bit]
+        a = self.task.step_action(self.human, self.bank.vocab.steps[bit])
+        mv = None if a is None else Move(self.human, self.bank.vocab.steps[bit], a, bit)
+        self._human_acts[bit] = mv
         return mv
 
     def _live_replies(self, node: Node) -> list[Move]:
@@ -233,13 +223,14 @@ class Expander:
         live.sort(key=lambda t: (t[0], t[1]))
         return [mv for _, _, mv in live[: cfg.human_top]]
 
-    def _human_moves(self, node: Node, rng: np.random.Generator | None) -> list[Move]:
+    def _human_moves(self, node: Node, rng: np.random.Generator | None,
+                     history: tuple[str, ...]) -> list[Move]:
         cfg = self.config
         if cfg.human_model in (HumanModel.MIXTURE, HumanModel.MAP):
             return self._live_replies(node)
         moves = self.moves(node.state, node.done, self.human)
         if cfg.human_model is HumanModel.NGRAM:
-            score = self._ngram_scores(moves, node)
+            score = self._ngram_scores(moves, node, history)
             if not score.any():  # the paper's fallback: the belief's likely goals
                 score = self.mixture(moves, node.done, node.belief)
         else:
@@ -265,9 +256,8 @@ class Expander:
             self._step_lik[key] = lik_step
         belief = node.belief
         if update_belief and move.agent == self.human:
-            post = belief * lik_step
-            z = post.sum()
-            belief = post / z if z > 0 else belief
+            post = bayes(belief, lik_step)
+            belief = belief if post is None else post
         return Node(self.task.successor(node.state, move.action), node.done | (1 << move.bit),
                     belief, node.lik * lik_step, node.path + (move,))
 

@@ -8,7 +8,8 @@ big integers as a product, over the clique ancestors of s, of
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass
 from fractions import Fraction
 
 import numpy as np
@@ -43,12 +44,33 @@ class StepVocab:
         return [self.steps[b] for b in iter_bits(mask)]
 
 
-def _fast_tables(root: CNode) -> dict[int, tuple[int, tuple[tuple[int, int], ...]]] | None:
+FastEntry = tuple[int, tuple[tuple[int, int], ...]]
+
+
+@dataclass(frozen=True, slots=True)
+class FastTable(Mapping[int, FastEntry]):
+    """The fast ``pi`` table of a goal without choices or ordered cliques, read-only: per
+    step bit, (predecessor mask, ((child mask, clique mask), ...)), so that
+    ``pi_g(s | D) = prod |child - D| / |clique - D|`` once the predecessors are done."""
+
+    entries: dict[int, FastEntry]
+
+    def __getitem__(self, bit: int) -> FastEntry:
+        return self.entries[bit]
+
+    def __iter__(self) -> Iterator[int]:
+        return iter(self.entries)
+
+    def __len__(self) -> int:
+        return len(self.entries)
+
+
+def _fast_tables(root: CNode) -> dict[int, FastEntry] | None:
     """Per step bit: (predecessor mask, ((child mask, clique mask), ...)), or None."""
     if root.has_choice or any(n.kind is NodeKind.CLIQUE and not n.interleave
                               for n in _walk(root)):
         return None
-    out: dict[int, tuple[int, tuple[tuple[int, int], ...]]] = {}
+    out: dict[int, FastEntry] = {}
 
     def rec(n: CNode, pred: int, ratio: tuple[tuple[int, int], ...]) -> None:
         if n.kind is NodeKind.STEP:
@@ -82,7 +104,10 @@ class GoalBank:
         self.root = compile_node(goal.htn, vocab.index)
         self.mask = self.root.mask
         self.bits: tuple[int, ...] = tuple(iter_bits(self.mask))
-        self._fast = _fast_tables(self.root)
+        table = _fast_tables(self.root)
+        # read-only: PolicyBank.likelihood, the learned posterior and the vectorised
+        # CDP scores read it as a value of the goal
+        self.fast: FastTable | None = None if table is None else FastTable(table)
         self._count: dict[int, int] = {}
         self._dist: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._lengths = count_poly(self.root, 0)
@@ -142,15 +167,15 @@ class GoalBank:
     # -- next-step distribution -----------------------------------------------
     def enabled(self, done: DoneSet) -> list[int]:
         """enabled_g(D) as step bits, ascending."""
-        if self._fast is not None:
+        if self.fast is not None:
             rem = ~done
             return [b for b in self.bits
-                    if (rem >> b) & 1 and not self._fast[b][0] & rem]
+                    if (rem >> b) & 1 and not self.fast[b][0] & rem]
         return sorted(enabled_bits(self.root, done & self.mask))
 
     def pi(self, bit: int, done: DoneSet) -> float:
         """pi_g(s | D) for step bit ``s`` (0 when s is not enabled)."""
-        fast = self._fast
+        fast = self.fast
         if fast is not None:
             entry = fast.get(bit)
             rem = ~done
@@ -178,7 +203,7 @@ class GoalBank:
     def distribution(self, done: DoneSet) -> dict[int, float]:
         """The next-step distribution {step bit: probability} at ``done``."""
         en = self.enabled(done)
-        if self._fast is not None:
+        if self.fast is not None:
             return {b: self.pi(b, done) for b in en}
         counts = [self.count(done | (1 << b)) for b in en]
         total = sum(counts)
@@ -227,7 +252,7 @@ class PolicyBank:
             return out
         for i in self._owners.get(bit, ()):
             g = self.goals[i]
-            fast = g._fast
+            fast = g.fast
             if fast is None:
                 out[i] = g.pi(bit, done)
                 continue

@@ -18,6 +18,7 @@ from cdp_symbolic.errors import CdpInputError, Location
 from cdp_symbolic.grounding.task import GroundAction, GroundTask
 from cdp_symbolic.htn.model import NodeKind
 from cdp_symbolic.policies.bank import GoalBank, PolicyBank
+from cdp_symbolic.policies.moves import is_open
 from cdp_symbolic.policies.sampling import sample_sequence
 from cdp_symbolic.types import State
 
@@ -142,7 +143,8 @@ def check_executable(task: GroundTask, goal: GoalBank, limit: int, samples: int,
             out.append(turn)
         return tuple(reversed(out))
 
-    masks = {b: [(ag, task.actions[a]) for ag, a in _actions(task, names[b])] for b in goal.bits}
+    doers = {b: [(ag, a) for ag in task.agents_for(names[b])
+                 if (a := task.step_action(ag, names[b])) is not None] for b in goal.bits}
     while queue:
         node = queue.popleft()
         done, state = node
@@ -153,18 +155,18 @@ def check_executable(task: GroundTask, goal: GoalBank, limit: int, samples: int,
                                    unmet_condition(task, goal, state))
             continue
         for b in goal.enabled(done):
-            if not masks[b]:
+            if not doers[b]:
                 return CheckResult(goal.name, False, True, len(parent),
                                    trail(node, ("?", names[b])), "no agent can perform the step")
             nd = done | (1 << b)
-            for agent, act in masks[b]:
-                if state & act.pre_pos != act.pre_pos or state & act.pre_neg:
+            for agent, a in doers[b]:
+                if not is_open(task, goal.vocab, state, done, a):
                     return CheckResult(goal.name, False, True, len(parent),
-                                       trail(node, (agent, names[b])), "step not applicable",
-                                       unmet_preconditions(task, act, state))
-                nxt = (nd, (state & ~act.delete) | act.add)
+                                       trail(node, (str(agent), names[b])), "step not applicable",
+                                       unmet_preconditions(task, task.actions[a], state))
+                nxt = (nd, task.successor(state, a))
                 if nxt not in parent:
-                    parent[nxt] = (node, (agent, names[b]))
+                    parent[nxt] = (node, (str(agent), names[b]))
                     queue.append(nxt)
         if len(parent) > limit:
             return _check_sampled(task, goal, samples, rng)

@@ -16,8 +16,9 @@ import numpy as np
 from cdp_symbolic.errors import CdpError
 from cdp_symbolic.inference.belief import top_k
 from cdp_symbolic.inference.tracker import Tracker
-from cdp_symbolic.planning.tree import Expander, Move
+from cdp_symbolic.planning.tree import Expander
 from cdp_symbolic.policies.bank import PolicyBank
+from cdp_symbolic.policies.moves import Move
 
 
 class StuckError(CdpError):
