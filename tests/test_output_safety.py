@@ -335,3 +335,14 @@ def test_a_plot_may_join_the_model_folder_it_reads_but_never_replace_it(capsys, 
     code, _, err = _cli(capsys, ["eval-predictor", FURNITURE, "--data", str(ds), "--model",
                                  str(sk), "--plot", str(sk / "model.json")])
     assert code == 2 and "input" in err and (sk / "model.json").read_bytes() == model
+
+
+def test_layout_rules_live_in_one_place(tmp_path):
+    from cdp_symbolic.layout import build_dir, find_specs, map_spec
+
+    assert find_specs(ROOT / "domains/kitchen") == ROOT / "htn_specs/kitchen"
+    assert map_spec(ROOT / "domains/hide_and_seek/crossroad") == (
+        ROOT / "htn_specs/hide_and_seek/crossroad.yaml")
+    assert build_dir(ROOT / "domains/kitchen") == ROOT / "build/kitchen"
+    # outside domains/: beside the domain, never inside the input
+    assert build_dir(tmp_path / "mine") == tmp_path / "build" / "mine"

@@ -17,6 +17,7 @@ from cdp_symbolic.grounding import GroundTask, ground
 from cdp_symbolic.grounding.ground import DEFAULT_MAX_GROUND_ACTIONS
 from cdp_symbolic.htn import GoalSet, check_goals, find_specs, load_specs
 from cdp_symbolic.htn.loader import spec_files
+from cdp_symbolic.layout import build_dir
 from cdp_symbolic.policies.bank import PolicyBank, build_bank
 from cdp_symbolic.timing import Timer  # re-exported: Timer now lives in cdp_symbolic.timing
 
@@ -74,13 +75,8 @@ def load(domain_dir: Path | str, specs: Path | str | None = None,
 
 
 def default_out(domain_dir: Path) -> Path:
-    """``X/domains/<rel>`` -> ``X/build/<rel>``; elsewhere ``<domain_dir>/build``."""
-    d = Path(domain_dir).resolve()
-    parts = d.parts
-    if "domains" in parts:
-        k = len(parts) - 1 - parts[::-1].index("domains")
-        return Path(*parts[:k]) / "build" / Path(*parts[k + 1:])
-    return d / "build"
+    """Where ``cdp-compile`` writes by default (:func:`cdp_symbolic.layout.build_dir`)."""
+    return build_dir(domain_dir)
 
 
 def rng_for(seed: int) -> np.random.Generator:

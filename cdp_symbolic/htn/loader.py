@@ -33,24 +33,6 @@ _GOAL_KEYS = {"name", "abstract", "extends", "condition", "htn", "wrap", "insert
               "add_condition", "description"}
 
 
-def find_specs(domain_dir: Path | str) -> Path:
-    """``X/domains/<name>`` -> ``X/htn_specs/<name>`` (a folder, or ``<name>.yaml``)."""
-    d = Path(domain_dir).resolve()
-    parts = d.parts
-    if "domains" in parts:
-        k = len(parts) - 1 - parts[::-1].index("domains")
-        root, rel = Path(*parts[:k]), Path(*parts[k + 1:])
-        for cand in (root / "htn_specs" / rel, (root / "htn_specs" / rel).with_suffix(".yaml")):
-            if cand.exists():
-                return cand
-        want = root / "htn_specs" / rel
-        raise CdpInputError(f"no CC-HTN specs for this domain: expected {want}/ or {want}.yaml",
-                            path=domain_dir,
-                            hint="or pass --specs PATH")
-    raise CdpInputError("cannot locate the specs: the domain is not inside a domains/ folder",
-                        path=domain_dir, hint="pass --specs PATH")
-
-
 def spec_files(path: Path | str) -> list[Path]:
     p = Path(path)
     if p.is_dir():

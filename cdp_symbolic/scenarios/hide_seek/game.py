@@ -14,6 +14,7 @@ from typing import Protocol
 import numpy as np
 
 from cdp_symbolic.grounding.ground import DEFAULT_MAX_GROUND_ACTIONS
+from cdp_symbolic.layout import map_spec
 from cdp_symbolic.scenarios.hide_seek.cdp_map import cdp_map, cdp_set
 from cdp_symbolic.scenarios.hide_seek.grid import Cell
 from cdp_symbolic.scenarios.hide_seek.grounded import ground_map
@@ -48,9 +49,8 @@ class Scenario:
 
 
 def default_spec_path(map_dir: Path | str) -> Path:
-    """``domains/<d>/<map>/`` -> ``htn_specs/<d>/<map>.yaml`` in the same checkout."""
-    folder = Path(map_dir)
-    return folder.parent.parent.parent / "htn_specs" / folder.parent.name / f"{folder.name}.yaml"
+    """``domains/<d>/<map>/`` -> ``htn_specs/<d>/<map>.yaml`` (:func:`layout.map_spec`)."""
+    return map_spec(map_dir)
 
 
 def make_scenario(world: World, spec: StrategySpec) -> Scenario:
