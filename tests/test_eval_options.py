@@ -66,8 +66,8 @@ def test_widths(kitchen) -> None:
     top = Expander(kitchen.task, kitchen.bank, TreeConfig()).robot_moves(node)
     ng = Expander(kitchen.task, kitchen.bank, TreeConfig(width=Width.NGRAM),
                   ngram=fit_ngram(kitchen.bank, 0, samples=50))
-    ng.history = ["(gather oats)"]
-    assert full == every and len(top) == 5 and len(ng.robot_moves(node)) == 5
+    assert full == every and len(top) == 5
+    assert len(ng.robot_moves(node, ("(gather oats)",))) == 5
 
 
 def test_random_ties_are_seeded_paired_and_counted(furniture) -> None:

@@ -137,9 +137,9 @@ def test_every_human_model_expands_live_replies(kitchen, model) -> None:
     cfg = TreeConfig(depth=2, robot_top=3, human_top=3, human_model=HumanModel(model))
     ex = Expander(kitchen.task, kitchen.bank, cfg,
                   ngram=fit_ngram(kitchen.bank, 0, samples=50) if model == "ngram" else None)
-    ex.history = [t.step for t in tr.history]
+    history = tuple(t.step for t in tr.history)
     node = _start(Root(tr.state, tr.done, tr.belief), len(kitchen.bank))
-    replies = ex.human_moves(node, np.random.default_rng(0))
+    replies = ex.human_moves(node, np.random.default_rng(0), history)
     assert 0 < len(replies) <= 3
     live = tr.belief > 0
     for m in replies:
