@@ -2,6 +2,10 @@
 
 ``--switch-prob p [--max-switches K]``: a sampled human who may change goal, with
 the switch points and the exact switching-filter posteriors (docs/switching.md).
+
+``--joint [--robots cdp,recursive-bayes,passive]``: the human-only steps of simulated
+collaborative episodes, with the exact joint-filter posteriors, the robot methods
+cycled over episodes (docs/learned-belief.md).
 """
 
 from __future__ import annotations
@@ -30,6 +34,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-switches", type=int, default=1,
                    help="at most this many switches per sequence (default 1; only with "
                         "--switch-prob)")
+    p.add_argument("--joint", action="store_true",
+                   help="sequences from simulated joint episodes: the human's steps only, "
+                        "with the joint filter's exact posteriors (robot steps change the "
+                        "done-set, they are not evidence); JSONL only")
+    p.add_argument("--robots", default=None,
+                   help="with --joint: comma-separated robot methods, cycled over the "
+                        "episodes (default cdp,recursive-bayes,passive)")
     p.add_argument("--specs")
     p.add_argument("--json", action="store_true", help="print the dataset card as JSON")
 
@@ -45,6 +56,10 @@ def run(args: argparse.Namespace) -> int:
     if not 0.0 < args.val_fraction < 1.0:
         raise CdpInputError(f"expected 0 < val fraction < 1, found {args.val_fraction}",
                             path="--val-fraction")
+    if args.robots is not None and not args.joint:
+        raise CdpInputError("--robots needs --joint", path="--robots")
+    if args.joint:
+        return _run_joint(args)
     dom = load(args.domain_dir, args.specs, max_ground_actions=args.max_ground_actions)
     with progress_bar() as progress:
         card = build_dataset(dom.bank, Path(args.out), per_goal=args.per_goal, seed=args.seed,
@@ -70,4 +85,51 @@ def run(args: argparse.Namespace) -> int:
                   f"{sw['max_switches']} switch(es); {sw['sequences_with_a_switch']} of {n} "
                   f"sequences switched ({sw['total']} switches); posteriors: switching filter "
                   f"with hazard {sw['hazard']:g}")
+    return 0
+
+
+def _run_joint(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from cdp_symbolic.baselines.registry import ALIASES, METHODS, resolve
+    from cdp_symbolic.commands.output import parse_methods
+    from cdp_symbolic.compiler.pipeline import load
+    from cdp_symbolic.errors import CdpInputError
+    from cdp_symbolic.learning.joint import JOINT_ROBOTS, build_joint_dataset
+    from cdp_symbolic.learning.predictor import domain_hash
+
+    if args.format != "jsonl":
+        raise CdpInputError("--joint writes JSONL only (the Parquet schema has no robot or "
+                            "turns); use --format jsonl", path="--format")
+    if args.switch_prob > 0.0:
+        raise CdpInputError("--joint and --switch-prob do not combine (the simulated human "
+                            "keeps one goal)", path="--switch-prob")
+    if args.robots is not None and not args.robots.strip():
+        raise CdpInputError("no robot method given", path="--robots")
+    robots = parse_methods(args.robots, [*METHODS, *ALIASES], JOINT_ROBOTS, option="--robots")
+    out = console()
+    names = []
+    for m in robots:
+        name, notice = resolve(m)
+        if notice:
+            out.print(notice)
+        names.append(name)
+    dom = load(args.domain_dir, args.specs, max_ground_actions=args.max_ground_actions)
+    with progress_bar() as progress:
+        card = build_joint_dataset(dom.task, dom.bank, Path(args.out), per_goal=args.per_goal,
+                                   seed=args.seed, domain=dom.name,
+                                   domain_hash=domain_hash(dom), robots=tuple(names),
+                                   workers=args.workers, val_fraction=args.val_fraction,
+                                   progress=progress)
+    if args.json:
+        print_json(card)
+        return 0
+    c = card["counts"]
+    out.print(table(f"dataset {args.out}", ["split", "sequences", "prefixes", "file"],
+                    [["train", c["train"], c["train_prefixes"], card["files"]["train"]],
+                     ["val", c["val"], c["val_prefixes"], card["files"]["val"]]]))
+    mix = ", ".join(f"{r} {k}" for r, k in card["joint"]["episodes_per_robot"].items())
+    out.print(f"{len(card['goals'])} goals x {card['per_goal']} joint episodes ({mix}), mean "
+              f"human length {card['mean_length']:.2f} steps, seed {card['seed']}, "
+              f"{card['seconds']:.1f} s with {card['workers']} worker(s)")
     return 0
