@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import json
+import math
 from fractions import Fraction
 
+import numpy as np
 import pytest
 from brute import language
 from hypothesis import given, settings
@@ -15,6 +17,7 @@ from cdp_symbolic.cli import _run
 from cdp_symbolic.errors import CdpInputError
 from cdp_symbolic.htn.model import Goal, GoalSet, Node, chain, choice, clique, step
 from cdp_symbolic.inference.distinct import distinctiveness, done_sets
+from cdp_symbolic.inference.distinct_mc import sampled_distinctiveness
 from cdp_symbolic.policies import build_bank
 
 Seq = tuple[str, ...]
@@ -207,6 +210,8 @@ def test_cli_goals_subset_and_report(capsys, root, tmp_path) -> None:
     (["--goals", "Chair,Sofa"], "Sofa"),
     (["--goals", "Chair,Chair"], "twice"),
     (["--max-states", "0"], "max-states"),
+    (["--robot", "pasive"], "passive"),
+    (["--samples", "0"], "samples"),
 ])
 def test_cli_bad_arguments_exit_2_with_one_line(capsys, root, argv, needle) -> None:
     code, out, err = _out(capsys, ["diagnose", str(root / "domains" / "furniture"), *argv])
@@ -214,7 +219,106 @@ def test_cli_bad_arguments_exit_2_with_one_line(capsys, root, argv, needle) -> N
     assert len(err.strip().splitlines()) == 1 and needle in err
 
 
-def test_cli_state_limit_exit_2(capsys, root) -> None:
+def test_cli_state_limit_exit_2_with_exact_only(capsys, root) -> None:
     code, _, err = _out(capsys, ["diagnose", str(root / "domains" / "kitchen"),
-                                 "--max-states", "100"])
+                                 "--max-states", "100", "--exact-only"])
     assert code == 2 and len(err.strip().splitlines()) == 1 and "(D, L) states" in err
+
+
+# -- the Monte Carlo fallback ---------------------------------------------------------
+
+
+def _assert_covers(mc, exact) -> None:
+    """Every 95 % interval of ``mc`` holds the exact value; wcd is a lower bound."""
+    assert mc.goals == exact.goals
+    n = len(exact.goals)
+    for i in range(n):
+        assert mc.wcd[i][i] == exact.wcd[i][i]
+        for j in range(n):
+            assert mc.wcd[i][j] <= exact.wcd[i][j]
+    for m, e in zip(mc.identification, exact.identification, strict=True):
+        assert m.expected_length == float(e.expected_length)
+        assert m.expected_id_steps.contains(float(e.expected_id_steps)), (m, e)
+        assert m.p_identified_before_end.contains(float(e.p_identified_before_end)), (m, e)
+        assert set(m.revealing) <= set(e.revealing)
+        for s, p in e.revealing.items():
+            got = m.revealing.get(s)
+            assert (got.contains(float(p)) if got is not None else p < Fraction(1, 100)), s
+
+
+def test_monte_carlo_intervals_hold_the_exact_values(kitchen, furniture) -> None:
+    nets = [chain("(a)", "(b)", "(c)"), clique("(a)", "(b)", "(d)"),
+            choice(chain("(a)", "(d)"), clique("(c)", "(e)"))]
+    cases = [(_bank(nets), None), (furniture.bank, None),
+             (kitchen.bank, [kitchen.bank.index(g) for g in ("Plain Oatmeal", "Fruit Oatmeal",
+                                                             "Berry Smoothie")])]
+    for bank, goals in cases:
+        mc = sampled_distinctiveness(bank, np.random.default_rng(7), goals, samples=2000)
+        _assert_covers(mc, distinctiveness(bank, goals))
+        assert mc.samples == 2000
+    # the same generator state gives the same estimates
+    a = sampled_distinctiveness(furniture.bank, np.random.default_rng(3), samples=50)
+    b = sampled_distinctiveness(furniture.bank, np.random.default_rng(3), samples=50)
+    assert a == b
+
+
+def test_cli_falls_back_to_monte_carlo(capsys, root) -> None:
+    dom = str(root / "domains" / "furniture")
+    _, out, _ = _out(capsys, ["diagnose", dom, "--json"])
+    exact = json.loads(out)
+    assert exact["method"] == "exact"
+    argv = ["diagnose", dom, "--max-states", "1", "--samples", "3000", "--seed", "5", "--json"]
+    code, out, _ = _out(capsys, argv)
+    assert code == 0
+    mc = json.loads(out)
+    assert mc["method"] == "monte-carlo" and mc["samples"] == 3000 and mc["seed"] == 5
+    assert mc["wcd_is_lower_bound"] is True and mc["wcd_max"] <= exact["wcd_max"]
+    for g in exact["goals"]:
+        lo, hi = mc["ci"]["expected_id_steps"][g]
+        assert lo <= exact["expected_id_steps"][g] <= hi
+        lo, hi = mc["ci"]["p_identified_before_end"][g]
+        assert lo <= exact["p_identified_before_end"][g] <= hi
+        for s, p in exact["revealing_steps"][g].items():
+            lo, hi = mc["ci"]["revealing_steps"][g][s]
+            assert lo <= p <= hi
+    assert _out(capsys, argv)[1] == out  # same seed, same bytes
+    code, text, _ = _out(capsys, argv[:-1])
+    assert code == 0 and "MONTE CARLO (3,000 samples per goal, 95 % CI" in text
+    assert "lower bound" in text
+
+
+# -- with a robot ---------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("method", ["passive", "oracle"])
+def test_cli_with_robot_runs(capsys, root, method) -> None:
+    code, out, _ = _out(capsys, ["diagnose", str(root / "domains" / "furniture"), "--robot",
+                                 method, "--trials", "2", "--json"])
+    assert code == 0
+    data = json.loads(out)
+    w = data["with_robot"]
+    assert w["method"] == method and w["trials"] == 2 and set(w["goals"]) == set(data["goals"])
+    for g, r in w["goals"].items():
+        assert r["passive"] == data["expected_id_steps"][g]
+        assert all(math.isfinite(r[k]) for k in ("simulated", "se", "difference"))
+        assert len(r["t_id"]) == 2
+        assert all(1 <= t <= h for t, h in zip(r["t_id"], r["human_steps"], strict=True))
+        assert r["difference"] == pytest.approx(r["simulated"] - r["passive"], abs=1e-5)
+    code, text, _ = _out(capsys, ["diagnose", str(root / "domains" / "furniture"),
+                                  "--robot", method, "--trials", "2"])
+    assert code == 0 and f"with robot {method}" in text
+
+
+def test_oracle_cannot_reveal_a_goal_that_only_its_last_step_reveals(capsys, root) -> None:
+    """Plain Oatmeal is a prefix of Fruit Oatmeal until its last step (P(T_id < |g|) = 0).
+    The oracle only does the true goal's steps, so the joint sequence stays a prefix of
+    a Fruit Oatmeal linearization: the belief keeps both goals until the end, and T_id
+    is the human's whole step count in every episode (the passive exact value, |g|, is
+    reached only when the human does every step)."""
+    code, out, _ = _out(capsys, ["diagnose", str(root / "domains" / "kitchen"), "--goals",
+                                 "Plain Oatmeal,Fruit Oatmeal", "--robot", "oracle", "--json"])
+    assert code == 0
+    data = json.loads(out)
+    assert data["p_identified_before_end"]["Plain Oatmeal"] == 0.0
+    r = data["with_robot"]["goals"]["Plain Oatmeal"]
+    assert r["t_id"] == r["human_steps"]

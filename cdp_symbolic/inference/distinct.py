@@ -192,8 +192,8 @@ def distinctiveness(bank: PolicyBank, goals: Sequence[int] | None = None,
     """wcd, witnesses, E[T_id], P(T_id < |g|) and revealing steps over ``goals``.
 
     ``goals`` are indices into ``bank`` (default: all); the observer's candidates are
-    those goals only. Raises :class:`CdpInputError` as soon as the pass creates more
-    than ``max_states`` (D, L) states.
+    those goals only. Raises :class:`StateLimitError` (a :class:`CdpInputError`) as soon
+    as the pass creates more than ``max_states`` (D, L) states.
     """
     idx = tuple(range(len(bank))) if goals is None else tuple(goals)
     k = len(idx)
@@ -216,7 +216,7 @@ def distinctiveness(bank: PolicyBank, goals: Sequence[int] | None = None,
         try:
             level, back = tally.expand(level, t, max_states - visited)
         except _Overflow:
-            raise CdpInputError(
+            raise StateLimitError(
                 f"the exact distinctiveness pass passes {max_states:,} (D, L) states at step "
                 f"{t + 1} of at most {horizon} (upper bound {bound:,} done-sets)",
                 param="max_states", hint="raise --max-states or narrow --goals") from None
@@ -228,6 +228,11 @@ def distinctiveness(bank: PolicyBank, goals: Sequence[int] | None = None,
     witness = {pair: _path(parents, first_at[pair], steps) for pair in first_at}
     return Distinctiveness(tuple(g.name for g in gb), tuple(tuple(r) for r in wcd), witness,
                            tally.result(steps), visited, bound)
+
+
+class StateLimitError(CdpInputError):
+    """The exact pass would pass ``max_states`` (D, L) states (``cdp diagnose`` then
+    falls back to :mod:`cdp_symbolic.inference.distinct_mc`)."""
 
 
 class _Overflow(Exception):
