@@ -47,10 +47,30 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="override l1 of ours (default: each method's own)")
     p.add_argument("--lambda2", type=float, default=None,
                    help="override l2 of ours (default: each method's own)")
+    add_switching(p)
     p.add_argument("--specs")
     p.add_argument("--belief", metavar="MODEL",
                    help="a trained goal predictor (cdp train) in place of the exact belief "
                         "b(.|H); 'bayes' is the exact one through the same interface")
+
+
+def add_switching(p: argparse.ArgumentParser) -> None:
+    """The goal-switching options of ``cdp eval`` and ``cdp play`` (docs/switching.md)."""
+    p.add_argument("--switch-prob", type=float, default=0.0,
+                   help="the simulated human switches goal with this probability at each of "
+                        "its turns (to another goal it can still complete)")
+    p.add_argument("--switch-at", type=int, default=None, metavar="K",
+                   help="the simulated human switches goal at its K-th turn")
+    p.add_argument("--max-switches", type=int, default=1,
+                   help="at most this many switches per episode (default 1)")
+    p.add_argument("--hazard", type=float, default=None,
+                   help="the filter's switch probability per human step, for every method "
+                        "(default: --switch-prob, else 0)")
+
+
+def switching_options(args: argparse.Namespace) -> dict[str, object]:
+    return {"hazard": args.hazard, "switch_prob": args.switch_prob,
+            "switch_at": args.switch_at, "max_switches": args.max_switches}
 
 
 def tree_summary(tree: TreeConfig) -> str:
@@ -88,7 +108,7 @@ def run_collaborative(args: argparse.Namespace) -> int:
     options = EvalOptions.from_mapping({
         "informativeness": args.informativeness, "g_scale": args.g_scale, "ties": args.ties,
         "width": args.width, "epsilon": args.epsilon, "lambda1": args.lambda1,
-        "lambda2": args.lambda2, "human_model": args.human_model})
+        "lambda2": args.lambda2, "human_model": args.human_model, **switching_options(args)})
     if args.trials < 1:
         raise CdpInputError(f"expected --trials >= 1, found {args.trials}", path="--trials")
     dom = load(args.domain_dir, args.specs, max_ground_actions=args.max_ground_actions)

@@ -15,6 +15,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--trial", type=int, default=0)
     p.add_argument("--epsilon", type=float, default=0.0)
+    from cdp_symbolic.commands.evaluate import add_switching
+
+    add_switching(p)
     p.add_argument("--specs")
     p.add_argument("--gif", help="hide-and-seek: also write an animated GIF here")
     p.add_argument("--json", action="store_true", help="print the trace as JSON")
@@ -29,6 +32,7 @@ def run(args: argparse.Namespace) -> int:
 def play_collaborative(args: argparse.Namespace) -> int:
     """A cooking domain folder: episode ``--trial`` of ``--goal`` with ``--method``."""
     from cdp_symbolic.baselines.registry import METHODS, resolve
+    from cdp_symbolic.commands.evaluate import switching_options
     from cdp_symbolic.compiler.pipeline import load
     from cdp_symbolic.errors import CdpInputError, suggest
     from cdp_symbolic.evaluation.metrics import episode_metrics
@@ -47,16 +51,20 @@ def play_collaborative(args: argparse.Namespace) -> int:
         raise CdpInputError(f"unknown goal {goal!r}", path="--goal",
                             hint=suggest(goal, dom.bank.names))
     (ep,) = run_here(dom.task, dom.bank, [Job(args.method, dom.bank.index(goal), args.trial)],
-                     args.seed, EvalOptions(epsilon=args.epsilon))
+                     args.seed, EvalOptions.from_mapping({"epsilon": args.epsilon,
+                                                          **switching_options(args)}))
     if args.json:
         print_json(ep.to_json())
         return 0
     out = console()
-    out.print(f"[bold]{goal}[/bold] ({ep.goal_steps} steps) with [bold]{args.method}[/bold]: "
+    for w in ep.switches:
+        out.print(f"the human switched from {w.previous} to [bold]{w.goal}[/bold] before "
+                  f"turn {w.t} (its turn {w.human_turn})")
+    out.print(f"[bold]{ep.goal}[/bold] ({ep.goal_steps} steps) with [bold]{args.method}[/bold]: "
               f"{METHODS[args.method].description}")
     rows = []
     for t in ep.turns:
-        top = ", ".join(f"{'*' if g == goal else ''}{g} {p:.2f}" for g, p in t.top3)
+        top = ", ".join(f"{'*' if g == ep.goal else ''}{g} {p:.2f}" for g, p in t.top3)
         shown = list(t.considered[:4])
         if t.step is not None and all(s != t.step for s, _ in shown):
             # the step taken is always shown (a tie rule or a non-cost rule chose it)

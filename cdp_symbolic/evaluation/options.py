@@ -15,6 +15,7 @@ from typing import Any
 from cdp_symbolic.errors import CdpInputError, suggest
 from cdp_symbolic.planning.costs import CostOptions, GScale, Informativeness
 from cdp_symbolic.planning.tree import HumanModel, Ties, TreeConfig, Width
+from cdp_symbolic.scenarios.collab import Switching
 
 __all__ = ["EvalOptions", "GScale", "HumanModel", "Informativeness", "Ties", "Width"]
 
@@ -23,12 +24,17 @@ _ENUMS: dict[str, type[Enum]] = {"informativeness": Informativeness, "g_scale": 
                                  "ties": Ties, "width": Width, "human_model": HumanModel}
 
 
+_SWITCHING = ("hazard", "switch_prob", "switch_at", "max_switches")
+
+
 @dataclass(frozen=True, slots=True)
 class EvalOptions:
     """One configuration of the collaborative study; the defaults are today's behaviour.
 
     ``lambda1``/``lambda2`` = None and ``human_model`` = None keep each method's own
-    weights and tree.
+    weights and tree. The simulated human switches goal with ``switch_prob`` per turn
+    or at its ``switch_at``-th turn (at most ``max_switches``); ``hazard`` is the
+    filter's assumed switch probability (None: ``switch_prob``, see :meth:`filter_hazard`).
     """
 
     informativeness: Informativeness = Informativeness.SIMILARITY
@@ -39,6 +45,10 @@ class EvalOptions:
     lambda1: float | None = None
     lambda2: float | None = None
     human_model: HumanModel | None = None
+    hazard: float | None = None
+    switch_prob: float = 0.0
+    switch_at: int | None = None
+    max_switches: int = 1
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.epsilon <= 1.0:
@@ -47,6 +57,24 @@ class EvalOptions:
             v = getattr(self, name)
             if v is not None and v < 0:
                 raise CdpInputError(f"{name} must be >= 0, got {v}")
+        for name in ("hazard", "switch_prob"):
+            v = getattr(self, name)
+            if v is not None and not 0.0 <= v <= 1.0:
+                raise CdpInputError(f"{name} must lie in [0, 1], got {v}")
+        if self.switch_at is not None and self.switch_at < 1:
+            raise CdpInputError(f"switch_at must be >= 1, got {self.switch_at}")
+        if self.max_switches < 0:
+            raise CdpInputError(f"max_switches must be >= 0, got {self.max_switches}")
+
+    @property
+    def filter_hazard(self) -> float:
+        """The hazard every collaborative method's filter and tree assume: ``hazard``,
+        else ``switch_prob`` (0 when the human keeps one goal)."""
+        return self.switch_prob if self.hazard is None else self.hazard
+
+    def switching(self) -> Switching:
+        """The simulated human's goal changes."""
+        return Switching(self.switch_prob, self.switch_at, self.max_switches)
 
     @classmethod
     def from_mapping(cls, d: Mapping[str, Any]) -> EvalOptions:
@@ -80,10 +108,14 @@ class EvalOptions:
             tree.width is Width.NGRAM and tree.robot_top is not None)
 
     def to_json(self) -> dict[str, Any]:
-        """Plain values, the inverse of ``from_mapping``."""
+        """Plain values, the inverse of ``from_mapping``. The goal-switching fields appear
+        only when they differ from their defaults, so that a study without switches keeps
+        its bytes."""
         out: dict[str, Any] = {}
         for f in fields(self):
             v = getattr(self, f.name)
+            if f.name in _SWITCHING and v == f.default:
+                continue
             out[f.name] = v.value if isinstance(v, Enum) else v
         return out
 
@@ -101,11 +133,15 @@ def _coerce(key: str, value: Any) -> Any:
                                 f"choose from {', '.join(allowed)}",
                                 hint=suggest(str(value), allowed))
         return enum(str(value))
-    if value is None and key in ("lambda1", "lambda2"):
+    if value is None and key in ("lambda1", "lambda2", "hazard", "switch_at"):
         return None
     if isinstance(value, bool):
         raise CdpInputError(f"option {key}: expected a number, got {value!r}")
     try:
+        if key in ("switch_at", "max_switches"):
+            if float(value) != int(float(value)):
+                raise ValueError(value)
+            return int(float(value))
         return float(value)
     except (TypeError, ValueError) as err:
         raise CdpInputError(f"option {key}: expected a number, got {value!r}") from err

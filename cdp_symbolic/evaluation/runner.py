@@ -64,17 +64,20 @@ def _run_chunk(task: GroundTask, bank: PolicyBank, jobs: Sequence[Job], seed: in
     expanders: dict[str, Expander] = {}
     ngram = None
     costs = options.cost_options()
+    hazard, switching = options.filter_hazard, options.switching()
     for job in jobs:
         method = get_method(job.method)
         tree = options.tree(method.tree)
         if options.needs_ngram(method.tree) and ngram is None:
             ngram = fit_ngram(bank, seed)
-        ex = expanders.setdefault(job.method, Expander(task, bank, tree, ngram=ngram))
-        ctx = Context(Tracker(task, bank, epsilon=options.epsilon, predictor=belief_fn), ex,
-                      job.goal)
+        ex = expanders.setdefault(job.method, Expander(task, bank, tree, ngram=ngram,
+                                                       hazard=hazard))
+        # every collaborative method reads this one filter (and its hazard)
+        ctx = Context(Tracker(task, bank, epsilon=options.epsilon, predictor=belief_fn,
+                              hazard=hazard), ex, job.goal)
         out.append(run_episode(ctx, method.build(bank, costs), job.goal,
                                episode_rng(seed, job.goal, job.trial), job.method, job.trial,
-                               options.epsilon))
+                               options.epsilon, switching))
     return out
 
 

@@ -25,6 +25,11 @@ from cdp_symbolic.htn.model import NodeKind
 from cdp_symbolic.policies.bank import GoalBank, PolicyBank
 from cdp_symbolic.policies.compiled import CNode
 from cdp_symbolic.policies.sampling import randbelow, sample_sequence
+from cdp_symbolic.scenarios.collab import completable, switch_targets
+
+# the switch-target rule lives with the simulated collaborator (scenarios.collab), one
+# copy for ``cdp dataset --switch-prob`` and ``cdp eval --switch-prob``
+__all__ = ["completable", "sample_batch", "sample_switching", "switching_batch"]
 
 
 def _batch(n: CNode, rng: np.random.Generator, size: int) -> np.ndarray:
@@ -65,12 +70,6 @@ def sample_batch(goal: GoalBank, rng: np.random.Generator, size: int,
     return seqs, lengths
 
 
-def completable(goal: GoalBank, done: int) -> bool:
-    """g can still be completed from ``done`` and has a step left: ``C_g(D) > 0`` (its
-    remaining tree absorbs what is done) and g is not complete already."""
-    return goal.count(done) > 0 and not goal.is_complete(done)
-
-
 def _next_step(goal: GoalBank, done: int, rng: np.random.Generator) -> int:
     """One step drawn with pi_g(s | D) = C_g(D + {s}) / C_g(D), exact integer draws."""
     en = goal.enabled(done)
@@ -97,7 +96,7 @@ def sample_switching(bank: PolicyBank, start: int, rng: np.random.Generator, p: 
     switches: list[tuple[int, int]] = []
     while not bank.goals[z].is_complete(done):
         if len(switches) < max_switches and rng.random() < p:
-            others = [g for g in range(len(bank)) if g != z and completable(bank.goals[g], done)]
+            others = switch_targets(bank, z, done)
             if others:
                 z = others[randbelow(rng, len(others))]
                 switches.append((len(steps), z))

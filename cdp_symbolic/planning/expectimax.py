@@ -204,9 +204,11 @@ class Expectimax:
         return self.ex.robot_moves(Node(state, done, belief, belief, path), self.history)
 
     def posterior(self, state: int, done: int, belief: np.ndarray, bit: int) -> np.ndarray:
-        """The filter's update after the human does ``bit`` (with its epsilon)."""
+        """The filter's update after the human does ``bit`` (with its epsilon and the
+        expander's switching hazard)."""
         n_app = len(self.ex.moves(state, done, self.ex.human)) if self.epsilon > 0 else 0
-        return update(_Models(self.ex), belief, bit, done, self.epsilon, n_app).belief
+        return update(_Models(self.ex), belief, bit, done, self.epsilon, n_app,
+                      hazard=self.ex.hazard).belief
 
     def replies(self, state: int, done: int,
                 belief: np.ndarray) -> tuple[list[Move], np.ndarray, float]:

@@ -15,7 +15,7 @@ from enum import Enum
 import numpy as np
 
 from cdp_symbolic.grounding.task import GroundTask
-from cdp_symbolic.inference.belief import bayes
+from cdp_symbolic.inference.belief import bayes, switch_prior
 from cdp_symbolic.policies.bank import PolicyBank
 from cdp_symbolic.policies.moves import Move, open_moves
 
@@ -96,6 +96,9 @@ class Expander:
     robot: str = "robot"
     human: str = "human"
     ngram: Callable[[list[str], set[str]], dict[str, float]] | None = None
+    # the filter's goal-switching hazard (SPEC §11): the switch prior is applied before
+    # each simulated human step's Bayes update; 0 skips it (today's tree, bit for bit)
+    hazard: float = 0.0
     _lik: dict[tuple[int, int], np.ndarray] = field(default_factory=dict)
     _cands: dict[tuple[int, int, str], list[Move]] = field(default_factory=dict)
     _open: dict[int, np.ndarray] = field(default_factory=dict)
@@ -256,8 +259,9 @@ class Expander:
             self._step_lik[key] = lik_step
         belief = node.belief
         if update_belief and move.agent == self.human:
-            post = bayes(belief, lik_step)
-            belief = belief if post is None else post
+            prior = switch_prior(belief, self.hazard) if self.hazard > 0 else belief
+            post = bayes(prior, lik_step)
+            belief = prior if post is None else post
         return Node(self.task.successor(node.state, move.action), node.done | (1 << move.bit),
                     belief, node.lik * lik_step, node.path + (move,))
 

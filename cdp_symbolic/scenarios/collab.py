@@ -4,6 +4,14 @@ The simulated human holds a true goal and follows its CC-HTN: at done-set D it
 takes s with probability pi_g(s | D) among the enabled steps that are applicable in
 the PDDL state (optionally mixed with epsilon-uniform noise). The human moves first;
 the robot plans on its turn. The episode ends when every step of the goal is done.
+
+A human who changes their mind (SPEC §11, docs/switching.md): with :class:`Switching`
+``prob`` p, at each of its turns (while it switched fewer than ``max_switches`` times)
+it switches with probability p to a goal drawn uniformly from the other goals that
+can still be completed (:func:`switch_targets`, the rule of ``cdp dataset
+--switch-prob``); ``at`` K switches at its K-th turn. Those draws come from a stream
+spawned off the episode's generator, so the human's step draws are unchanged. The
+episode ends when the *final* goal is complete and is measured against it.
 """
 
 from __future__ import annotations
@@ -17,8 +25,9 @@ from cdp_symbolic.errors import CdpError
 from cdp_symbolic.inference.belief import top_k
 from cdp_symbolic.inference.tracker import Tracker
 from cdp_symbolic.planning.tree import Expander
-from cdp_symbolic.policies.bank import PolicyBank
+from cdp_symbolic.policies.bank import GoalBank, PolicyBank
 from cdp_symbolic.policies.moves import Move
+from cdp_symbolic.policies.sampling import randbelow
 
 
 class StuckError(CdpError):
@@ -80,12 +89,48 @@ class TurnRecord:
 
 
 @dataclass(frozen=True, slots=True)
+class Switching:
+    """The simulated human's goal changes: a per-turn probability ``prob``, or a
+    deterministic switch at its ``at``-th turn (1-based), at most ``max_switches``."""
+
+    prob: float = 0.0
+    at: int | None = None
+    max_switches: int = 1
+
+    @property
+    def active(self) -> bool:
+        return (self.prob > 0 or self.at is not None) and self.max_switches > 0
+
+
+@dataclass(frozen=True, slots=True)
+class Switch:
+    """The human took up ``goal`` (leaving ``previous``) just before joint turn ``t``,
+    its ``human_turn``-th turn."""
+
+    t: int
+    human_turn: int
+    goal: str
+    previous: str
+
+    def to_json(self) -> dict[str, Any]:
+        return {"t": self.t, "human_turn": self.human_turn, "goal": self.goal,
+                "previous": self.previous}
+
+
+@dataclass(frozen=True, slots=True)
 class Episode:
+    """One episode; ``goal`` is the human's final goal, and every turn's rank is
+    measured against it."""
+
     goal: str
     method: str
     trial: int
     goal_steps: int
     turns: tuple[TurnRecord, ...]
+    switches: tuple[Switch, ...] = ()
+    # joint turns whose robot step is outside the final goal
+    robot_off_goal: tuple[int, ...] = ()
+    human: str = "human"
 
     @property
     def steps_taken(self) -> int:
@@ -98,10 +143,15 @@ class Episode:
         return sum(1 for t in self.turns if t.terms.get("ties", 1) >= 2)
 
     def to_json(self) -> dict[str, Any]:
-        return {"goal": self.goal, "method": self.method, "trial": self.trial,
-                "goal_steps": self.goal_steps, "steps_taken": self.steps_taken,
-                "tie_decisions": self.tie_decisions,
-                "turns": [t.to_json() for t in self.turns]}
+        out: dict[str, Any] = {"goal": self.goal, "method": self.method, "trial": self.trial,
+                               "goal_steps": self.goal_steps, "steps_taken": self.steps_taken,
+                               "tie_decisions": self.tie_decisions}
+        if self.switches:  # only then: an episode without a switch keeps its old bytes
+            out["start_goal"] = self.switches[0].previous
+            out["switches"] = [w.to_json() for w in self.switches]
+            out["robot_off_goal"] = list(self.robot_off_goal)
+        out["turns"] = [t.to_json() for t in self.turns]
+        return out
 
 
 TIE = 1e-9  # relative: beliefs this close to the true goal's tie with it
@@ -129,6 +179,17 @@ def _record(t: int, agent: str, step: str | None, bank: PolicyBank, belief: np.n
                       terms or {}, considered, ahead, tied)
 
 
+def completable(goal: GoalBank, done: int) -> bool:
+    """g can still be completed from ``done`` and has a step left: ``C_g(D) > 0`` (its
+    remaining tree absorbs what is done) and g is not complete already."""
+    return goal.count(done) > 0 and not goal.is_complete(done)
+
+
+def switch_targets(bank: PolicyBank, current: int, done: int) -> list[int]:
+    """The goals a switching human may take up at ``done``: every other completable one."""
+    return [g for g in range(len(bank)) if g != current and completable(bank.goals[g], done)]
+
+
 def human_step(ctx: Context, goal: int, rng: np.random.Generator, epsilon: float) -> Move:
     """Draw the simulated human's next step (SPEC §3)."""
     tr, ex = ctx.tracker, ctx.expander
@@ -146,31 +207,52 @@ def human_step(ctx: Context, goal: int, rng: np.random.Generator, epsilon: float
 
 
 def run_episode(ctx: Context, policy: RobotPolicy, goal: int, rng: np.random.Generator,
-                method: str = "", trial: int = 0, epsilon: float = 0.0) -> Episode:
-    """Play until every step of ``goal`` is done; human first, one step per turn."""
+                method: str = "", trial: int = 0, epsilon: float = 0.0,
+                switching: Switching | None = None) -> Episode:
+    """Play until every step of the human's (final) goal is done; human first, one step
+    per turn. ``switching``: the human may change goal (see the module docstring)."""
     tr, bank = ctx.tracker, ctx.expander.bank
-    g = bank.goals[goal]
     if ctx.tie_rng is None:
         ctx.tie_rng = rng.spawn(1)[0]  # spawning leaves rng's own stream untouched
-    turns: list[TurnRecord] = []
+    sw = switching if switching is not None and switching.active else None
+    switch_rng = rng.spawn(1)[0] if sw is not None else None
+    switches: list[Switch] = []
+    # (t, agent, step, belief after the turn, terms, considered): ranked against the
+    # final goal once the episode is over
+    raw: list[tuple[int, str, str | None, np.ndarray, dict[str, float] | None,
+                    tuple[tuple[str, float], ...]]] = []
+    robot_bits: list[tuple[int, int | None]] = []
     # every human turn does a new step and a step is done at most once, so this bound
     # can only be reached by a bug: it turns a would-be endless loop into an error
     limit = 2 * len(bank.vocab) + 2
-    human_turn = True
-    while not g.is_complete(tr.done):
-        if len(turns) >= limit:
-            raise StuckError(f"goal {g.name!r} did not finish within {limit} turns "
-                             f"with method {method!r}")
+    human_turn, k = True, 0
+    while not bank.goals[goal].is_complete(tr.done):
+        if len(raw) >= limit:
+            raise StuckError(f"goal {bank.goals[goal].name!r} did not finish within {limit} "
+                             f"turns with method {method!r}")
         if human_turn:
+            k += 1
+            if sw is not None and switch_rng is not None and len(switches) < sw.max_switches \
+                    and (k == sw.at or (sw.prob > 0 and switch_rng.random() < sw.prob)):
+                others = switch_targets(bank, goal, tr.done)
+                if others:
+                    new = others[randbelow(switch_rng, len(others))]
+                    switches.append(Switch(len(raw) + 1, k, bank.names[new], bank.names[goal]))
+                    goal = new
+                    ctx.true_goal = new  # the oracle follows the human's current goal
             mv = human_step(ctx, goal, rng, epsilon)
             tr.apply(mv.agent, mv.step)
-            turns.append(_record(len(turns) + 1, mv.agent, mv.step, bank, tr.belief, goal))
+            raw.append((len(raw) + 1, mv.agent, mv.step, tr.belief.copy(), None, ()))
         else:
             dec = policy.decide(ctx, rng)
             if dec.move is not None:
                 tr.apply(dec.move.agent, dec.move.step)
-            turns.append(_record(len(turns) + 1, ctx.expander.robot,
-                                 dec.move.step if dec.move else None, bank, tr.belief, goal,
-                                 dec.terms, dec.considered))
+                robot_bits.append((len(raw) + 1, dec.move.bit))
+            raw.append((len(raw) + 1, ctx.expander.robot, dec.move.step if dec.move else None,
+                        tr.belief.copy(), dec.terms, dec.considered))
         human_turn = not human_turn
-    return Episode(g.name, method, trial, g.realized_length(tr.done), tuple(turns))
+    g = bank.goals[goal]
+    turns = tuple(_record(t, a, s, bank, b, goal, terms, c) for t, a, s, b, terms, c in raw)
+    off = tuple(t for t, bit in robot_bits if bit is None or not (g.mask >> bit) & 1)
+    return Episode(g.name, method, trial, g.realized_length(tr.done), turns, tuple(switches),
+                   off, ctx.expander.human)
