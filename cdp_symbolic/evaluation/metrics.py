@@ -12,6 +12,16 @@ credit, ``first_correct`` the expected first correct turn and ``last_incorrect``
 expected last incorrect one; without ties these are the plain counts. A goal never
 guessed correctly has ``first_correct = T + 1``; a goal never guessed wrongly has
 ``last_incorrect = 0``. Nothing here returns NaN.
+
+Goal changes (SPEC §11, docs/switching.md): every turn is ranked against the human's
+final goal. For the episode's last switch (whose new goal is the final one), with
+``c_j`` the top-1 credit after the j-th human step from the switch on (j = 1 is the
+step the human takes right after switching), ``redetected = 1 - prod_j (1 - c_j)`` is
+the probability that the MAP goal becomes the new goal before the episode ends and
+``detection_delay = sum_j j c_j prod_{i<j} (1 - c_i) / redetected`` the expected number
+of human steps until it does, given that it does (None when it never does). Without
+ties these are 1 or 0 and the plain count. ``robot_wasted`` counts the robot's steps
+outside the final goal.
 """
 
 from __future__ import annotations
@@ -60,6 +70,41 @@ def pct_correct(episode: Episode, k: int = 1) -> float:
 def extra_steps(episode: Episode) -> int:
     """Steps taken by both agents beyond the goal's own steps."""
     return episode.steps_taken - episode.goal_steps
+
+
+def detection(episode: Episode) -> tuple[float, float | None] | None:
+    """(redetected, detection_delay) for the episode's last switch; None: no switch."""
+    if not episode.switches:
+        return None
+    start = episode.switches[-1].t
+    miss, total, j = 1.0, 0.0, 0
+    for turn in episode.turns:
+        if turn.t < start or turn.agent != episode.human:
+            continue  # robot steps are no evidence: the MAP goal moves on human steps
+        j += 1
+        c = turn.credit(1)
+        total += j * c * miss
+        miss *= 1.0 - c
+    hit = 1.0 - miss
+    return hit, (total / hit if hit > 0 else None)
+
+
+def redetected(episode: Episode) -> float | None:
+    """P(the MAP goal becomes the new goal after the last switch); None: no switch."""
+    d = detection(episode)
+    return None if d is None else d[0]
+
+
+def detection_delay(episode: Episode) -> float | None:
+    """Expected human steps from the last switch until the MAP goal is the new goal,
+    given that this happens; None without a switch or a redetection."""
+    d = detection(episode)
+    return None if d is None else d[1]
+
+
+def robot_wasted(episode: Episode) -> int:
+    """The robot's steps outside the (final) goal."""
+    return len(episode.robot_off_goal)
 
 
 def episode_metrics(episode: Episode) -> dict[str, float]:

@@ -5,7 +5,14 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from cdp_symbolic.evaluation.metrics import METRICS, episode_metrics, mean_sd
+from cdp_symbolic.evaluation.metrics import (
+    METRICS,
+    detection,
+    episode_metrics,
+    mean_sd,
+    mean_se,
+    robot_wasted,
+)
 from cdp_symbolic.evaluation.paired import paired
 from cdp_symbolic.scenarios.collab import Episode
 
@@ -34,9 +41,44 @@ def results(episodes: Sequence[Episode], methods: Sequence[str],
         robot = sum(1 for e in eps for t in e.turns if "ties" in t.terms)
         out["methods"][m]["tie_decisions"] = {"decisions": robot,
                                               "tied": sum(e.tie_decisions for e in eps)}
+    if any(e.switches for e in episodes):  # only then: a study without switches keeps its bytes
+        for m in methods:
+            out["methods"][m]["switching"] = switching_summary(
+                [e for e in episodes if e.method == m])
     out["paired"] = paired(per, methods, METRICS, int(config.get("seed", 0)))
     lengths = {e.goal: e.goal_steps for e in episodes}
     out["mean_goal_length"] = round(sum(lengths.values()) / len(lengths), 6) if lengths else 0
+    return out
+
+
+def switching_summary(episodes: Sequence[Episode]) -> dict[str, Any]:
+    """Over one method's episodes: how many had a switch, the redetected fraction, the
+    detection delay (mean ± se over the redetected ones) and the robot's wasted steps."""
+    det = [d for d in (detection(e) for e in episodes) if d is not None]
+    delays = [d for _, d in det if d is not None]
+    delay = mean_se(delays)
+    wasted = mean_sd([robot_wasted(e) for e in episodes])
+    return {"switched": len(det),
+            "redetected": round(sum(h for h, _ in det) / len(det), 6) if det else 0.0,
+            "detection_delay": {"mean": round(delay["mean"], 6), "se": round(delay["se"], 6),
+                                "n": delay["n"]},
+            "robot_wasted": {"mean": round(wasted["mean"], 6), "sd": round(wasted["sd"], 6)}}
+
+
+def switching_markdown(res: dict[str, Any]) -> list[str]:
+    rows = [(m, r["switching"]) for m, r in res["methods"].items() if "switching" in r]
+    if not rows:
+        return []
+    out = ["", "Goal switches (metrics above are against the final goal): detection delay = "
+           "human steps from the last switch until the MAP goal is the new goal (mean ± se "
+           "over redetected episodes; ties count their share).", "",
+           "| method | episodes with a switch | redetected | detection delay | "
+           "robot steps outside the final goal |", "|---|---:|---:|---:|---:|"]
+    for m, w in rows:
+        d, r = w["detection_delay"], w["robot_wasted"]
+        out.append(f"| {m} | {w['switched']} | {100 * w['redetected']:.1f} % | "
+                   f"{d['mean']:.2f} ± {d['se']:.2f} (n={d['n']}) | "
+                   f"{r['mean']:.2f} ± {r['sd']:.2f} |")
     return out
 
 
@@ -53,6 +95,7 @@ def markdown(res: dict[str, Any]) -> str:
     lines.append(f"Mean ± sd (sample standard deviation) over goals × trials; mean "
                  f"ground-truth length {res.get('mean_goal_length', 0):.2f} steps. "
                  "A guess tied with the true goal counts its share (a random tie-break).")
+    lines += switching_markdown(res)
     lines += _config_lines(res)
     lines += _ties_lines(res)
     lines += paired_markdown(res)
