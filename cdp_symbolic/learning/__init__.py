@@ -1,6 +1,7 @@
 """Goal predictors that approximate the exact belief (Sec. 4.3.1), and their data.
 
     dataset.py   ``cdp dataset``: uniform sequences + exact per-prefix posteriors
+    joint.py     ``cdp dataset --joint``: human-only steps of simulated joint episodes
     posterior.py vectorised exact Bayes posteriors for batches of sequences
     predictor.py the common interface, the registry, :func:`load_predictor`
     transformer.py / sklearn_model.py / ngram_model.py / bayes_model.py  the four kinds
