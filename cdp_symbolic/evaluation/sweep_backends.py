@@ -14,7 +14,7 @@ from collections.abc import Iterator, Sequence
 from typing import Any
 
 from cdp_symbolic.errors import CdpError
-from cdp_symbolic.evaluation.sweep import CellJob, run_cell
+from cdp_symbolic.evaluation.sweep_cell import CellJob, run_cell
 
 log = logging.getLogger("cdp_symbolic")
 

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 from cdp_symbolic.evaluation.metrics import mean_sd
 from cdp_symbolic.evaluation.report import LABELS
+from cdp_symbolic.evaluation.sweep_cell import columns
 from cdp_symbolic.evaluation.sweep_study import factor_names, option_names
 
 if TYPE_CHECKING:
@@ -65,7 +66,6 @@ def to_parquet(cols: Sequence[str], rows: Sequence[dict[str, Any]]) -> bytes:
 
 def build_files(plan: SweepPlan, rows: list[dict[str, Any]]) -> tuple[dict[str, str | bytes],
                                                                         tuple[str, ...]]:
-    from cdp_symbolic.evaluation.sweep import columns
 
     cols = columns()
     files: dict[str, str | bytes] = {"runs.csv": to_csv(cols, rows)}

@@ -59,7 +59,18 @@ class Cell:
     options: EvalOptions
 
     def factors(self) -> dict[str, Any]:
-        return {"domain": self.domain, "method": self.method, **self.options.to_json()}
+        """Every factor, each option included even at its default (a runs-table column
+        each; ``EvalOptions.to_json`` leaves some defaults out)."""
+        shown = self.options.to_json()
+        every = {f.name: shown.get(f.name, _plain(getattr(self.options, f.name)))
+                 for f in fields(EvalOptions)}
+        return {"domain": self.domain, "method": self.method, **every}
+
+
+def _plain(value: Any) -> Any:
+    from enum import Enum
+
+    return value.value if isinstance(value, Enum) else value
 
 
 @dataclass(frozen=True, slots=True)
