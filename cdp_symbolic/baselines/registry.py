@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from cdp_symbolic.baselines.expectimax import ExpectimaxPolicy
 from cdp_symbolic.baselines.original import BdOriginalPolicy, IgmOriginalPolicy
 from cdp_symbolic.baselines.policies import (
     OraclePolicy,
@@ -14,7 +15,7 @@ from cdp_symbolic.baselines.policies import (
     VanillaCdpPolicy,
 )
 from cdp_symbolic.planning.costs import CostOptions, DelegationCost, GeneralCost, IgmCost
-from cdp_symbolic.planning.expectimax import ExpectConfig, ExpectimaxPolicy, LeafTerm
+from cdp_symbolic.planning.expectimax import ExpectConfig, LeafTerm
 from cdp_symbolic.planning.tree import HumanModel, TreeConfig
 from cdp_symbolic.policies.bank import PolicyBank
 

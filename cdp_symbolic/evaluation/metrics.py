@@ -30,6 +30,7 @@ import math
 from collections.abc import Sequence
 
 from cdp_symbolic.scenarios.collab import Episode
+from cdp_symbolic.stats import mean_sd, mean_se  # noqa: F401 - their home is stats.py
 
 METRICS = ("first_correct", "last_incorrect", "extra_steps", "pct_correct",
            "first_correct_top3", "last_incorrect_top3", "pct_correct_top3")
@@ -115,23 +116,6 @@ def episode_metrics(episode: Episode) -> dict[str, float]:
         "last_incorrect_top3": last_incorrect(episode, 3),
         "pct_correct_top3": pct_correct(episode, 3),
     }
-
-
-def mean_sd(values: Sequence[float]) -> dict[str, float]:
-    """Mean and sample standard deviation (0 for fewer than two values)."""
-    n = len(values)
-    if n == 0:
-        return {"mean": 0.0, "sd": 0.0, "n": 0}
-    mean = math.fsum(values) / n
-    sd = math.sqrt(math.fsum((v - mean) ** 2 for v in values) / (n - 1)) if n > 1 else 0.0
-    return {"mean": mean, "sd": sd, "n": n}
-
-
-def mean_se(values: Sequence[float]) -> dict[str, float]:
-    """Mean and standard error of the mean."""
-    ms = mean_sd(values)
-    n = ms["n"]
-    return {"mean": ms["mean"], "se": ms["sd"] / math.sqrt(n) if n > 1 else 0.0, "n": n}
 
 
 def aggregate(episodes: Sequence[Episode]) -> dict[str, dict[str, float]]:

@@ -13,10 +13,10 @@ import re
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
-from cdp_symbolic.evaluation.metrics import mean_sd
 from cdp_symbolic.evaluation.report import LABELS
 from cdp_symbolic.evaluation.sweep_cell import columns
 from cdp_symbolic.evaluation.sweep_study import factor_names, option_names
+from cdp_symbolic.stats import mean_sd
 
 if TYPE_CHECKING:
     from cdp_symbolic.evaluation.sweep import SweepPlan

@@ -18,17 +18,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from cdp_symbolic.inference.belief import update
 from cdp_symbolic.inference.cdp import History, score
 from cdp_symbolic.planning.costs import entropy
-from cdp_symbolic.planning.tree import Expander, Move, Node, Ties, Width
-
-if TYPE_CHECKING:  # the policy speaks the scenario's types; planning does not import it
-    from cdp_symbolic.scenarios.collab import Context, Decision
+from cdp_symbolic.planning.tree import Expander, Move, Node, Width
 
 TIE = 1e-12  # relative: first-move values this close tie
 
@@ -244,36 +240,3 @@ class Expectimax:
             belief = keep / keep.sum()
         return [(m, self.robot_child(state, done, belief, 0, (), m))
                 for m in self.robot_moves(state, done, belief, ())]
-
-
-@dataclass(frozen=True, slots=True)
-class ExpectimaxPolicy:
-    """The robot policy: replan every turn, take the first move of least value."""
-
-    config: ExpectConfig = ExpectConfig()
-
-    def decide(self, ctx: Context, rng: np.random.Generator) -> Decision:
-        from cdp_symbolic.scenarios.collab import Decision
-
-        tr, ex = ctx.tracker, ctx.expander
-        search = Expectimax(ex, self.config, tr.epsilon, tuple(t.step for t in tr.history))
-        scored = search.first_moves(tr.state, tr.done, tr.belief)
-        if not scored:
-            return Decision(None, {"nodes": 0.0})
-        lam = self.config.lam
-        vals = [v.total(lam) for _, v in scored]
-        best = min(vals)
-        tied = [i for i, v in enumerate(vals) if v - best <= TIE * max(1.0, abs(best))]
-        pick = tied[0]  # candidate order: the width rule's ranking, then the name
-        if len(tied) > 1 and ex.config.ties is Ties.RANDOM and ctx.tie_rng is not None:
-            pick = tied[int(ctx.tie_rng.integers(len(tied)))]
-        move, v = scored[pick]
-        ranked = sorted(((m.step, float(val)) for (m, _), val in zip(scored, vals, strict=True)),
-                        key=lambda t: (t[1], t[0]))
-        shown = tuple(ranked[:8])
-        if all(s != move.step for s, _ in shown):
-            shown = shown[:7] + ((move.step, float(vals[pick])),)
-        terms = {"J": float(vals[pick]), "waste": float(v.waste), "info": float(v.info),
-                 "pruned": float(v.pruned), "pruned_max": float(max(x.pruned for _, x in scored)),
-                 "ties": float(len(tied)), "nodes": float(search.nodes)}
-        return Decision(move, terms, shown)

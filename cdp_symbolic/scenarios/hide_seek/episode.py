@@ -16,12 +16,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cdp_symbolic.evaluation.metrics import mean_se
 from cdp_symbolic.scenarios.hide_seek.game import Observation, Scenario, SeekerPolicy, sample
 from cdp_symbolic.scenarios.hide_seek.grid import Cell, Heading
 from cdp_symbolic.scenarios.hide_seek.grounded import IllegalMoveError
 from cdp_symbolic.scenarios.hide_seek.hider import HiderState, advance, hider_turn_distribution
 from cdp_symbolic.scenarios.hide_seek.world import Pose, World, turn
+from cdp_symbolic.stats import mean_se
 
 MAX_STEPS = 100
 
