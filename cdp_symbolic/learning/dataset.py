@@ -236,7 +236,7 @@ def _writer(path: Path, fmt: Format, bank: PolicyBank):  # noqa: ANN202
     return _JsonlWriter(path, bank)
 
 
-def _mp_context():  # noqa: ANN202
+def mp_context():  # noqa: ANN202
     """fork where there is one (no re-import of ``__main__``, fast start), else spawn."""
     import multiprocessing
 
@@ -288,7 +288,7 @@ def build_dataset(bank: PolicyBank, out: Path, *, per_goal: int, seed: int, doma
                 if progress:
                     progress("sampling", gi + 1, n)
         else:
-            with ProcessPoolExecutor(min(workers, n), mp_context=_mp_context()) as pool:
+            with ProcessPoolExecutor(min(workers, n), mp_context=mp_context()) as pool:
                 for gi, part in enumerate(pool.map(_run_goal, jobs)):
                     parts.append(part)
                     if progress:
@@ -296,7 +296,7 @@ def build_dataset(bank: PolicyBank, out: Path, *, per_goal: int, seed: int, doma
         files = {}
         for split in ("train", "val"):
             name = f"{split}.{fmt.value}"
-            _concatenate([p.train_path if split == "train" else p.val_path for p in parts],
+            concatenate([p.train_path if split == "train" else p.val_path for p in parts],
                          tmp / name, fmt)
             files[split] = name
         shutil.rmtree(parts_dir)
@@ -305,17 +305,7 @@ def build_dataset(bank: PolicyBank, out: Path, *, per_goal: int, seed: int, doma
             "domain_hash": domain_hash, "seed": seed, "per_goal": per_goal,
             "val_fraction": val_fraction, "split": "by sequence hash (a sequence is never "
                                                    "in both splits)", "files": files,
-            "counts": {
-                "train": sum(p.n_train for p in parts), "val": sum(p.n_val for p in parts),
-                "train_prefixes": sum(p.steps_train for p in parts),
-                "val_prefixes": sum(p.steps_val for p in parts),
-                "per_goal": {bank.names[p.goal]: {"train": p.n_train, "val": p.n_val,
-                                                  "distinct": p.distinct,
-                                                  "duplicates": per_goal - p.distinct}
-                             for p in parts},
-                "distinct": sum(p.distinct for p in parts),
-                "duplicates": sum(per_goal - p.distinct for p in parts),
-            },
+            "counts": part_counts(bank, parts, per_goal),
             "mean_length": sum(p.steps_train + p.steps_val for p in parts) / (n * per_goal),
             "goals": list(bank.names), "vocab": list(bank.vocab.steps), "schema": SCHEMA,
             "posterior_digits": DIGITS, "workers": workers,
@@ -336,7 +326,22 @@ def build_dataset(bank: PolicyBank, out: Path, *, per_goal: int, seed: int, doma
     return card
 
 
-def _concatenate(paths: list[Path], dest: Path, fmt: Format) -> None:
+def part_counts(bank: PolicyBank, parts: list[GoalPart], per_goal: int) -> dict:
+    """The card's ``counts``: sequences and prefixes per split, distinct and duplicates."""
+    return {
+        "train": sum(p.n_train for p in parts), "val": sum(p.n_val for p in parts),
+        "train_prefixes": sum(p.steps_train for p in parts),
+        "val_prefixes": sum(p.steps_val for p in parts),
+        "per_goal": {bank.names[p.goal]: {"train": p.n_train, "val": p.n_val,
+                                          "distinct": p.distinct,
+                                          "duplicates": per_goal - p.distinct}
+                     for p in parts},
+        "distinct": sum(p.distinct for p in parts),
+        "duplicates": sum(per_goal - p.distinct for p in parts),
+    }
+
+
+def concatenate(paths: list[Path], dest: Path, fmt: Format) -> None:
     if fmt is Format.PARQUET:
         from cdp_symbolic.learning.io import concat_parquet
 

@@ -36,8 +36,9 @@ from cdp_symbolic.learning.dataset import (
     Format,
     GoalPart,
     Progress,
-    _concatenate,
-    _mp_context,
+    concatenate,
+    mp_context,
+    part_counts,
     sequence_hash,
     val_mask,
 )
@@ -174,14 +175,14 @@ def build_joint_dataset(task: GroundTask, bank: PolicyBank, out: Path, *, per_go
                 if progress:
                     progress("episodes", gi + 1, n)
         else:
-            with ProcessPoolExecutor(min(workers, n), mp_context=_mp_context()) as pool:
+            with ProcessPoolExecutor(min(workers, n), mp_context=mp_context()) as pool:
                 for gi, part in enumerate(pool.map(_run_part, jobs)):
                     parts.append(part)
                     if progress:
                         progress("episodes", gi + 1, n)
         files = {"train": "train.jsonl", "val": "val.jsonl"}
-        _concatenate([p.train_path for p in parts], tmp / files["train"], Format.JSONL)
-        _concatenate([p.val_path for p in parts], tmp / files["val"], Format.JSONL)
+        concatenate([p.train_path for p in parts], tmp / files["train"], Format.JSONL)
+        concatenate([p.val_path for p in parts], tmp / files["val"], Format.JSONL)
         shutil.rmtree(parts_dir)
         per_robot = {r: sum(1 for k in range(per_goal) if robots[k % len(robots)] == r) * n
                      for r in dict.fromkeys(robots)}
@@ -191,17 +192,7 @@ def build_joint_dataset(task: GroundTask, bank: PolicyBank, out: Path, *, per_go
             "val_fraction": val_fraction, "split": "by sequence hash of the human's steps "
                                                    "(a sequence is never in both splits)",
             "files": files,
-            "counts": {
-                "train": sum(p.n_train for p in parts), "val": sum(p.n_val for p in parts),
-                "train_prefixes": sum(p.steps_train for p in parts),
-                "val_prefixes": sum(p.steps_val for p in parts),
-                "per_goal": {bank.names[p.goal]: {"train": p.n_train, "val": p.n_val,
-                                                  "distinct": p.distinct,
-                                                  "duplicates": per_goal - p.distinct}
-                             for p in parts},
-                "distinct": sum(p.distinct for p in parts),
-                "duplicates": sum(per_goal - p.distinct for p in parts),
-            },
+            "counts": part_counts(bank, parts, per_goal),
             "mean_length": sum(p.steps_train + p.steps_val for p in parts) / (n * per_goal),
             "goals": list(bank.names), "vocab": list(bank.vocab.steps), "schema": JOINT_SCHEMA,
             "posterior_digits": DIGITS, "workers": workers,
