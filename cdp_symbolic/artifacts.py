@@ -59,8 +59,7 @@ class OutputPolicy:
 
 # The CLI sets this once per command (``with output_policy(...)``); library callers that
 # never set it get the strict default: no force, no protected inputs beyond the rule.
-_POLICY: ContextVar[OutputPolicy] = ContextVar(
-    "cdp_output_policy", default=OutputPolicy())  # noqa: B039 - the policy is frozen
+_POLICY: ContextVar[OutputPolicy] = ContextVar("cdp_output_policy", default=OutputPolicy())  # noqa: B039 - the policy is frozen
 
 
 @contextlib.contextmanager
@@ -141,8 +140,9 @@ def _extra_files(folder: Path, marker: dict[str, Any]) -> list[str]:
     return extra
 
 
-def check_output(out: Path | str, policy: OutputPolicy | None = None, *,
-                 kind: str = "folder") -> Path:
+def check_output(
+    out: Path | str, policy: OutputPolicy | None = None, *, kind: str = "folder"
+) -> Path:
     """Raise :class:`OutputRefused` unless ``out`` may be written under ``policy``.
 
     ``kind`` is ``"folder"`` (a marked output folder) or ``"file"`` (a single file
@@ -155,12 +155,12 @@ def check_output(out: Path | str, policy: OutputPolicy | None = None, *,
         raise OutputRefused("expected an output path, found an empty string", path=opt)
     out = Path(out)
     if out.name in ("", ".", "..") or text.rstrip("/") in ("", ".", ".."):
-        raise OutputRefused(f"refusing to write to {text!r}: name a new folder instead",
-                            path=opt)
+        raise OutputRefused(f"refusing to write to {text!r}: name a new folder instead", path=opt)
     resolved = out.resolve()
     if resolved == Path(resolved.anchor) or resolved in (Path.cwd(), Path.home()):
-        raise OutputRefused(f"refusing to write to {text!r} ({resolved}): name a new folder",
-                            path=opt)
+        raise OutputRefused(
+            f"refusing to write to {text!r} ({resolved}): name a new folder", path=opt
+        )
     for root in SYSTEM_ROOTS:
         if _is_within(resolved, Path(root)):
             raise OutputRefused(f"refusing to write under {root}: {text}", path=opt)
@@ -168,35 +168,46 @@ def check_output(out: Path | str, policy: OutputPolicy | None = None, *,
     # (eval-predictor's plot beside the model it reads); nothing in an input is replaced
     parent_marker = read_marker(out.parent) if kind == "file" else None
     joins_ours = parent_marker is not None and (
-        not out.exists() or out.name in parent_marker.get("added", {}))
+        not out.exists() or out.name in parent_marker.get("added", {})
+    )
     for inp in () if joins_ours else policy.protected:
         inp = Path(inp).resolve()
         if _is_within(resolved, inp) or _is_within(inp, resolved):
-            raise OutputRefused(f"refusing to write to {text}: it is or holds the input "
-                                f"{inp}", path=opt)
+            raise OutputRefused(
+                f"refusing to write to {text}: it is or holds the input {inp}", path=opt
+            )
     if kind == "file":
         if out.is_dir():
             raise OutputRefused(f"{text} is a folder; expected a file path", path=opt)
         if out.exists() and not policy.force and not _listed(out):
-            raise OutputRefused(f"{text} exists and was not written by cdp_symbolic; pass "
-                                f"--force to replace it", path=opt)
+            raise OutputRefused(
+                f"{text} exists and was not written by cdp_symbolic; pass --force to replace it",
+                path=opt,
+            )
     elif out.exists() or out.is_symlink():
         if out.is_symlink() or not out.is_dir():
-            raise OutputRefused(f"{text} exists and is not a folder; refusing to replace it",
-                                path=opt)
+            raise OutputRefused(
+                f"{text} exists and is not a folder; refusing to replace it", path=opt
+            )
         marker = read_marker(out)
         if marker is None:
             if any(out.iterdir()):
-                raise OutputRefused(f"{text} exists and was not written by cdp_symbolic "
-                                    f"(no {MARKER}); refusing to replace it", path=opt)
+                raise OutputRefused(
+                    f"{text} exists and was not written by cdp_symbolic "
+                    f"(no {MARKER}); refusing to replace it",
+                    path=opt,
+                )
         else:
             extra = _extra_files(out, marker)
             if extra and not policy.force:
-                shown = ", ".join(extra[:3]) + (f" and {len(extra) - 3} more"
-                                                if len(extra) > 3 else "")
-                raise OutputRefused(f"{text} holds files cdp_symbolic did not write "
-                                    f"({shown}); pass --force to replace the folder",
-                                    path=opt)
+                shown = ", ".join(extra[:3]) + (
+                    f" and {len(extra) - 3} more" if len(extra) > 3 else ""
+                )
+                raise OutputRefused(
+                    f"{text} holds files cdp_symbolic did not write "
+                    f"({shown}); pass --force to replace the folder",
+                    path=opt,
+                )
     parent = resolved.parent
     while not parent.exists():
         parent = parent.parent
@@ -267,8 +278,9 @@ def _fix_modes(root: Path) -> None:
 def _marker(policy: OutputPolicy, files: Iterable[str]) -> str:
     from cdp_symbolic import __version__
 
-    return dumps({"tool": TOOL, "version": __version__, "command": policy.command,
-                  "files": sorted(files)})
+    return dumps(
+        {"tool": TOOL, "version": __version__, "command": policy.command, "files": sorted(files)}
+    )
 
 
 def _os_error(out: Path, err: OSError, policy: OutputPolicy) -> OutputRefused:
@@ -298,8 +310,7 @@ def staged_dir(out: Path | str, policy: OutputPolicy | None = None) -> Iterator[
         _fix_modes(tmp)
         check_output(out, policy)  # again: the world may have changed while we worked
         if out.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-{os.getpid()}-",
-                                        dir=out.parent))
+            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-{os.getpid()}-", dir=out.parent))
             os.replace(out, old / "x")
             os.replace(tmp, out)
             shutil.rmtree(old, ignore_errors=True)
@@ -313,8 +324,9 @@ def staged_dir(out: Path | str, policy: OutputPolicy | None = None) -> Iterator[
         raise
 
 
-def write_dir_atomic(out: Path | str, files: dict[str, str | bytes],
-                     policy: OutputPolicy | None = None) -> None:
+def write_dir_atomic(
+    out: Path | str, files: dict[str, str | bytes], policy: OutputPolicy | None = None
+) -> None:
     """Write ``files`` into ``out`` so that readers see the old or the new folder, whole."""
     with staged_dir(out, policy) as tmp:
         for name, data in files.items():
@@ -326,8 +338,13 @@ def write_dir_atomic(out: Path | str, files: dict[str, str | bytes],
                 path.write_bytes(data)
 
 
-def write_file_atomic(path: Path | str, data: str | bytes, policy: OutputPolicy | None = None,
-                      *, checked: bool = False) -> None:
+def write_file_atomic(
+    path: Path | str,
+    data: str | bytes,
+    policy: OutputPolicy | None = None,
+    *,
+    checked: bool = False,
+) -> None:
     """Write one file through a temporary sibling and a rename.
 
     ``checked=False`` applies the output rule for a single file (an existing file is

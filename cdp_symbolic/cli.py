@@ -47,7 +47,7 @@ def _with_defaults(p: argparse.ArgumentParser) -> None:
     """Every option's help ends with its default, or says it is required."""
     from cdp_symbolic.commands.args import HELP as SHARED_HELP
 
-    for a in p._actions:  # noqa: SLF001 - argparse has no public iterator
+    for a in p._actions:
         if not a.option_strings:
             a.help = a.help or SHARED_HELP.get(a.dest)
             continue
@@ -59,7 +59,7 @@ def _with_defaults(p: argparse.ArgumentParser) -> None:
             continue
         if a.required:
             tail = "(required)"
-        elif isinstance(a, argparse._StoreTrueAction):  # noqa: SLF001
+        elif isinstance(a, argparse._StoreTrueAction):
             tail = "(default: off)"
         else:
             tail = "(default: none)" if a.default is None else "(default: %(default)s)"
@@ -72,7 +72,7 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
-def _module(name: str):  # noqa: ANN202
+def _module(name: str):
     import importlib
 
     return importlib.import_module(f"cdp_symbolic.commands.{COMMANDS[name]}")
@@ -82,8 +82,11 @@ def available() -> list[str]:
     """Registered commands whose module is installed (tests require all of them)."""
     import importlib.util
 
-    return [n for n, mod in COMMANDS.items()
-            if importlib.util.find_spec(f"cdp_symbolic.commands.{mod}") is not None]
+    return [
+        n
+        for n, mod in COMMANDS.items()
+        if importlib.util.find_spec(f"cdp_symbolic.commands.{mod}") is not None
+    ]
 
 
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:
@@ -93,8 +96,9 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         _common(p)
         _with_defaults(p)
         return p
-    p = _Parser(prog="cdp", description="cdp_symbolic: Critical Decision Points over PDDL + "
-                                        "CC-HTNs")
+    p = _Parser(
+        prog="cdp", description="cdp_symbolic: Critical Decision Points over PDDL + CC-HTNs"
+    )
     from cdp_symbolic import __version__
 
     p.add_argument("--version", action="version", version=f"cdp_symbolic {__version__}")
@@ -116,15 +120,22 @@ def _common(p: argparse.ArgumentParser) -> None:
     if any(a.dest == "domain_dir" for a in p._actions):  # the commands that ground a domain
         from cdp_symbolic.grounding.ground import DEFAULT_MAX_GROUND_ACTIONS
 
-        p.add_argument("--max-ground-actions", type=int, metavar="N",
-                       default=DEFAULT_MAX_GROUND_ACTIONS,
-                       help="refuse domains estimated to ground into more actions "
-                            f"(default: {DEFAULT_MAX_GROUND_ACTIONS:,})")
-    dests = {a.dest for a in p._actions}  # noqa: SLF001
+        p.add_argument(
+            "--max-ground-actions",
+            type=int,
+            metavar="N",
+            default=DEFAULT_MAX_GROUND_ACTIONS,
+            help="refuse domains estimated to ground into more actions "
+            f"(default: {DEFAULT_MAX_GROUND_ACTIONS:,})",
+        )
+    dests = {a.dest for a in p._actions}
     if any(d in dests for d, _ in OUTPUTS):
-        p.add_argument("--force", action="store_true",
-                       help="replace an output folder this toolkit wrote even if it holds "
-                            "other files (never an unmarked folder; default: off)")
+        p.add_argument(
+            "--force",
+            action="store_true",
+            help="replace an output folder this toolkit wrote even if it holds "
+            "other files (never an unmarked folder; default: off)",
+        )
 
 
 def _output_policy(parser: argparse.ArgumentParser, args: argparse.Namespace, command: str):
@@ -134,19 +145,23 @@ def _output_policy(parser: argparse.ArgumentParser, args: argparse.Namespace, co
 
     for line in check_args(parser, args):
         sys.stderr.write(line + "\n")
-    policy = OutputPolicy(command=command, force=bool(getattr(args, "force", False)),
-                          protected=input_paths(args))
+    policy = OutputPolicy(
+        command=command, force=bool(getattr(args, "force", False)), protected=input_paths(args)
+    )
     for dest, kind in OUTPUTS:
         value = getattr(args, dest, None)
         if value is not None:
-            check_output(value, OutputPolicy(policy.command, policy.force, policy.protected,
-                                             flag_of(parser, dest)), kind=kind)
+            check_output(
+                value,
+                OutputPolicy(policy.command, policy.force, policy.protected, flag_of(parser, dest)),
+                kind=kind,
+            )
     return policy
 
 
 def _subparser(parser: argparse.ArgumentParser, name: str) -> argparse.ArgumentParser:
-    for action in parser._actions:  # noqa: SLF001 - argparse has no public lookup
-        if isinstance(action, argparse._SubParsersAction):  # noqa: SLF001
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
             return action.choices[name]
     return parser
 
@@ -154,8 +169,11 @@ def _subparser(parser: argparse.ArgumentParser, name: str) -> argparse.ArgumentP
 def _run(argv: Sequence[str] | None, only: str | None) -> int:
     parser = build_parser(only)
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
-                        format="%(name)s: %(message)s", stream=sys.stderr)
+    logging.basicConfig(
+        level=logging.INFO if args.verbose else logging.WARNING,
+        format="%(name)s: %(message)s",
+        stream=sys.stderr,
+    )
     logging.getLogger("cdp_symbolic.progress").setLevel(logging.INFO)  # slow stages, always
     command = only or args.command
     run: Callable[[argparse.Namespace], int] = _module(command).run

@@ -52,9 +52,11 @@ class CdpInputError(CdpError):
     def __post_init__(self) -> None:
         Exception.__init__(self, self.render())
 
-    def __reduce__(self):  # noqa: ANN204 - keep the fields through pickling (joblib workers)
-        return (type(self), (self.message, self.path, self.line, self.col, self.hint,
-                             self.trail, self.param))
+    def __reduce__(self):
+        return (
+            type(self),
+            (self.message, self.path, self.line, self.col, self.hint, self.trail, self.param),
+        )
 
     @property
     def location(self) -> Location:

@@ -15,7 +15,7 @@ def sibling(domain_dir: Path | str, folder: str) -> Path | None:
     if "domains" not in parts:
         return None
     k = len(parts) - 1 - parts[::-1].index("domains")
-    return Path(*parts[:k]) / folder / Path(*parts[k + 1:])
+    return Path(*parts[:k]) / folder / Path(*parts[k + 1 :])
 
 
 def spec_candidates(domain_dir: Path | str) -> list[Path]:
@@ -30,14 +30,20 @@ def find_specs(domain_dir: Path | str) -> Path:
 
     cands = spec_candidates(domain_dir)
     if not cands:
-        raise CdpInputError("cannot locate the specs: the domain is not inside a domains/ "
-                            "folder", path=domain_dir, hint="pass --specs PATH")
+        raise CdpInputError(
+            "cannot locate the specs: the domain is not inside a domains/ folder",
+            path=domain_dir,
+            hint="pass --specs PATH",
+        )
     for cand in cands:
         if cand.exists():
             return cand
     want = cands[0]
-    raise CdpInputError(f"no CC-HTN specs for this domain: expected {want}/ or {want}.yaml",
-                        path=domain_dir, hint="or pass --specs PATH")
+    raise CdpInputError(
+        f"no CC-HTN specs for this domain: expected {want}/ or {want}.yaml",
+        path=domain_dir,
+        hint="or pass --specs PATH",
+    )
 
 
 def map_spec(map_dir: Path | str) -> Path:

@@ -26,8 +26,9 @@ def brute_posterior(langs, turns):
             for lang in langs:
                 r = restricted(lang, done)
                 r = {s for s in r if s}
-                lik.append(Fraction(sum(1 for s in r if s[0] == step), len(r)) if r else
-                           Fraction(0))
+                lik.append(
+                    Fraction(sum(1 for s in r if s[0] == step), len(r)) if r else Fraction(0)
+                )
             new = [p * q for p, q in zip(post, lik, strict=True)]
             z = sum(new)
             post = [x / z for x in new] if z else post
@@ -36,8 +37,10 @@ def brute_posterior(langs, turns):
 
 
 @settings(max_examples=80, deadline=None)
-@given(st.lists(networks(max_steps=5, choice=False, noninterleave=False), min_size=2,
-                max_size=4), st.integers(0, 2**31 - 1))
+@given(
+    st.lists(networks(max_steps=5, choice=False, noninterleave=False), min_size=2, max_size=4),
+    st.integers(0, 2**31 - 1),
+)
 def test_belief_matches_brute_force_on_joint_histories(nets, seed) -> None:
     goals = GoalSet(tuple(Goal(f"g{i}", n) for i, n in enumerate(nets)))
     bank = build_bank(goals)
@@ -92,6 +95,7 @@ def test_robot_steps_are_not_evidence() -> None:
 
 
 # -- the goal-switching prior (SPEC §11) ------------------------------------------------
+
 
 def _old_update(bank, belief, bit, done):
     """Today's filter, written out: b <- lik * b / Z (the belief kept when Z = 0)."""
@@ -154,8 +158,11 @@ def test_a_switch_revives_a_goal_that_had_likelihood_zero() -> None:
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.lists(networks(max_steps=4), min_size=2, max_size=4), st.integers(0, 2**31 - 1),
-       st.floats(1e-6, 1 - 1e-6))
+@given(
+    st.lists(networks(max_steps=4), min_size=2, max_size=4),
+    st.integers(0, 2**31 - 1),
+    st.floats(1e-6, 1 - 1e-6),
+)
 def test_with_a_hazard_only_a_step_no_goal_can_take_is_inconsistent(nets, seed, h) -> None:
     goals = GoalSet(tuple(Goal(f"g{i}", n) for i, n in enumerate(nets)))
     bank = build_bank(goals, ["(extra)"])
@@ -189,16 +196,19 @@ def _cli(capsys, argv):
 
 
 # a parfait start (oats, spoon, sugar), then the human changes their mind to a smoothie
-SWITCH_HISTORY = ("human:(gather oats), robot:(gather glass), human:(gather eating_spoon), "
-                  "robot:(gather measuring_cup), human:(gather sugar), robot:(gather yogurt), "
-                  "human:(collect_water measuring_cup), robot:(gather strawberries), "
-                  "human:(gather blueberries), robot:(gather kale), human:(pour water blender)")
+SWITCH_HISTORY = (
+    "human:(gather oats), robot:(gather glass), human:(gather eating_spoon), "
+    "robot:(gather measuring_cup), human:(gather sugar), robot:(gather yogurt), "
+    "human:(collect_water measuring_cup), robot:(gather strawberries), "
+    "human:(gather blueberries), robot:(gather kale), human:(pour water blender)"
+)
 
 
 @pytest.mark.parametrize("as_json", [True, False])
 def test_cli_zero_hazard_prints_what_no_flag_prints(capsys, root, as_json) -> None:
-    argv = ["belief", str(root / "domains" / "kitchen"), "--history", SWITCH_HISTORY] + \
-        (["--json"] if as_json else [])
+    argv = ["belief", str(root / "domains" / "kitchen"), "--history", SWITCH_HISTORY] + (
+        ["--json"] if as_json else []
+    )
     assert _cli(capsys, argv) == _cli(capsys, [*argv, "--hazard", "0"])
 
 
@@ -207,8 +217,20 @@ def test_cli_hazard_agrees_with_the_exact_filter(capsys, root, kitchen) -> None:
 
     from cdp_symbolic.inference import parse_history
 
-    out = json.loads(_cli(capsys, ["belief", str(root / "domains" / "kitchen"), "--history",
-                                   SWITCH_HISTORY, "--hazard", "0.1", "--json"]))
+    out = json.loads(
+        _cli(
+            capsys,
+            [
+                "belief",
+                str(root / "domains" / "kitchen"),
+                "--history",
+                SWITCH_HISTORY,
+                "--hazard",
+                "0.1",
+                "--json",
+            ],
+        )
+    )
     bank = kitchen.bank
     exact, done, bad = [Fraction(1, len(bank))] * len(bank), 0, 0
     for t in parse_history(SWITCH_HISTORY):
@@ -220,12 +242,17 @@ def test_cli_hazard_agrees_with_the_exact_filter(capsys, root, kitchen) -> None:
     assert out["hazard"] == 0.1 and out["inconsistent_updates"] == bad == 0
     # the JSON lists the goals with b > 0: those that can take the last step
     assert set(out["belief"]) == {n for n, e in zip(bank.names, exact, strict=True) if e > 0}
-    diff = max(abs(out["belief"].get(n, 0.0) - float(e))
-               for n, e in zip(bank.names, exact, strict=True))
+    diff = max(
+        abs(out["belief"].get(n, 0.0) - float(e)) for n, e in zip(bank.names, exact, strict=True)
+    )
     assert diff < 1e-12
     # the filter follows the change of mind; without a hazard it cannot (belief kept)
     assert max(out["belief"], key=out["belief"].get) == "Berry Smoothie"
-    stuck = json.loads(_cli(capsys, ["belief", str(root / "domains" / "kitchen"), "--history",
-                                     SWITCH_HISTORY, "--json"]))
+    stuck = json.loads(
+        _cli(
+            capsys,
+            ["belief", str(root / "domains" / "kitchen"), "--history", SWITCH_HISTORY, "--json"],
+        )
+    )
     assert stuck["inconsistent_updates"] == 2
     assert all(g.endswith("Parfait") for g in stuck["belief"])

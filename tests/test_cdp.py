@@ -30,8 +30,9 @@ def direct(name: str, p: np.ndarray, q: np.ndarray) -> float:
     if name == "l1":
         return sum(abs(a - b) for a, b in zip(p, q, strict=True))
     if name == "hellinger":
-        return float(np.sqrt(0.5 * sum((np.sqrt(a) - np.sqrt(b)) ** 2
-                                       for a, b in zip(p, q, strict=True))))
+        return float(
+            np.sqrt(0.5 * sum((np.sqrt(a) - np.sqrt(b)) ** 2 for a, b in zip(p, q, strict=True)))
+        )
     if name == "js":
         return _js_exact(p, q)
     if name == "count":
@@ -109,11 +110,13 @@ def test_every_divergence_record_keeps_its_fields(name, a, b, c) -> None:
 
 
 def _bank():
-    goals = GoalSet((
-        Goal("oatmeal", chain(clique("(gather oats)", "(gather salt)"), "(cook oats)")),
-        Goal("parfait", chain(clique("(gather oats)", "(gather sugar)"), "(pour oats glass)")),
-        Goal("smoothie", chain("(gather sugar)", "(blend blender)")),
-    ))
+    goals = GoalSet(
+        (
+            Goal("oatmeal", chain(clique("(gather oats)", "(gather salt)"), "(cook oats)")),
+            Goal("parfait", chain(clique("(gather oats)", "(gather sugar)"), "(pour oats glass)")),
+            Goal("smoothie", chain("(gather sugar)", "(blend blender)")),
+        )
+    )
     return build_bank(goals)
 
 
@@ -125,8 +128,9 @@ def test_m_conditioned_uses_only_live_goals() -> None:
     assert agnostic == pytest.approx(2.0)
     belief = np.array([0.5, 0.5, 0.0])
     assert score(bank, done, belief, "tv", History.CONDITIONED) == pytest.approx(1.0)
-    assert score(bank, done, belief, "tv", History.CONDITIONED, weighted=True) == \
-        pytest.approx(0.25)
+    assert score(bank, done, belief, "tv", History.CONDITIONED, weighted=True) == pytest.approx(
+        0.25
+    )
     assert score(bank, done, belief, "count") == pytest.approx(1.0)
     dec = decisive_steps(bank, done, [0, 1])
     assert {d.step for d in dec} == {"(gather salt)", "(gather sugar)"}

@@ -18,11 +18,14 @@ def test_every_registered_command_exists() -> None:
 
 
 def test_import_loads_neither_torch_nor_pddlgym() -> None:
-    code = ("import sys, cdp_symbolic, cdp_symbolic.cli, cdp_symbolic.compiler.pipeline, "
-            "cdp_symbolic.baselines, cdp_symbolic.learning; "
-            "print('torch' in sys.modules, 'pddlgym' in sys.modules)")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True).stdout.split()
+    code = (
+        "import sys, cdp_symbolic, cdp_symbolic.cli, cdp_symbolic.compiler.pipeline, "
+        "cdp_symbolic.baselines, cdp_symbolic.learning; "
+        "print('torch' in sys.modules, 'pddlgym' in sys.modules)"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    ).stdout.split()
     assert out == ["False", "False"]
 
 
@@ -33,8 +36,17 @@ def _out(capsys, argv):
 
 
 def test_sample_same_seed_same_bytes(capsys, root) -> None:
-    argv = ["sample", str(root / "domains" / "kitchen"), "--goal", "Plain Parfait", "-n", "4",
-            "--seed", "9", "--json"]
+    argv = [
+        "sample",
+        str(root / "domains" / "kitchen"),
+        "--goal",
+        "Plain Parfait",
+        "-n",
+        "4",
+        "--seed",
+        "9",
+        "--json",
+    ]
     code, a, _ = _out(capsys, argv)
     _, b, _ = _out(capsys, argv)
     assert code == 0 and a == b
@@ -44,8 +56,16 @@ def test_sample_same_seed_same_bytes(capsys, root) -> None:
 
 
 def test_belief_json_and_decisive_steps(capsys, root) -> None:
-    code, out, _ = _out(capsys, ["belief", str(root / "domains" / "kitchen"), "--history",
-                                 "human:(gather oats), robot:(gather yogurt)", "--json"])
+    code, out, _ = _out(
+        capsys,
+        [
+            "belief",
+            str(root / "domains" / "kitchen"),
+            "--history",
+            "human:(gather oats), robot:(gather yogurt)",
+            "--json",
+        ],
+    )
     assert code == 0
     data = json.loads(out)
     assert set(data) >= {"belief", "next_steps", "M", "is_cdp"}
@@ -57,30 +77,49 @@ def test_belief_json_and_decisive_steps(capsys, root) -> None:
     assert steps & {"(gather salt)", "(gather sugar)"}
 
 
-@pytest.mark.parametrize(("history", "needle"), [
-    ("human:(gather oats), robot:(pour oats glass)", "history step 2"),
-    ("human:(gather oats), human:(gather oats)", "already done"),
-    ("human:(fly away)", "history step 1"),
-    ("human gather oats", "expected 'agent:(step ...)'"),
-])
+@pytest.mark.parametrize(
+    ("history", "needle"),
+    [
+        ("human:(gather oats), robot:(pour oats glass)", "history step 2"),
+        ("human:(gather oats), human:(gather oats)", "already done"),
+        ("human:(fly away)", "history step 1"),
+        ("human gather oats", "expected 'agent:(step ...)'"),
+    ],
+)
 def test_bad_history_names_the_first_bad_step(capsys, root, history, needle) -> None:
-    code, _, err = _out(capsys, ["belief", str(root / "domains" / "kitchen"), "--history",
-                                 history])
+    code, _, err = _out(capsys, ["belief", str(root / "domains" / "kitchen"), "--history", history])
     assert code == 2 and needle in err and "Traceback" not in err
 
 
 def test_unknown_method_and_goal_are_input_errors(capsys, root, tmp_path) -> None:
-    code, _, err = _out(capsys, ["eval", str(root / "domains" / "furniture"), "--methods",
-                                 "cdpp", "--out", str(tmp_path / "e")])
+    code, _, err = _out(
+        capsys,
+        [
+            "eval",
+            str(root / "domains" / "furniture"),
+            "--methods",
+            "cdpp",
+            "--out",
+            str(tmp_path / "e"),
+        ],
+    )
     assert code == 2 and "did you mean cdp" in err
-    code, _, err = _out(capsys, ["play", str(root / "domains" / "furniture"), "--goal",
-                                 "Chiar"])
+    code, _, err = _out(capsys, ["play", str(root / "domains" / "furniture"), "--goal", "Chiar"])
     assert code == 2 and "Chair" in err
 
 
 def test_eval_writes_its_files_and_is_deterministic(capsys, root, tmp_path) -> None:
-    argv = ["eval", str(root / "domains" / "furniture"), "--methods", "cdp,passive,oracle",
-            "--trials", "1", "--seed", "2", "--out"]
+    argv = [
+        "eval",
+        str(root / "domains" / "furniture"),
+        "--methods",
+        "cdp,passive,oracle",
+        "--trials",
+        "1",
+        "--seed",
+        "2",
+        "--out",
+    ]
     assert _out(capsys, [*argv, str(tmp_path / "a")])[0] == 0
     assert _out(capsys, [*argv, str(tmp_path / "b")])[0] == 0
     for f in ("results.json", "results.md", "episodes.jsonl", "results.png"):
@@ -88,21 +127,35 @@ def test_eval_writes_its_files_and_is_deterministic(capsys, root, tmp_path) -> N
     a = (tmp_path / "a" / "results.json").read_bytes()
     assert a == (tmp_path / "b" / "results.json").read_bytes()
     res = json.loads(a)
-    assert set(res["methods"]["cdp"]) >= {"first_correct", "last_incorrect", "extra_steps",
-                                         "pct_correct", "first_correct_top3",
-                                         "last_incorrect_top3", "pct_correct_top3"}
+    assert set(res["methods"]["cdp"]) >= {
+        "first_correct",
+        "last_incorrect",
+        "extra_steps",
+        "pct_correct",
+        "first_correct_top3",
+        "last_incorrect_top3",
+        "pct_correct_top3",
+    }
     assert res["methods"]["oracle"]["extra_steps"]["mean"] == 0.0
 
 
 def test_play_prints_the_episode(capsys, root) -> None:
-    code, out, _ = _out(capsys, ["play", str(root / "domains" / "furniture"), "--goal",
-                                 "Stool", "--method", "cdp"])
+    code, out, _ = _out(
+        capsys, ["play", str(root / "domains" / "furniture"), "--goal", "Stool", "--method", "cdp"]
+    )
     assert code == 0 and "Stool" in out and "human" in out and "robot" in out
 
 
 def test_compile_a_hide_and_seek_map(capsys, root, tmp_path) -> None:
-    code, out, err = _out(capsys, ["compile", str(root / "domains" / "hide_and_seek" /
-                                                "small-dense-room"), "--out", str(tmp_path)])
+    code, out, err = _out(
+        capsys,
+        [
+            "compile",
+            str(root / "domains" / "hide_and_seek" / "small-dense-room"),
+            "--out",
+            str(tmp_path),
+        ],
+    )
     assert code == 0, err
     assert "CDP map" in out
     for f in ("manifest.json", "cdp_map.json", "cdp_heatmap.png"):

@@ -14,15 +14,36 @@ from cdp_symbolic.compiler.compile import Options, compile_domain
 from cdp_symbolic.policies.checks import check_no_dead_ends
 
 PAPER_RECIPES = {
-    "Plain Oatmeal", "Fruit Oatmeal", "Chocolate Oatmeal", "Fruit Chocolate Oatmeal",
-    "Plain Parfait", "Fruit Parfait", "Fruit Nut Parfait", "Fruit Chocolate Parfait",
-    "Nut Chocolate Parfait", "Fruit Nut Chocolate Parfait",
-    "Tomato Cheese Pasta", "Veggie Pasta", "Veggie Cheese Pasta",
-    "Veggie Salad", "Pasta Salad", "Avocado Salad", "Nut Avocado Salad", "Fruit Avocado Salad",
-    "Fruit Nut Salad", "Pasta Fruit Nut Salad",
-    "Berry Smoothie", "Fruit Smoothie", "Chocolate Smoothie", "Chocolate Fruit Smoothie",
-    "Kale Tomato Smoothie", "Kale Berry Smoothie",
-    "Veggie Stew", "Avocado Stew", "Cheese Stew", "Avocado Cheese Stew",
+    "Plain Oatmeal",
+    "Fruit Oatmeal",
+    "Chocolate Oatmeal",
+    "Fruit Chocolate Oatmeal",
+    "Plain Parfait",
+    "Fruit Parfait",
+    "Fruit Nut Parfait",
+    "Fruit Chocolate Parfait",
+    "Nut Chocolate Parfait",
+    "Fruit Nut Chocolate Parfait",
+    "Tomato Cheese Pasta",
+    "Veggie Pasta",
+    "Veggie Cheese Pasta",
+    "Veggie Salad",
+    "Pasta Salad",
+    "Avocado Salad",
+    "Nut Avocado Salad",
+    "Fruit Avocado Salad",
+    "Fruit Nut Salad",
+    "Pasta Fruit Nut Salad",
+    "Berry Smoothie",
+    "Fruit Smoothie",
+    "Chocolate Smoothie",
+    "Chocolate Fruit Smoothie",
+    "Kale Tomato Smoothie",
+    "Kale Berry Smoothie",
+    "Veggie Stew",
+    "Avocado Stew",
+    "Cheese Stew",
+    "Avocado Cheese Stew",
 }
 BAD = Path(__file__).parent / "data" / "bad" / "htn"
 
@@ -53,8 +74,17 @@ def test_bad_specs_exit_2_with_file_and_line(spec, tmp_path, root, capsys) -> No
     from cdp_symbolic.cli import _run
 
     out = tmp_path / "out"
-    code = _run([str(root / "domains" / "kitchen"), "--specs", str(BAD / spec), "--out",
-                 str(out), "--no-fd"], "compile")
+    code = _run(
+        [
+            str(root / "domains" / "kitchen"),
+            "--specs",
+            str(BAD / spec),
+            "--out",
+            str(out),
+            "--no-fd",
+        ],
+        "compile",
+    )
     err = capsys.readouterr().err
     assert code == 2, err
     lines = [ln for ln in err.splitlines() if ln.strip()]
@@ -68,9 +98,19 @@ def test_bad_spec_from_the_shell_has_no_traceback(tmp_path, root) -> None:
     script = Path(sys.executable).parent / "cdp-compile"
     assert script.is_file(), "pip install -e . installs the cdp-compile console script"
     proc = subprocess.run(
-        [str(script), str(root / "domains" / "kitchen"), "--specs",
-         str(BAD / "unknown_object.yaml"), "--out", str(tmp_path / "o"), "--no-fd"],
-        capture_output=True, text=True, timeout=300)
+        [
+            str(script),
+            str(root / "domains" / "kitchen"),
+            "--specs",
+            str(BAD / "unknown_object.yaml"),
+            "--out",
+            str(tmp_path / "o"),
+            "--no-fd",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
     assert "did you mean (gather strawberries)?" in proc.stderr

@@ -58,12 +58,20 @@ def test_table_json_is_the_generic_encoders_bytes(furniture) -> None:
     rows = reachable_rows(furniture.bank, 150_000)
     scores = {d: score(furniture.bank, d, None, "tv", History.AGNOSTIC) for d in rows.done_sets()}
     table = CdpTable("tv", 1.5, True, scores)
-    ref = dumps({"divergence": "tv", "theta": 1.5, "exact": True,
-                 "states": [[furniture.bank.vocab.names(d), round(m, 12)]
-                            for d, m in sorted(scores.items())]})
+    ref = dumps(
+        {
+            "divergence": "tv",
+            "theta": 1.5,
+            "exact": True,
+            "states": [
+                [furniture.bank.vocab.names(d), round(m, 12)] for d, m in sorted(scores.items())
+            ],
+        }
+    )
     assert _table_json(table, furniture) == ref
     assert _table_json(CdpTable("tv", 0.0, True, {}), furniture) == dumps(
-        {"divergence": "tv", "theta": 0.0, "exact": True, "states": []})
+        {"divergence": "tv", "theta": 0.0, "exact": True, "states": []}
+    )
 
 
 def test_rerun_with_unchanged_inputs_stops_before_parsing(tmp_path, root) -> None:
@@ -72,8 +80,9 @@ def test_rerun_with_unchanged_inputs_stops_before_parsing(tmp_path, root) -> Non
     again = compile_domain(root / "domains" / "furniture", out, opts=Options(fd=False))
     assert first.written and not again.written
     assert list(again.manifest["timings"]) == ["unchanged?"]
-    assert {k: v for k, v in again.manifest.items() if k != "timings"} == \
-        {k: v for k, v in first.manifest.items() if k != "timings"}
+    assert {k: v for k, v in again.manifest.items() if k != "timings"} == {
+        k: v for k, v in first.manifest.items() if k != "timings"
+    }
 
 
 def test_not_applicable_names_step_atoms_and_the_steps_line(tmp_path, root) -> None:
@@ -81,8 +90,9 @@ def test_not_applicable_names_step_atoms_and_the_steps_line(tmp_path, root) -> N
     err = _compile_error(root, spec, tmp_path)
     assert "(pour yogurt glass)" in err.message
     assert "unmet precondition (at-workspace glass), (at-workspace yogurt)" in err.message
-    line = next(i for i, t in enumerate(spec.read_text().splitlines(), 1)
-                if "(pour yogurt glass)" in t)
+    line = next(
+        i for i, t in enumerate(spec.read_text().splitlines(), 1) if "(pour yogurt glass)" in t
+    )
     assert (Path(err.path), err.line) == (spec, line)
 
 
@@ -102,8 +112,9 @@ def test_many_failing_goals_give_one_line_each_then_a_count(tmp_path, root) -> N
     err = _compile_error(root, spec, tmp_path)
     lines = str(err).splitlines()
     assert len(lines) == MAX_LINES + 1 and lines[-1] == "and 2 more failing goals"
-    for k, (text, item) in enumerate(zip(lines, ["oats", "salt", "sugar", "nuts", "apple"],
-                                         strict=False)):
+    for k, (text, item) in enumerate(
+        zip(lines, ["oats", "salt", "sugar", "nuts", "apple"], strict=False)
+    ):
         # each line points at its goal's `condition:` line (the goal's name is one above)
         assert re.match(rf"{re.escape(str(spec))}:{3 + 5 * k}:\d+: error: ", text), text
         assert f"unmet (in {item} pan)" in text
@@ -120,8 +131,10 @@ def _overlapping_furniture(tmp_path: Path, step: str | None) -> tuple[Path, Path
     steps = ['"(fetch seat)"', '"(fetch front_legs)"', '"(attach front_legs seat)"']
     if step:
         steps.append(f'"{step}"')
-    spec.write_text("goals:\n  - name: Seat\n    htn:\n      chain:\n"
-                    + "".join(f"        - {s}\n" for s in steps))
+    spec.write_text(
+        "goals:\n  - name: Seat\n    htn:\n      chain:\n"
+        + "".join(f"        - {s}\n" for s in steps)
+    )
     return dom, spec
 
 
@@ -130,8 +143,7 @@ def test_pddlgym_overlap_warns_when_no_spec_uses_it(tmp_path) -> None:
     rep = compile_domain(dom, tmp_path / "o", spec, Options(fd=False))
     line = rep.manifest["checks"]["pddlgym"]
     assert line.startswith("warning: 1 schemas with overlapping parameter types (attach)")
-    assert any("?p - part and ?b - board" in w and "(attach seat seat)" in w
-               for w in rep.warnings)
+    assert any("?p - part and ?b - board" in w and "(attach seat seat)" in w for w in rep.warnings)
 
 
 def test_pddlgym_overlap_refused_where_a_spec_uses_it(tmp_path) -> None:
@@ -152,8 +164,11 @@ def test_dead_ends_are_proved_on_kitchen_and_furniture(kitchen, furniture) -> No
 def test_a_deleting_action_falls_back_to_sampling_and_says_why(tmp_path) -> None:
     # fetch now also clears the bench of the part it is attached with: not monotone
     dom, spec = _overlapping_furniture(tmp_path, None)
-    text = (dom / "domain.pddl").read_text().replace("part tool - item\n    board - part",
-                                                     "part board tool - item")
+    text = (
+        (dom / "domain.pddl")
+        .read_text()
+        .replace("part tool - item\n    board - part", "part board tool - item")
+    )
     text = text.replace("(and (attached ?p ?b)))", "(and (attached ?p ?b) (not (at-bench ?b))))")
     (dom / "domain.pddl").write_text(text)
     from cdp_symbolic.compiler.pipeline import load
@@ -178,13 +193,14 @@ def test_an_unmet_add_condition_points_at_its_own_line(tmp_path, root) -> None:
     spec.write_text(
         "goals:\n"
         "  - name: Oats\n"
-        "    condition: \"(and (at-workspace oats))\"\n"
+        '    condition: "(and (at-workspace oats))"\n'
         "    htn:\n"
         "      chain:\n"
-        "        - \"(gather oats)\"\n"
+        '        - "(gather oats)"\n'
         "  - name: Oats and salt\n"
         "    extends: Oats\n"
-        "    add_condition: \"(and (at-workspace salt))\"\n")
+        '    add_condition: "(and (at-workspace salt))"\n'
+    )
     err = _compile_error(root, spec, tmp_path)
     assert "unmet (at-workspace salt)" in err.message
     assert err.line == 9 and "add_condition:" in spec.read_text().splitlines()[err.line - 1]

@@ -43,15 +43,22 @@ def brute(nets: list[Node]):
     langs = [language(n) for n in nets]
     pre = [_prefixes(lang) for lang in langs]
     k = len(nets)
-    wcd = [[max(_common(x, y) for x in langs[a] for y in langs[b]) for b in range(k)]
-           for a in range(k)]
+    wcd = [
+        [max(_common(x, y) for x in langs[a] for y in langs[b]) for b in range(k)] for a in range(k)
+    ]
     out = []
     for g, lang in enumerate(langs):
         e, before, reveal = Fraction(0), Fraction(0), {}
         w = Fraction(1, len(lang))
         for seq in lang:
-            t_id = next((t for t in range(len(seq) + 1)
-                         if [h for h in range(k) if seq[:t] in pre[h]] == [g]), None)
+            t_id = next(
+                (
+                    t
+                    for t in range(len(seq) + 1)
+                    if [h for h in range(k) if seq[:t] in pre[h]] == [g]
+                ),
+                None,
+            )
             if t_id is None:
                 e += w * len(seq)
                 continue
@@ -148,9 +155,10 @@ def test_state_limit_refuses_with_a_clear_message() -> None:
     with pytest.raises(CdpInputError, match="states"):
         distinctiveness(_bank(nets), max_states=50)
     seen = []
-    got = distinctiveness(_bank(nets), max_states=256,
-                          progress=lambda stage, done, total: seen.append((done, total)))
-    assert got.states == 2 ** 8 and got.wcd_max == 8  # every subset of the shared 8 steps
+    got = distinctiveness(
+        _bank(nets), max_states=256, progress=lambda stage, done, total: seen.append((done, total))
+    )
+    assert got.states == 2**8 and got.wcd_max == 8  # every subset of the shared 8 steps
     assert seen[0] == (0, 9) and seen[-1] == (9, 9)
     # a refusal comes before the limit is overrun, even within one wide level
     wide = [clique(*[f"(s{i})" for i in range(40)]), clique(*[f"(s{i})" for i in range(41)])]
@@ -182,21 +190,33 @@ def test_cli_json_shape(capsys, root) -> None:
     code, out, _ = _out(capsys, ["diagnose", str(root / "domains" / "furniture"), "--json"])
     assert code == 0
     data = json.loads(out)
-    assert set(data) >= {"goals", "wcd", "wcd_max", "witness", "expected_id_steps",
-                         "p_identified_before_end", "revealing_steps"}
+    assert set(data) >= {
+        "goals",
+        "wcd",
+        "wcd_max",
+        "witness",
+        "expected_id_steps",
+        "p_identified_before_end",
+        "revealing_steps",
+    }
     n = len(data["goals"])
     wcd = data["wcd"]
     assert all(wcd[i][j] == wcd[j][i] for i in range(n) for j in range(n))
-    assert data["witness"]["Chair|Stool"] == ["(fetch back_legs)", "(fetch front_legs)",
-                                             "(fetch seat)"]
+    assert data["witness"]["Chair|Stool"] == [
+        "(fetch back_legs)",
+        "(fetch front_legs)",
+        "(fetch seat)",
+    ]
     assert data["expected_id_steps"]["Chair"] == 2.5
     assert data["revealing_steps"]["Chair"] == {"(fetch backrest)": 1.0}
 
 
 def test_cli_goals_subset_and_report(capsys, root, tmp_path) -> None:
     dom = str(root / "domains" / "kitchen")
-    code, out, _ = _out(capsys, ["diagnose", dom, "--goals", "Plain Oatmeal,Fruit Oatmeal",
-                                 "--out", str(tmp_path / "d")])
+    code, out, _ = _out(
+        capsys,
+        ["diagnose", dom, "--goals", "Plain Oatmeal,Fruit Oatmeal", "--out", str(tmp_path / "d")],
+    )
     assert code == 0 and "Plain Oatmeal" in out and "wcd" in out
     assert "never identified before completion" in out
     files = {p.name for p in (tmp_path / "d").iterdir() if not p.name.startswith(".")}
@@ -206,13 +226,16 @@ def test_cli_goals_subset_and_report(capsys, root, tmp_path) -> None:
     assert data["p_identified_before_end"]["Plain Oatmeal"] == 0.0
 
 
-@pytest.mark.parametrize(("argv", "needle"), [
-    (["--goals", "Chair,Sofa"], "Sofa"),
-    (["--goals", "Chair,Chair"], "twice"),
-    (["--max-states", "0"], "max-states"),
-    (["--robot", "pasive"], "passive"),
-    (["--samples", "0"], "samples"),
-])
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["--goals", "Chair,Sofa"], "Sofa"),
+        (["--goals", "Chair,Chair"], "twice"),
+        (["--max-states", "0"], "max-states"),
+        (["--robot", "pasive"], "passive"),
+        (["--samples", "0"], "samples"),
+    ],
+)
 def test_cli_bad_arguments_exit_2_with_one_line(capsys, root, argv, needle) -> None:
     code, out, err = _out(capsys, ["diagnose", str(root / "domains" / "furniture"), *argv])
     assert code == 2 and out == ""
@@ -220,8 +243,10 @@ def test_cli_bad_arguments_exit_2_with_one_line(capsys, root, argv, needle) -> N
 
 
 def test_cli_state_limit_exit_2_with_exact_only(capsys, root) -> None:
-    code, _, err = _out(capsys, ["diagnose", str(root / "domains" / "kitchen"),
-                                 "--max-states", "100", "--exact-only"])
+    code, _, err = _out(
+        capsys,
+        ["diagnose", str(root / "domains" / "kitchen"), "--max-states", "100", "--exact-only"],
+    )
     assert code == 2 and len(err.strip().splitlines()) == 1 and "(D, L) states" in err
 
 
@@ -243,15 +268,23 @@ def _assert_covers(mc, exact) -> None:
         assert set(m.revealing) <= set(e.revealing)
         for s, p in e.revealing.items():
             got = m.revealing.get(s)
-            assert (got.contains(float(p)) if got is not None else p < Fraction(1, 100)), s
+            assert got.contains(float(p)) if got is not None else p < Fraction(1, 100), s
 
 
 def test_monte_carlo_intervals_hold_the_exact_values(kitchen, furniture) -> None:
-    nets = [chain("(a)", "(b)", "(c)"), clique("(a)", "(b)", "(d)"),
-            choice(chain("(a)", "(d)"), clique("(c)", "(e)"))]
-    cases = [(_bank(nets), None), (furniture.bank, None),
-             (kitchen.bank, [kitchen.bank.index(g) for g in ("Plain Oatmeal", "Fruit Oatmeal",
-                                                             "Berry Smoothie")])]
+    nets = [
+        chain("(a)", "(b)", "(c)"),
+        clique("(a)", "(b)", "(d)"),
+        choice(chain("(a)", "(d)"), clique("(c)", "(e)")),
+    ]
+    cases = [
+        (_bank(nets), None),
+        (furniture.bank, None),
+        (
+            kitchen.bank,
+            [kitchen.bank.index(g) for g in ("Plain Oatmeal", "Fruit Oatmeal", "Berry Smoothie")],
+        ),
+    ]
     for bank, goals in cases:
         mc = sampled_distinctiveness(bank, np.random.default_rng(7), goals, samples=2000)
         _assert_covers(mc, distinctiveness(bank, goals))
@@ -292,8 +325,18 @@ def test_cli_falls_back_to_monte_carlo(capsys, root) -> None:
 
 @pytest.mark.parametrize("method", ["passive", "oracle"])
 def test_cli_with_robot_runs(capsys, root, method) -> None:
-    code, out, _ = _out(capsys, ["diagnose", str(root / "domains" / "furniture"), "--robot",
-                                 method, "--trials", "2", "--json"])
+    code, out, _ = _out(
+        capsys,
+        [
+            "diagnose",
+            str(root / "domains" / "furniture"),
+            "--robot",
+            method,
+            "--trials",
+            "2",
+            "--json",
+        ],
+    )
     assert code == 0
     data = json.loads(out)
     w = data["with_robot"]
@@ -304,8 +347,10 @@ def test_cli_with_robot_runs(capsys, root, method) -> None:
         assert len(r["t_id"]) == 2
         assert all(1 <= t <= h for t, h in zip(r["t_id"], r["human_steps"], strict=True))
         assert r["difference"] == pytest.approx(r["simulated"] - r["passive"], abs=1e-5)
-    code, text, _ = _out(capsys, ["diagnose", str(root / "domains" / "furniture"),
-                                  "--robot", method, "--trials", "2"])
+    code, text, _ = _out(
+        capsys,
+        ["diagnose", str(root / "domains" / "furniture"), "--robot", method, "--trials", "2"],
+    )
     assert code == 0 and f"with robot {method}" in text
 
 
@@ -315,8 +360,18 @@ def test_oracle_cannot_reveal_a_goal_that_only_its_last_step_reveals(capsys, roo
     a Fruit Oatmeal linearization: the belief keeps both goals until the end, and T_id
     is the human's whole step count in every episode (the passive exact value, |g|, is
     reached only when the human does every step)."""
-    code, out, _ = _out(capsys, ["diagnose", str(root / "domains" / "kitchen"), "--goals",
-                                 "Plain Oatmeal,Fruit Oatmeal", "--robot", "oracle", "--json"])
+    code, out, _ = _out(
+        capsys,
+        [
+            "diagnose",
+            str(root / "domains" / "kitchen"),
+            "--goals",
+            "Plain Oatmeal,Fruit Oatmeal",
+            "--robot",
+            "oracle",
+            "--json",
+        ],
+    )
     assert code == 0
     data = json.loads(out)
     assert data["p_identified_before_end"]["Plain Oatmeal"] == 0.0

@@ -12,9 +12,19 @@ from cdp_symbolic.inference.tracker import Tracker
 from cdp_symbolic.planning import CdpCost, Expander, Root, TreeConfig, search
 from cdp_symbolic.scenarios.collab import Context
 
-PLAIN = ["(gather measuring_cup)", "(collect_water measuring_cup)", "(gather oats)",
-         "(gather salt)", "(turn_on stove)", "(pour water pan)", "(pour oats pan)",
-         "(pour salt pan)", "(cook oats)", "(gather bowl)", "(gather eating_spoon)"]
+PLAIN = [
+    "(gather measuring_cup)",
+    "(collect_water measuring_cup)",
+    "(gather oats)",
+    "(gather salt)",
+    "(turn_on stove)",
+    "(pour water pan)",
+    "(pour oats pan)",
+    "(pour salt pan)",
+    "(cook oats)",
+    "(gather bowl)",
+    "(gather eating_spoon)",
+]
 
 
 @pytest.fixture(scope="module")
@@ -32,9 +42,19 @@ def test_the_issue_case_has_its_beliefs(kitchen, serve_left) -> None:
     assert b[kitchen.bank.index("Chocolate Oatmeal")] == pytest.approx(0.17, abs=0.01)
 
 
-@pytest.mark.parametrize("name", ["cdp", "cdp-general", "generality-only", "similarity-only",
-                                  "igm-best-leaf", "igm-original", "recursive-bayes",
-                                  "bd-original"])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "cdp",
+        "cdp-general",
+        "generality-only",
+        "similarity-only",
+        "igm-best-leaf",
+        "igm-original",
+        "recursive-bayes",
+        "bd-original",
+    ],
+)
 def test_every_planner_serves_plain_oatmeal(kitchen, serve_left, name) -> None:
     m = METHODS[name]
     ctx = Context(serve_left.copy(), Expander(kitchen.task, kitchen.bank, m.tree))
@@ -52,8 +72,11 @@ def test_serving_scores_the_done_leaf_by_hand(kitchen, serve_left) -> None:
     tr = serve_left
     bank = kitchen.bank
     plain = bank.index("Plain Oatmeal")
-    plan = search(Expander(kitchen.task, bank, TreeConfig(depth=4)),
-                  Root(tr.state, tr.done, tr.belief), CdpCost(1.0, 10.0))
+    plan = search(
+        Expander(kitchen.task, bank, TreeConfig(depth=4)),
+        Root(tr.state, tr.done, tr.belief),
+        CdpCost(1.0, 10.0),
+    )
     b = tr.belief
     g = b[plain]
     j = (1 - g) + 10 * (1 - b[plain] / np.linalg.norm(b))

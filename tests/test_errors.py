@@ -8,8 +8,9 @@ from cdp_symbolic.errors import CdpInputError, UnsupportedError
 
 
 def test_errors_survive_pickling() -> None:
-    err = UnsupportedError("conditional effect", path="d.pddl", line=3, col=4, hint="drop it",
-                           trail=("action pour",))
+    err = UnsupportedError(
+        "conditional effect", path="d.pddl", line=3, col=4, hint="drop it", trail=("action pour",)
+    )
     back = pickle.loads(pickle.dumps(err))
     assert type(back) is UnsupportedError
     assert (back.path, back.line, back.col, back.hint) == ("d.pddl", 3, 4, "drop it")

@@ -13,14 +13,21 @@ from cdp_symbolic.errors import CdpInputError
 from cdp_symbolic.evaluation.options import EvalOptions, GScale, Informativeness, Ties, Width
 from cdp_symbolic.evaluation.runner import plan_jobs, run_jobs
 from cdp_symbolic.inference.tracker import Tracker
-from cdp_symbolic.planning import CdpCost, Expander, Root, TreeConfig, search
+from cdp_symbolic.planning import CdpCost, Expander, Root, TreeConfig
 from cdp_symbolic.planning.costs import cosine, future_belief, scaled_generality
 from cdp_symbolic.planning.tree import Node
 
 
 def test_options_round_trip_and_refuse_bad_input() -> None:
-    o = EvalOptions.from_mapping({"g-scale": "per-step", "ties": "random", "lambda1": 2,
-                                  "width": "full", "informativeness": "change"})
+    o = EvalOptions.from_mapping(
+        {
+            "g-scale": "per-step",
+            "ties": "random",
+            "lambda1": 2,
+            "width": "full",
+            "informativeness": "change",
+        }
+    )
     assert EvalOptions.from_mapping(o.to_json()) == o
     assert EvalOptions() == EvalOptions.from_mapping({})
     with pytest.raises(CdpInputError, match="did you mean ties"):
@@ -45,9 +52,10 @@ def test_g_scales_and_informativeness_by_hand(kitchen) -> None:
     root, leaf = _leaf(kitchen)
     g = float(root.belief @ leaf.lik)
     assert scaled_generality(root, leaf, GScale.PROBABILITY) == pytest.approx(g)
-    assert scaled_generality(root, leaf, GScale.PER_STEP) == pytest.approx(g ** 0.5)
+    assert scaled_generality(root, leaf, GScale.PER_STEP) == pytest.approx(g**0.5)
     assert scaled_generality(root, leaf, GScale.GOALS) == pytest.approx(
-        float(root.belief[leaf.lik > 0].sum()))
+        float(root.belief[leaf.lik > 0].sum())
+    )
     cos = cosine(root.belief, future_belief(leaf))
     j_sim, _ = CdpCost(1.0, 10.0)(root, leaf)
     j_chg, _ = CdpCost(1.0, 10.0, Informativeness.CHANGE)(root, leaf)
@@ -64,8 +72,12 @@ def test_widths(kitchen) -> None:
     every = Expander(kitchen.task, kitchen.bank, TreeConfig()).moves(tr.state, tr.done, "robot")
     full = Expander(kitchen.task, kitchen.bank, TreeConfig(width=Width.FULL)).robot_moves(node)
     top = Expander(kitchen.task, kitchen.bank, TreeConfig()).robot_moves(node)
-    ng = Expander(kitchen.task, kitchen.bank, TreeConfig(width=Width.NGRAM),
-                  ngram=fit_ngram(kitchen.bank, 0, samples=50))
+    ng = Expander(
+        kitchen.task,
+        kitchen.bank,
+        TreeConfig(width=Width.NGRAM),
+        ngram=fit_ngram(kitchen.bank, 0, samples=50),
+    )
     assert full == every and len(top) == 5
     assert len(ng.robot_moves(node, ("(gather oats)",))) == 5
 
@@ -86,18 +98,38 @@ def test_random_ties_are_seeded_paired_and_counted(furniture) -> None:
 
 def test_every_method_runs_under_every_option(furniture) -> None:
     jobs = plan_jobs(list(METHODS), len(furniture.bank), 1, [0])
-    for opts in (EvalOptions(informativeness=Informativeness.CHANGE, g_scale=GScale.GOALS),
-                 EvalOptions(g_scale=GScale.PER_STEP, width=Width.FULL, lambda1=2.0,
-                             lambda2=5.0, epsilon=0.1),
-                 EvalOptions(width=Width.NGRAM, ties=Ties.RANDOM)):
+    for opts in (
+        EvalOptions(informativeness=Informativeness.CHANGE, g_scale=GScale.GOALS),
+        EvalOptions(
+            g_scale=GScale.PER_STEP, width=Width.FULL, lambda1=2.0, lambda2=5.0, epsilon=0.1
+        ),
+        EvalOptions(width=Width.NGRAM, ties=Ties.RANDOM),
+    ):
         eps = run_jobs(furniture.task, furniture.bank, jobs, 0, 1, opts)
         assert len(eps) == len(METHODS)
 
 
 def test_cdp_eval_takes_the_options_and_old_names(capsys, root, tmp_path) -> None:
-    argv = ["eval", str(root / "domains" / "furniture"), "--methods", "cdp,igm,bd-original",
-            "--trials", "1", "--ties", "random", "--g-scale", "goals", "--informativeness",
-            "change", "--width", "full", "--lambda2", "5", "--out", str(tmp_path / "o")]
+    argv = [
+        "eval",
+        str(root / "domains" / "furniture"),
+        "--methods",
+        "cdp,igm,bd-original",
+        "--trials",
+        "1",
+        "--ties",
+        "random",
+        "--g-scale",
+        "goals",
+        "--informativeness",
+        "change",
+        "--width",
+        "full",
+        "--lambda2",
+        "5",
+        "--out",
+        str(tmp_path / "o"),
+    ]
     assert _run(argv, None) == 0
     out = capsys.readouterr()
     assert "'igm' is now called 'igm-best-leaf'" in out.err

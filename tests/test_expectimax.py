@@ -46,9 +46,21 @@ def tiny_task(steps: list[str], needs: dict[str, str] | None = None) -> GroundTa
     needs = needs or {}
     atoms = tuple(f"(did {s[1:-1]})" for s in steps)
     bit = {s: i for i, s in enumerate(steps)}
-    acts = tuple(GroundAction(f"({s[1:-1]} {a})", s[1:-1], (a,), a, s,
-                              (1 << bit[needs[s]]) if s in needs else 0, 0, 1 << bit[s], 0)
-                 for s in steps for a in AGENTS)
+    acts = tuple(
+        GroundAction(
+            f"({s[1:-1]} {a})",
+            s[1:-1],
+            (a,),
+            a,
+            s,
+            (1 << bit[needs[s]]) if s in needs else 0,
+            0,
+            1 << bit[s],
+            0,
+        )
+        for s in steps
+        for a in AGENTS
+    )
     return GroundTask.build("tiny", atoms, acts, 0, 0, 0, (), AGENTS, 0)
 
 
@@ -119,8 +131,9 @@ class Brute:
             end = -_m(self.bank, done, b)
         if p_end == 1:
             return Fraction(0), end
-        w, i = self.running(state, done, _norm([0 if f else p for p, f in
-                                                zip(b, fin, strict=True)]), ply)
+        w, i = self.running(
+            state, done, _norm([0 if f else p for p, f in zip(b, fin, strict=True)]), ply
+        )
         return (1 - p_end) * w, p_end * end + (1 - p_end) * i
 
     def robot(self, state, done, b, ply, a, bit):
@@ -132,8 +145,10 @@ class Brute:
         if ply >= self.depth:
             return Fraction(0), self.info(done, b)
         if ply % 2 == 0:
-            kids = [self.robot(state, done, b, ply, a, bit)
-                    for a, bit in self.moves(state, done, "robot")]
+            kids = [
+                self.robot(state, done, b, ply, a, bit)
+                for a, bit in self.moves(state, done, "robot")
+            ]
             if not kids:
                 return self.value(state, done, b, ply + 1)
             return min(kids, key=self.total)
@@ -161,8 +176,10 @@ class Brute:
         fin = [not (g.mask & ~done) for g in self.bank.goals]
         keep = [0 if f else p for p, f in zip(b, fin, strict=True)]
         b = _norm(keep) if sum(keep) > 0 else b
-        return {self.bank.vocab.steps[bit]: self.robot(state, done, b, 0, a, bit)
-                for a, bit in self.moves(state, done, "robot")}
+        return {
+            self.bank.vocab.steps[bit]: self.robot(state, done, b, 0, a, bit)
+            for a, bit in self.moves(state, done, "robot")
+        }
 
 
 def _root(task, bank, turns):
@@ -194,13 +211,18 @@ def _check(task, bank, turns, depth, lam, term, eps=Fraction(0)):
         assert v.waste == pytest.approx(float(w), abs=1e-12), step
         if lam:  # lam = 0 never reads the leaf term (the planner skips it)
             assert v.info == pytest.approx(float(i), abs=1e-9), step
-        assert v.total(float(lam)) == pytest.approx(float(w + Fraction(lam) * Fraction(i)),
-                                                    abs=1e-9)
+        assert v.total(float(lam)) == pytest.approx(
+            float(w + Fraction(lam) * Fraction(i)), abs=1e-9
+        )
     return want
 
 
-HAND = [_chain("a", "b", "c"), _clique("a", "b", "d"),
-        Node(NodeKind.CHAIN, children=(_step("b"), _clique("a", "c"))), _clique("c", "d")]
+HAND = [
+    _chain("a", "b", "c"),
+    _clique("a", "b", "d"),
+    Node(NodeKind.CHAIN, children=(_step("b"), _clique("a", "c"))),
+    _clique("c", "d"),
+]
 NEEDS = {"(d)": "(a)"}  # (d) needs (did a): the PDDL state prunes some moves
 
 
@@ -216,8 +238,11 @@ def test_first_move_values_equal_the_enumeration(term, lam, eps, turns) -> None:
 
 
 @settings(max_examples=12, deadline=None)
-@given(st.lists(networks(max_steps=4, choice=False), min_size=2, max_size=3),
-       st.sampled_from(list(LeafTerm)), st.sampled_from([0, 1, 5]))
+@given(
+    st.lists(networks(max_steps=4, choice=False), min_size=2, max_size=3),
+    st.sampled_from(list(LeafTerm)),
+    st.sampled_from([0, 1, 5]),
+)
 def test_random_banks_equal_the_enumeration(nets, term, lam) -> None:
     task, bank = tiny_domain(nets)
     _check(task, bank, [], 4, lam, term)
@@ -242,8 +267,11 @@ def test_coverage_prunes_by_reported_mass(kitchen) -> None:
     replies, probs, left = cut.replies(tr.state, tr.done, tr.belief)
     assert 0 < left <= 0.5 + 1e-12 and probs.sum() + left == pytest.approx(1.0)
     assert list(probs) == sorted(probs, reverse=True)
-    for (m, v), (m2, v2) in zip(full.first_moves(tr.state, tr.done, tr.belief),
-                                cut.first_moves(tr.state, tr.done, tr.belief), strict=True):
+    for (m, v), (m2, v2) in zip(
+        full.first_moves(tr.state, tr.done, tr.belief),
+        cut.first_moves(tr.state, tr.done, tr.belief),
+        strict=True,
+    ):
         assert m == m2 and v.pruned == pytest.approx(0.0, abs=1e-12)
         assert 0 < v2.pruned <= 0.5 + 1e-12
 
@@ -273,8 +301,9 @@ def test_it_serves_plain_oatmeal(kitchen, serve_left, name, lam) -> None:
 @pytest.mark.parametrize("name", sorted(METHODS))
 def test_every_registry_method_plays_an_episode(furniture, name) -> None:
     m = METHODS[name]
-    ctx = Context(Tracker(furniture.task, furniture.bank),
-                  Expander(furniture.task, furniture.bank, m.tree), 0)
+    ctx = Context(
+        Tracker(furniture.task, furniture.bank), Expander(furniture.task, furniture.bank, m.tree), 0
+    )
     run_episode(ctx, m.build(furniture.bank), 0, np.random.default_rng(0), name)
     assert furniture.bank.goals[0].is_complete(ctx.tracker.done)
 
@@ -287,4 +316,4 @@ def test_runner_plays_the_new_methods_deterministically(furniture, eps) -> None:
     b = run_jobs(furniture.task, furniture.bank, jobs, 1, options=opts)
     assert [e.to_json() for e in a] == [e.to_json() for e in b]
     # two chance plies, each cut at 1 % at most
-    assert all(t.terms.get("pruned", 0.0) <= 1 - 0.99 ** 2 + 1e-9 for e in a for t in e.turns)
+    assert all(t.terms.get("pruned", 0.0) <= 1 - 0.99**2 + 1e-9 for e in a for t in e.turns)

@@ -106,7 +106,11 @@ def test_draws_are_a_prefix_and_shared_by_the_methods(small: Scenario) -> None:
         assert d.starts[0].cell != d.starts[1].cell
     recs = ex.run_experiment(small, ["random-explore", "cdp"], draws[:2], seed=5)
     assert [(r.method, r.draw.episode) for r in recs] == [
-        ("random-explore", 0), ("random-explore", 1), ("cdp", 0), ("cdp", 1)]
+        ("random-explore", 0),
+        ("random-explore", 1),
+        ("cdp", 0),
+        ("cdp", 1),
+    ]
     for r in recs:
         assert r.result.strategy == small.names[r.draw.strategy]
         assert r.result.start == r.draw.starts
@@ -117,8 +121,11 @@ def test_draws_are_a_prefix_and_shared_by_the_methods(small: Scenario) -> None:
 
 def test_results_shape() -> None:
     res = ex.results([], ["cdp"], {"domain": "x", "max_steps": 100, "seed": 0, "episodes": 0})
-    assert res["methods"]["cdp"] == {"time_to_catch": {"mean": 0.0, "se": 0.0}, "caught": 0,
-                                     "episodes": 0}
+    assert res["methods"]["cdp"] == {
+        "time_to_catch": {"mean": 0.0, "se": 0.0},
+        "caught": 0,
+        "episodes": 0,
+    }
     assert "| cdp | 0 | 0 | 0.00 ± 0.00 |" in ex.markdown(res)
 
 
@@ -131,7 +138,12 @@ def test_eval_command_is_deterministic_and_worker_independent(tmp_path: Path) ->
     assert cli("eval", *args, "--out", str(tmp_path / "b"), "--workers", "2") == 0
     a, b = tmp_path / "a", tmp_path / "b"
     assert sorted(p.name for p in a.iterdir()) == [
-        ".cdp-output.json", "episodes.jsonl", "results.json", "results.md", "results.png"]
+        ".cdp-output.json",
+        "episodes.jsonl",
+        "results.json",
+        "results.md",
+        "results.png",
+    ]
     for name in ("results.json", "episodes.jsonl", "results.png"):
         assert (a / name).read_bytes() == (b / name).read_bytes(), name
     res = json.loads((a / "results.json").read_text())
@@ -146,15 +158,18 @@ def test_eval_command_is_deterministic_and_worker_independent(tmp_path: Path) ->
         assert len(line["trace"]) == line["steps"]
         assert line["caught"] == (line["trace"][-1]["hider"][0] == line["trace"][-1]["seeker"][0])
         by_episode.setdefault(line["episode"], set()).add(
-            (line["strategy"], json.dumps(line["start"])))
+            (line["strategy"], json.dumps(line["start"]))
+        )
     assert all(len(v) == 1 for v in by_episode.values())  # same draw for every method
     assert "| cdp | 3 |" in (a / "results.md").read_text()
 
 
 def test_eval_command_methods_and_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     out = tmp_path / "one"
-    assert cli("eval", str(SMALL), "--episodes", "1", "--methods", "min-distance",
-               "--out", str(out)) == 0
+    assert (
+        cli("eval", str(SMALL), "--episodes", "1", "--methods", "min-distance", "--out", str(out))
+        == 0
+    )
     assert list(json.loads((out / "results.json").read_text())["methods"]) == ["min-distance"]
     capsys.readouterr()
     assert cli("eval", str(SMALL), "--methods", "cdp,oracle", "--out", str(tmp_path / "x")) == 2
@@ -168,21 +183,35 @@ def test_play_command_ascii_gif_and_json(tmp_path: Path, capsys: pytest.CaptureF
     from PIL import Image
 
     gif = tmp_path / "ep.gif"
-    assert cli("play", str(SMALL), "--method", "cdp", "--seed", "1", "--trial", "2",
-               "--gif", str(gif)) == 0
+    assert (
+        cli("play", str(SMALL), "--method", "cdp", "--seed", "1", "--trial", "2", "--gif", str(gif))
+        == 0
+    )
     text = capsys.readouterr().out
     assert "t=  0" in text and "belief:" in text and "legend:" in text
     assert "seeker c" in text and "hider c" in text
     assert text.index("legend:") < text.index("t=  0")  # the legend comes first
     with Image.open(gif) as img:
         frames = img.n_frames
-    assert cli("play", str(SMALL), "--method", "cdp", "--seed", "1", "--trial", "2",
-               "--json") == 0
+    assert cli("play", str(SMALL), "--method", "cdp", "--seed", "1", "--trial", "2", "--json") == 0
     episode = json.loads(capsys.readouterr().out)
     assert frames == episode["steps"] + 1 and text.count("t=") == frames
     # play replays episode 2 of `cdp eval --seed 1`
-    assert cli("eval", str(SMALL), "--episodes", "3", "--seed", "1", "--methods", "cdp",
-               "--out", str(tmp_path / "ev")) == 0
+    assert (
+        cli(
+            "eval",
+            str(SMALL),
+            "--episodes",
+            "3",
+            "--seed",
+            "1",
+            "--methods",
+            "cdp",
+            "--out",
+            str(tmp_path / "ev"),
+        )
+        == 0
+    )
     line = (tmp_path / "ev/episodes.jsonl").read_text().splitlines()[2]
     assert json.loads(line) == episode
     assert cli("play", str(SMALL), "--method", "nope") == 2
@@ -198,5 +227,16 @@ def test_eval_on_a_copied_map_folder_without_specs_fails_cleanly(
     specs = tmp_path / "htn_specs/hide_and_seek"
     specs.mkdir(parents=True)
     shutil.copy(SPEC, specs / "copy.yaml")
-    assert cli("eval", str(folder), "--episodes", "1", "--methods", "random-explore",
-               "--out", str(tmp_path / "o")) == 0
+    assert (
+        cli(
+            "eval",
+            str(folder),
+            "--episodes",
+            "1",
+            "--methods",
+            "random-explore",
+            "--out",
+            str(tmp_path / "o"),
+        )
+        == 0
+    )

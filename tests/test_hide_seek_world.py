@@ -52,13 +52,13 @@ def grid_of(rows: str, decls: str = "") -> object:
     return parse_map(decls + "grid\n" + rows.strip() + "\n", "t/map.txt", default_name="t")
 
 
-def world_of(grid):  # noqa: ANN001, ANN201
+def world_of(grid):
     """An in-memory map's world, its moves grounded from the generated PDDL."""
     return build_world(grid, ground_grid(grid, DOMAIN))
 
 
 @pytest.fixture(scope="module", params=MAPS)
-def shipped(request: pytest.FixtureRequest):  # noqa: ANN201
+def shipped(request: pytest.FixtureRequest):
     world = load_world(ROOT / "domains/hide_and_seek" / request.param)
     spec = load_strategy_spec(
         ROOT / f"htn_specs/hide_and_seek/{request.param}.yaml", world.grid, world.vis
@@ -112,7 +112,7 @@ def test_parse_map_errors_have_locations(text: str, line: int, col: int | None, 
 # --- adjacency -----------------------------------------------------------------------
 
 
-def brute_neighbours(g, cell):  # noqa: ANN001, ANN201
+def brute_neighbours(g, cell):
     out = set()
     for r in range(g.rows):
         for c in range(g.cols):
@@ -131,7 +131,7 @@ def brute_neighbours(g, cell):  # noqa: ANN001, ANN201
     return out
 
 
-def test_adjacency_matches_brute_force_and_pddl(shipped) -> None:  # noqa: ANN001
+def test_adjacency_matches_brute_force_and_pddl(shipped) -> None:
     world, _, _ = shipped
     g = world.grid
     facts = set()
@@ -155,7 +155,7 @@ def _facts(text: str) -> list[str]:
     return [f"(adjacent {a} {b})" for a, b in re.findall(r"\(adjacent (\S+) (\S+)\)", text)]
 
 
-def test_moves_are_the_grounded_pddl_move_actions(shipped) -> None:  # noqa: ANN001
+def test_moves_are_the_grounded_pddl_move_actions(shipped) -> None:
     world, _, _ = shipped
     gt, g = world.pddl, world.grid
     task = gt.task
@@ -251,7 +251,7 @@ def test_supercover_is_reversible() -> None:
         assert forward == backward[::-1]
 
 
-def test_sight_symmetric_and_cones_cover_it(shipped) -> None:  # noqa: ANN001
+def test_sight_symmetric_and_cones_cover_it(shipped) -> None:
     world, _, _ = shipped
     vis = world.vis
     for i, a in enumerate(vis.cells):
@@ -267,7 +267,7 @@ def test_sight_symmetric_and_cones_cover_it(shipped) -> None:  # noqa: ANN001
 # --- strategies and policies ---------------------------------------------------------
 
 
-def _walk_support(policy, start):  # noqa: ANN001, ANN201
+def _walk_support(policy, start):
     """All cells reachable under the support; asserts there is no cycle."""
     order, state, stack = [], {}, [start]
     while stack:
@@ -288,7 +288,7 @@ def _walk_support(policy, start):  # noqa: ANN001, ANN201
     return order
 
 
-def test_policy_reaches_hiding_place_from_every_cell(shipped) -> None:  # noqa: ANN001
+def test_policy_reaches_hiding_place_from_every_cell(shipped) -> None:
     world, spec, policies = shipped
     assert 6 <= len(policies) <= 8
     assert len({p.hide_cell for p in policies}) == len(policies)
@@ -305,7 +305,7 @@ def test_policy_reaches_hiding_place_from_every_cell(shipped) -> None:  # noqa: 
             assert sinks == [policy.hide_cell]
 
 
-def test_route_visits_waypoints_in_order(shipped) -> None:  # noqa: ANN001
+def test_route_visits_waypoints_in_order(shipped) -> None:
     world, _, policies = shipped
     for policy in policies:
         targets, paths = policy.targets, [[policy.targets[0]]]
@@ -426,7 +426,7 @@ def test_cdp_map_ties_disjoint_vs_count_vs_tv() -> None:
 
 
 @pytest.fixture(scope="module")
-def small_bank():  # noqa: ANN201
+def small_bank():
     world = load_world(ROOT / "domains/hide_and_seek/small-dense-room")
     spec = load_strategy_spec(
         ROOT / "htn_specs/hide_and_seek/small-dense-room.yaml", world.grid, world.vis
@@ -435,7 +435,7 @@ def small_bank():  # noqa: ANN201
 
 
 @pytest.mark.parametrize("name", sorted(DIVERGENCES))
-def test_cdp_map_is_the_pair_sum_of_every_core_divergence(small_bank, name: str) -> None:  # noqa: ANN001
+def test_cdp_map_is_the_pair_sum_of_every_core_divergence(small_bank, name: str) -> None:
     world, bank = small_bank
     m = cdp_map(world, bank, name)
     for cell in world.grid.free[::5]:
@@ -451,7 +451,7 @@ def test_cdp_map_is_the_pair_sum_of_every_core_divergence(small_bank, name: str)
         cdp_map(world, bank, "nope")
 
 
-def test_shipped_theta_follows_the_documented_rule(shipped) -> None:  # noqa: ANN001
+def test_shipped_theta_follows_the_documented_rule(shipped) -> None:
     world, spec, policies = shipped
     assert spec.divergence == "disjoint"
     m = cdp_map(world, policies, spec.divergence)
@@ -488,7 +488,7 @@ def test_generator_check_mode_is_clean() -> None:
     assert done.returncode == 0, done.stderr
 
 
-def test_unified_planning_reads_each_map(shipped) -> None:  # noqa: ANN001
+def test_unified_planning_reads_each_map(shipped) -> None:
     task = shipped[0].pddl.task  # read by unified-planning, grounded by the core
     assert {s.name for s in task.signatures} == {"move", "stay"}
     for sig in task.signatures:

@@ -33,9 +33,13 @@ def _limit_memory() -> None:
 def _compile(spec: Path, out: Path) -> tuple[subprocess.CompletedProcess[str], float]:
     script = Path(sys.executable).parent / "cdp-compile"
     t0 = time.perf_counter()
-    proc = subprocess.run([str(script), str(DOMAIN), "--specs", str(spec), "--out", str(out),
-                           "--no-fd"], capture_output=True, text=True, timeout=60,
-                          preexec_fn=_limit_memory)
+    proc = subprocess.run(
+        [str(script), str(DOMAIN), "--specs", str(spec), "--out", str(out), "--no-fd"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        preexec_fn=_limit_memory,
+    )
     return proc, time.perf_counter() - t0
 
 
@@ -47,10 +51,16 @@ def _flow_lists(path: Path, depth: int) -> Path:
 def _wide_bomb(path: Path, levels: int) -> Path:
     """Anchors on a mapping key's value, aliases in sequence items and mapping values."""
     lines = ["a0: &a0 {k: [x, y]}"]
-    lines += [f"a{i}: &a{i} {{p: *a{i - 1}, q: [*a{i - 1}, *a{i - 1}, *a{i - 1}]}}"
-              for i in range(1, levels)]
-    lines += ["goals:", "  - name: G", f"    description: *a{levels - 1}",
-              "    htn: {chain: ['(fetch seat)']}"]
+    lines += [
+        f"a{i}: &a{i} {{p: *a{i - 1}, q: [*a{i - 1}, *a{i - 1}, *a{i - 1}]}}"
+        for i in range(1, levels)
+    ]
+    lines += [
+        "goals:",
+        "  - name: G",
+        f"    description: *a{levels - 1}",
+        "    htn: {chain: ['(fetch seat)']}",
+    ]
     path.write_text("\n".join(lines) + "\n")
     return path
 
@@ -96,13 +106,14 @@ def test_just_under_the_node_limit_loads(tmp_path: Path) -> None:
     k = (MAX_YAML_NODES - 1200) // 998
     aliases = ", ".join(["*big"] * k)
     (tmp_path / "g.yaml").write_text(
-        f"big: &big [{items}]\nmore: [{aliases}]\n"
-        "goals:\n  - name: G\n    htn: {chain: *big}\n")
+        f"big: &big [{items}]\nmore: [{aliases}]\ngoals:\n  - name: G\n    htn: {{chain: *big}}\n"
+    )
     goals = load_specs(tmp_path / "g.yaml")
     assert len(goals.goals[0].steps) == 997
     (tmp_path / "g.yaml").write_text(
         f"big: &big [{items}]\nmore: [{aliases}, *big, *big]\n"
-        "goals:\n  - name: G\n    htn: {chain: *big}\n")
+        "goals:\n  - name: G\n    htn: {chain: *big}\n"
+    )
     from cdp_symbolic.errors import CdpInputError
 
     with pytest.raises(CdpInputError, match="past 100000 nodes"):

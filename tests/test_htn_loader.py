@@ -60,16 +60,26 @@ def test_variants_compose(tmp_path) -> None:
     assert plus.where.line == 12 and str(plus.where.path) == str(f)
 
 
-@pytest.mark.parametrize(("text", "line", "needle"), [
-    ("goals:\n  - name: A\n    extends: B\n  - name: B\n    extends: A\n", 5, "cyclic extends"),
-    ("goals:\n  - name: A\n    htn: {chain: ['(x)']}\n    remove: ['(x)']\n", 4,
-     "only valid together with extends"),
-    ("goals:\n  - name: A\n    htn: {chian: ['(x)']}\n", 3, "did you mean chain"),
-    ("goals:\n  - name: A\n    htn: {chain: ['(x)']}\n  - name: B\n    extends: A\n"
-     "    insert: [{into: nowhere, nodes: ['(y)']}]\n", 6, "no node with id 'nowhere'"),
-    ("goals:\n  - name: A\n    htn: {chain: ['(x']}\n", 3, "expected ')'"),
-    ("gaols: []\n", 1, "expected a top-level 'goals' list"),
-])
+@pytest.mark.parametrize(
+    ("text", "line", "needle"),
+    [
+        ("goals:\n  - name: A\n    extends: B\n  - name: B\n    extends: A\n", 5, "cyclic extends"),
+        (
+            "goals:\n  - name: A\n    htn: {chain: ['(x)']}\n    remove: ['(x)']\n",
+            4,
+            "only valid together with extends",
+        ),
+        ("goals:\n  - name: A\n    htn: {chian: ['(x)']}\n", 3, "did you mean chain"),
+        (
+            "goals:\n  - name: A\n    htn: {chain: ['(x)']}\n  - name: B\n    extends: A\n"
+            "    insert: [{into: nowhere, nodes: ['(y)']}]\n",
+            6,
+            "no node with id 'nowhere'",
+        ),
+        ("goals:\n  - name: A\n    htn: {chain: ['(x']}\n", 3, "expected ')'"),
+        ("gaols: []\n", 1, "expected a top-level 'goals' list"),
+    ],
+)
 def test_errors_have_file_and_line(tmp_path, text, line, needle) -> None:
     f = tmp_path / "bad.yaml"
     f.write_text(text)
@@ -89,67 +99,155 @@ GOOD = Path(__file__).parent / "data" / "good"
 # the checks against the kitchen's PDDL (SEMANTIC); tests/test_compile.py runs every
 # file through cdp-compile (exit 2, one line).
 LOADER_CASES: dict[str, tuple[int, int, str]] = {
-    "abstract_quoted_true.yaml": (3, 15, "abstract: expected a YAML boolean (true or false), "
-                                         "found the string 'true'"),
-    "abstract_string.yaml": (3, 15, "abstract: expected a YAML boolean (true or false), "
-                                    "found the string 'yes please'"),
-    "alias_bomb.yaml": (8, 12, "alias *l4 stands for 61111 YAML nodes and expands the file "
-                               "past 100000 nodes, the limit for one spec file"),
-    "alias_bomb_nodes.yaml": (13, 30, "alias *n4 stands for 43333 YAML nodes and expands the "
-                                      "file past 100000 nodes, the limit for one spec file"),
-    "alias_recursive.yaml": (4, 42, "alias *loop sits inside the node it names: a recursive "
-                                    "alias has no finite expansion"),
-    "alias_undefined.yaml": (5, 10, "undefined alias *salt: expected an anchor &salt earlier "
-                                    "in this file"),
-    "deep_chains.yaml": (4, 1152, "YAML nested deeper than 256 lists and mappings, the limit "
-                                  "for spec files (a network may nest 100 chain/clique/choice)"),
-    "duplicate_goal.yaml": (4, 11, f"duplicate goal name 'Oats' (first defined at "
-                                   f"{BAD / 'duplicate_goal.yaml'}:2:11)"),
+    "abstract_quoted_true.yaml": (
+        3,
+        15,
+        "abstract: expected a YAML boolean (true or false), found the string 'true'",
+    ),
+    "abstract_string.yaml": (
+        3,
+        15,
+        "abstract: expected a YAML boolean (true or false), found the string 'yes please'",
+    ),
+    "alias_bomb.yaml": (
+        8,
+        12,
+        "alias *l4 stands for 61111 YAML nodes and expands the file "
+        "past 100000 nodes, the limit for one spec file",
+    ),
+    "alias_bomb_nodes.yaml": (
+        13,
+        30,
+        "alias *n4 stands for 43333 YAML nodes and expands the "
+        "file past 100000 nodes, the limit for one spec file",
+    ),
+    "alias_recursive.yaml": (
+        4,
+        42,
+        "alias *loop sits inside the node it names: a recursive alias has no finite expansion",
+    ),
+    "alias_undefined.yaml": (
+        5,
+        10,
+        "undefined alias *salt: expected an anchor &salt earlier in this file",
+    ),
+    "deep_chains.yaml": (
+        4,
+        1152,
+        "YAML nested deeper than 256 lists and mappings, the limit "
+        "for spec files (a network may nest 100 chain/clique/choice)",
+    ),
+    "duplicate_goal.yaml": (
+        4,
+        11,
+        f"duplicate goal name 'Oats' (first defined at {BAD / 'duplicate_goal.yaml'}:2:11)",
+    ),
     "empty_chain.yaml": (4, 14, "empty chain: expected at least one child"),
     "empty_clique.yaml": (6, 19, "empty clique: expected at least one child"),
-    "insert_at_huge.yaml": (8, 13, "insert at: expected end, start or an index 0..2 ('root' "
-                                   "has 2 children), found the integer 1000000000"),
-    "insert_at_negative.yaml": (8, 13, "insert at: expected end, start or an index 0..2 "
-                                       "('root' has 2 children), found the integer -1"),
-    "insert_at_word.yaml": (8, 13, "insert at: expected end, start or an index 0..2 ('root' "
-                                   "has 2 children), found the string 'ned' (did you mean "
-                                   "end?)"),
-    "insert_unknown_key.yaml": (8, 9, "unknown insert key 'nodse': expected one of into, at, "
-                                      "nodes (did you mean nodes?)"),
-    "interleave_string.yaml": (5, 19, "interleave: expected a YAML boolean (true or false), "
-                                      "found the string 'maybe'"),
-    "nesting_101.yaml": (4, 910, "network nested too deep: expected at most 100 levels of "
-                                 "chain/clique/choice, found a level 101 here"),
-    "step_deep_parens.yaml": (4, 19, "expected a step like (gather oats), found '" + "(" * 57
-                                     + "...'"),
+    "insert_at_huge.yaml": (
+        8,
+        13,
+        "insert at: expected end, start or an index 0..2 ('root' "
+        "has 2 children), found the integer 1000000000",
+    ),
+    "insert_at_negative.yaml": (
+        8,
+        13,
+        "insert at: expected end, start or an index 0..2 "
+        "('root' has 2 children), found the integer -1",
+    ),
+    "insert_at_word.yaml": (
+        8,
+        13,
+        "insert at: expected end, start or an index 0..2 ('root' "
+        "has 2 children), found the string 'ned' (did you mean "
+        "end?)",
+    ),
+    "insert_unknown_key.yaml": (
+        8,
+        9,
+        "unknown insert key 'nodse': expected one of into, at, nodes (did you mean nodes?)",
+    ),
+    "interleave_string.yaml": (
+        5,
+        19,
+        "interleave: expected a YAML boolean (true or false), found the string 'maybe'",
+    ),
+    "nesting_101.yaml": (
+        4,
+        910,
+        "network nested too deep: expected at most 100 levels of "
+        "chain/clique/choice, found a level 101 here",
+    ),
+    "step_deep_parens.yaml": (
+        4,
+        19,
+        "expected a step like (gather oats), found '" + "(" * 57 + "...'",
+    ),
     "unknown_base.yaml": (5, 14, "unknown base goal 'Plain Oat' (did you mean Plain Oats?)"),
     "wrap_at_index.yaml": (7, 53, "wrap at: expected end or start, found the integer 1"),
-    "wrap_at_typo.yaml": (7, 53, "wrap at: expected end or start, found the string 'strat' "
-                                 "(did you mean start?)"),
-    "wrap_bad_node.yaml": (8, 17, "expected a node: a step string or a mapping with exactly "
-                                  "one of chain/clique/choice (plus optional id, interleave), "
-                                  "found keys ['chian'] (did you mean chain?)"),
-    "wrap_id_taken.yaml": (7, 54, f"wrap id 'root' is already used (at "
-                                  f"{BAD / 'wrap_id_taken.yaml'}:3:21): expected a new id"),
+    "wrap_at_typo.yaml": (
+        7,
+        53,
+        "wrap at: expected end or start, found the string 'strat' (did you mean start?)",
+    ),
+    "wrap_bad_node.yaml": (
+        8,
+        17,
+        "expected a node: a step string or a mapping with exactly "
+        "one of chain/clique/choice (plus optional id, interleave), "
+        "found keys ['chian'] (did you mean chain?)",
+    ),
+    "wrap_id_taken.yaml": (
+        7,
+        54,
+        f"wrap id 'root' is already used (at {BAD / 'wrap_id_taken.yaml'}:3:21): expected a new id",
+    ),
     "wrap_interleave_chain.yaml": (7, 49, "interleave is only valid on a clique"),
-    "wrap_interleave_string.yaml": (7, 62, "interleave: expected a YAML boolean (true or "
-                                           "false), found the string 'no'"),
-    "wrap_kind_typo.yaml": (7, 16, "wrap kind: expected chain, clique or choice, found the "
-                                   "string 'chian' (did you mean chain?)"),
+    "wrap_interleave_string.yaml": (
+        7,
+        62,
+        "interleave: expected a YAML boolean (true or false), found the string 'no'",
+    ),
+    "wrap_kind_typo.yaml": (
+        7,
+        16,
+        "wrap kind: expected chain, clique or choice, found the "
+        "string 'chian' (did you mean chain?)",
+    ),
     "wrap_missing_kind.yaml": (7, 9, "a wrap needs 'kind' and 'nodes', found no 'kind'"),
-    "wrap_nodes_not_a_list.yaml": (7, 31, "expected a list for nodes, found the string "
-                                          "'(gather salt)'"),
+    "wrap_nodes_not_a_list.yaml": (
+        7,
+        31,
+        "expected a list for nodes, found the string '(gather salt)'",
+    ),
     "wrap_not_a_list.yaml": (6, 11, "expected a list for wrap, found a mapping"),
-    "wrap_too_deep.yaml": (8, 9, "network nested too deep: this wrap makes it 101 levels of "
-                                 "chain/clique/choice, expected at most 100"),
-    "wrap_unknown_key.yaml": (7, 23, "unknown wrap key 'nodse': expected one of kind, nodes, "
-                                     "at, id, interleave (did you mean nodes?)"),
+    "wrap_too_deep.yaml": (
+        8,
+        9,
+        "network nested too deep: this wrap makes it 101 levels of "
+        "chain/clique/choice, expected at most 100",
+    ),
+    "wrap_unknown_key.yaml": (
+        7,
+        23,
+        "unknown wrap key 'nodse': expected one of kind, nodes, "
+        "at, id, interleave (did you mean nodes?)",
+    ),
     "wrap_without_extends.yaml": (4, 5, "wrap is only valid together with extends"),
     "yaml_syntax.yaml": (4, 3, "YAML syntax error: expected ',' or ']', but got '-'"),
 }
-SEMANTIC = {"condition_unmet.yaml", "no_agent.yaml", "not_executable.yaml", "step_twice.yaml",
-            "unknown_action.yaml", "unknown_object.yaml", "wrap_step_twice.yaml",
-            "wrong_arity.yaml", "wrong_type.yaml"}
+SEMANTIC = {
+    "condition_unmet.yaml",
+    "no_agent.yaml",
+    "not_executable.yaml",
+    "step_twice.yaml",
+    "unknown_action.yaml",
+    "unknown_object.yaml",
+    "wrap_step_twice.yaml",
+    "wrong_arity.yaml",
+    "wrong_type.yaml",
+}
 
 
 def test_corpus_has_every_case() -> None:
@@ -175,11 +273,14 @@ def test_a_wrapped_step_twice_points_at_the_wrap(kitchen) -> None:
     goals = load_specs(BAD / "wrap_step_twice.yaml")
     with pytest.raises(CdpInputError) as info:
         check_goals(kitchen.task, goals)
-    assert str(info.value) == (f"{BAD / 'wrap_step_twice.yaml'}:3:19: error: goal 'More Oats':"
-                               " step (gather oats) appears twice (first at line 7)")
+    assert str(info.value) == (
+        f"{BAD / 'wrap_step_twice.yaml'}:3:19: error: goal 'More Oats':"
+        " step (gather oats) appears twice (first at line 7)"
+    )
 
 
 # -- field rules -----------------------------------------------------------------------
+
 
 def _one(tmp_path: Path, text: str):
     f = tmp_path / "g.yaml"
@@ -187,38 +288,56 @@ def _one(tmp_path: Path, text: str):
     return load_specs(f)
 
 
-@pytest.mark.parametrize(("value", "abstract"), [("true", True), ("yes", True),
-                                                 ("false", False), ("off", False)])
+@pytest.mark.parametrize(
+    ("value", "abstract"), [("true", True), ("yes", True), ("false", False), ("off", False)]
+)
 def test_abstract_takes_yaml_booleans(tmp_path, value, abstract) -> None:
-    goals = _one(tmp_path, f"goals:\n  - name: A\n    abstract: {value}\n"
-                           "    htn: {chain: ['(x)']}\n  - name: B\n    extends: A\n")
+    goals = _one(
+        tmp_path,
+        f"goals:\n  - name: A\n    abstract: {value}\n"
+        "    htn: {chain: ['(x)']}\n  - name: B\n    extends: A\n",
+    )
     assert goals.names() == (("B",) if abstract else ("A", "B"))
 
 
-@pytest.mark.parametrize(("at", "steps"), [
-    ("start", ("(n)", "(a)", "(b)")), ("0", ("(n)", "(a)", "(b)")), ("1", ("(a)", "(n)", "(b)")),
-    ("2", ("(a)", "(b)", "(n)")), ("end", ("(a)", "(b)", "(n)")), ("0x1", ("(a)", "(n)", "(b)")),
-])
+@pytest.mark.parametrize(
+    ("at", "steps"),
+    [
+        ("start", ("(n)", "(a)", "(b)")),
+        ("0", ("(n)", "(a)", "(b)")),
+        ("1", ("(a)", "(n)", "(b)")),
+        ("2", ("(a)", "(b)", "(n)")),
+        ("end", ("(a)", "(b)", "(n)")),
+        ("0x1", ("(a)", "(n)", "(b)")),
+    ],
+)
 def test_insert_at_every_valid_position(tmp_path, at, steps) -> None:
-    goals = _one(tmp_path, "goals:\n  - name: A\n    abstract: true\n"
-                           "    htn: {id: r, chain: ['(a)', '(b)']}\n"
-                           f"  - name: B\n    extends: A\n    insert: [{{into: r, at: {at}, "
-                           "nodes: ['(n)']}]\n")
+    goals = _one(
+        tmp_path,
+        "goals:\n  - name: A\n    abstract: true\n"
+        "    htn: {id: r, chain: ['(a)', '(b)']}\n"
+        f"  - name: B\n    extends: A\n    insert: [{{into: r, at: {at}, "
+        "nodes: ['(n)']}]\n",
+    )
     assert goals.get("B").steps == steps
 
 
 @pytest.mark.parametrize("at", ["3", "-1", "'1'", "true", "[1]"])
 def test_insert_at_out_of_range_names_the_range(tmp_path, at) -> None:
     with pytest.raises(CdpInputError) as info:
-        _one(tmp_path, "goals:\n  - name: A\n    htn: {id: r, chain: ['(a)', '(b)']}\n"
-                       f"  - name: B\n    extends: A\n    insert: [{{into: r, at: {at}, "
-                       "nodes: ['(n)']}]\n")
+        _one(
+            tmp_path,
+            "goals:\n  - name: A\n    htn: {id: r, chain: ['(a)', '(b)']}\n"
+            f"  - name: B\n    extends: A\n    insert: [{{into: r, at: {at}, "
+            "nodes: ['(n)']}]\n",
+        )
     err = info.value
     assert (err.line, err.col) == (6, 28)
     assert "expected end, start or an index 0..2 ('r' has 2 children), found " in err.message
 
 
 # -- wrap --------------------------------------------------------------------------------
+
 
 def _yaml(n: Node) -> object:
     if n.kind is NodeKind.STEP:
@@ -240,8 +359,10 @@ def wraps(draw, max_new: int = 3):
     for _ in range(draw(st.integers(0, 3))):
         k = draw(st.integers(0, budget))
         budget -= k
-        entry: dict[str, object] = {"kind": draw(st.sampled_from(["chain", "clique", "choice"])),
-                                    "nodes": [next(fresh) for _ in range(k)]}
+        entry: dict[str, object] = {
+            "kind": draw(st.sampled_from(["chain", "clique", "choice"])),
+            "nodes": [next(fresh) for _ in range(k)],
+        }
         if k == 2 and draw(st.booleans()):  # one nested composite among the nodes
             entry["nodes"] = [{"clique": entry["nodes"]}]
         at = draw(st.sampled_from([None, "end", "start"]))
@@ -257,18 +378,20 @@ def wraps(draw, max_new: int = 3):
 
 def _expected(base: Node, entries: list[dict]) -> Node:
     """The wrapped tree by the definition: kind[T, *nodes] or kind[*nodes, T]."""
+
     def node(y: object) -> Node:
         if isinstance(y, str):
             return step(y)
-        (kind, kids), = ((k, v) for k, v in y.items() if k in ("chain", "clique", "choice"))
+        ((kind, kids),) = ((k, v) for k, v in y.items() if k in ("chain", "clique", "choice"))
         return Node(NodeKind(kind), children=tuple(node(c) for c in kids))
 
     tree = base
     for e in entries:
         nodes = tuple(node(y) for y in e["nodes"])
         kids = (*nodes, tree) if e.get("at") == "start" else (tree, *nodes)
-        tree = Node(NodeKind(e["kind"]), children=kids, interleave=e.get("interleave", True),
-                    id=e.get("id"))
+        tree = Node(
+            NodeKind(e["kind"]), children=kids, interleave=e.get("interleave", True), id=e.get("id")
+        )
     return tree
 
 
@@ -276,8 +399,12 @@ def _expected(base: Node, entries: list[dict]) -> Node:
 @given(networks(max_steps=4), wraps())
 def test_wrap_counts_match_brute_force(tmp_path_factory, base: Node, entries) -> None:
     f = tmp_path_factory.mktemp("wrap") / "g.yaml"
-    spec = {"goals": [{"name": "Base", "htn": _yaml(base)},
-                      {"name": "Wrapped", "extends": "Base", "wrap": entries}]}
+    spec = {
+        "goals": [
+            {"name": "Base", "htn": _yaml(base)},
+            {"name": "Wrapped", "extends": "Base", "wrap": entries},
+        ]
+    }
     f.write_text(yaml.safe_dump(spec, sort_keys=False))
     goals = load_specs(f)
     got = goals.get("Wrapped").htn
@@ -292,10 +419,13 @@ def test_wrap_counts_match_brute_force(tmp_path_factory, base: Node, entries) ->
 
 
 def test_wrap_then_insert_into_the_wrap(tmp_path) -> None:
-    goals = _one(tmp_path, "goals:\n  - name: A\n    htn: {chain: ['(a)', '(b)']}\n"
-                           "  - name: B\n    extends: A\n"
-                           "    wrap: [{kind: clique, nodes: [], id: outer}]\n"
-                           "    insert: [{into: outer, nodes: ['(c)']}]\n")
+    goals = _one(
+        tmp_path,
+        "goals:\n  - name: A\n    htn: {chain: ['(a)', '(b)']}\n"
+        "  - name: B\n    extends: A\n"
+        "    wrap: [{kind: clique, nodes: [], id: outer}]\n"
+        "    insert: [{into: outer, nodes: ['(c)']}]\n",
+    )
     b = goals.get("B")
     assert b.htn == clique(chain("(a)", "(b)"), "(c)", id="outer")
     assert build_bank(goals)["B"].num_policies == 3 == len(language(b.htn))
@@ -333,12 +463,16 @@ def test_readme_anchor_example(kitchen, tmp_path) -> None:
 
 # -- depth: everything the limit admits works, past it nothing recurses -----------------
 
+
 def _nest(depth: int) -> Node:
     n = step("(leaf)")
     for i in range(depth):
         kind = (NodeKind.CHAIN, NodeKind.CLIQUE, NodeKind.CHOICE)[i % 3]
-        n = Node(kind, children=(n, step(f"(s{i})")),
-                 interleave=kind is not NodeKind.CLIQUE or i % 2 == 0)
+        n = Node(
+            kind,
+            children=(n, step(f"(s{i})")),
+            interleave=kind is not NodeKind.CLIQUE or i % 2 == 0,
+        )
     return n
 
 
@@ -367,11 +501,18 @@ def test_walks_work_at_any_depth() -> None:
 
 def test_long_extends_chains_and_deep_conditions_load(tmp_path) -> None:
     cond = "(and " * 2000 + "(not " * 3001 + "(x)" + ")" * 3001 + ")" * 2000
-    lines = ["goals:", "  - name: G0", f"    condition: \"{cond}\"",
-             "    htn: {id: root, chain: ['(s0)']}"]
+    lines = [
+        "goals:",
+        "  - name: G0",
+        f'    condition: "{cond}"',
+        "    htn: {id: root, chain: ['(s0)']}",
+    ]
     for i in range(1, 1000):
-        lines += [f"  - name: G{i}", f"    extends: G{i - 1}",
-                  f"    insert: [{{into: root, nodes: ['(s{i})']}}]"]
+        lines += [
+            f"  - name: G{i}",
+            f"    extends: G{i - 1}",
+            f"    insert: [{{into: root, nodes: ['(s{i})']}}]",
+        ]
     goals = _one(tmp_path, "\n".join(lines) + "\n")
     last = goals.get("G999")
     assert len(last.steps) == 1000 and last.condition == ((False, "(x)"),)

@@ -12,13 +12,27 @@ import pytest
 from cdp_symbolic.learning.jsonl import DIGITS
 
 
-def _build(dom, out, workers: int, robots=("cdp", "recursive-bayes", "passive"),
-           per_goal: int = 9, seed: int = 3):
+def _build(
+    dom,
+    out,
+    workers: int,
+    robots=("cdp", "recursive-bayes", "passive"),
+    per_goal: int = 9,
+    seed: int = 3,
+):
     from cdp_symbolic.learning.joint import build_joint_dataset
 
-    return build_joint_dataset(dom.task, dom.bank, out, per_goal=per_goal, seed=seed,
-                               domain=dom.name, domain_hash="h", robots=robots,
-                               workers=workers)
+    return build_joint_dataset(
+        dom.task,
+        dom.bank,
+        out,
+        per_goal=per_goal,
+        seed=seed,
+        domain=dom.name,
+        domain_hash="h",
+        robots=robots,
+        workers=workers,
+    )
 
 
 def _records(path):
@@ -37,8 +51,9 @@ def test_bytes_do_not_depend_on_workers(furniture, furniture_joint, tmp_path) ->
     for name in ("train.jsonl", "val.jsonl"):
         assert (out1 / name).read_bytes() == (tmp_path / "d2" / name).read_bytes()
     drop = ("workers", "seconds")
-    assert {k: v for k, v in card1.items() if k not in drop} == \
-        {k: v for k, v in card2.items() if k not in drop}
+    assert {k: v for k, v in card1.items() if k not in drop} == {
+        k: v for k, v in card2.items() if k not in drop
+    }
 
 
 def test_records_name_their_robot_and_cycle_the_mix(furniture, furniture_joint) -> None:
@@ -76,7 +91,8 @@ def test_posteriors_are_a_tracker_replay_of_the_joint_episode(furniture, furnitu
 
 
 def test_joint_posteriors_are_the_exact_filter_with_robot_steps_in_the_done_set(
-        furniture, furniture_joint) -> None:
+    furniture, furniture_joint
+) -> None:
     """An independent check in exact arithmetic: only human steps are evidence, every
     step (the robot's too) enters the done-set."""
     from cdp_symbolic.inference.belief import update_exact
@@ -91,8 +107,9 @@ def test_joint_posteriors_are_the_exact_filter_with_robot_steps_in_the_done_set(
             bit = bank.vocab.index[step]
             if agent == "human":
                 exact, _ = update_exact(bank, exact, bit, done)
-                np.testing.assert_allclose(r["posteriors"][k], [float(e) for e in exact],
-                                           rtol=1e-7, atol=1e-12)
+                np.testing.assert_allclose(
+                    r["posteriors"][k], [float(e) for e in exact], rtol=1e-7, atol=1e-12
+                )
                 k += 1
             done |= 1 << bit
 
@@ -110,30 +127,66 @@ def test_train_and_eval_predictor_read_it(capsys, root, tmp_path) -> None:
 
     dom = str(root / "domains" / "furniture")
     data, model = tmp_path / "data", tmp_path / "m"
-    assert _run(["dataset", dom, "--joint", "--per-goal", "12", "--seed", "0", "--out",
-                 str(data), "--json"], None) == 0
+    assert (
+        _run(
+            [
+                "dataset",
+                dom,
+                "--joint",
+                "--per-goal",
+                "12",
+                "--seed",
+                "0",
+                "--out",
+                str(data),
+                "--json",
+            ],
+            None,
+        )
+        == 0
+    )
     card = json.loads(capsys.readouterr().out)
     assert card["joint"]["robots"] == ["cdp", "recursive-bayes", "passive"]
-    assert _run(["train", dom, "--data", str(data), "--model", "ngram", "--out", str(model)],
-                None) == 0
+    assert (
+        _run(["train", dom, "--data", str(data), "--model", "ngram", "--out", str(model)], None)
+        == 0
+    )
     capsys.readouterr()
-    assert _run(["eval-predictor", dom, "--data", str(data), "--model", str(model),
-                 "--no-plot", "--json"], None) == 0
+    assert (
+        _run(
+            [
+                "eval-predictor",
+                dom,
+                "--data",
+                str(data),
+                "--model",
+                str(model),
+                "--no-plot",
+                "--json",
+            ],
+            None,
+        )
+        == 0
+    )
     res = json.loads(capsys.readouterr().out)
     assert res["prefixes"] == card["counts"]["val_prefixes"]
 
 
-@pytest.mark.parametrize("argv, needle", [
-    (["--robots", "cdp,robbie"], "unknown method 'robbie'"),
-    (["--robots", ""], "no robot method given"),
-    (["--format", "parquet"], "JSONL only"),
-])
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["--robots", "cdp,robbie"], "unknown method 'robbie'"),
+        (["--robots", ""], "no robot method given"),
+        (["--format", "parquet"], "JSONL only"),
+    ],
+)
 def test_bad_joint_options_exit_2_with_one_line(capsys, root, tmp_path, argv, needle) -> None:
     from cdp_symbolic.cli import _run
 
     out = tmp_path / "d"
-    code = _run(["dataset", str(root / "domains" / "furniture"), "--joint", "--out", str(out),
-                 *argv], None)
+    code = _run(
+        ["dataset", str(root / "domains" / "furniture"), "--joint", "--out", str(out), *argv], None
+    )
     err = capsys.readouterr().err
     assert code == 2 and needle in err and len(err.strip().splitlines()) == 1
     assert not out.exists()
@@ -142,8 +195,17 @@ def test_bad_joint_options_exit_2_with_one_line(capsys, root, tmp_path, argv, ne
 def test_robots_without_joint_is_refused(capsys, root, tmp_path) -> None:
     from cdp_symbolic.cli import _run
 
-    code = _run(["dataset", str(root / "domains" / "furniture"), "--robots", "cdp", "--out",
-                 str(tmp_path / "d")], None)
+    code = _run(
+        [
+            "dataset",
+            str(root / "domains" / "furniture"),
+            "--robots",
+            "cdp",
+            "--out",
+            str(tmp_path / "d"),
+        ],
+        None,
+    )
     assert code == 2 and "--joint" in capsys.readouterr().err
 
 

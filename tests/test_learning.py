@@ -36,8 +36,15 @@ from cdp_symbolic.policies import build_bank, enumerate_sequences
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = {
-    "transformer": {"d_model": 16, "layers": 1, "heads": 2, "ff": 32, "max_steps": 4,
-                    "batch_size": 32, "calibration_sequences": 50},
+    "transformer": {
+        "d_model": 16,
+        "layers": 1,
+        "heads": 2,
+        "ff": 32,
+        "max_steps": 4,
+        "batch_size": 32,
+        "calibration_sequences": 50,
+    },
     "sklearn": {"max_prefixes": 2000, "max_iter": 50},
     "ngram": {"n": 2},
     "bayes": None,
@@ -57,8 +64,9 @@ def furniture():
 @pytest.fixture(scope="module")
 def kitchen_data(kitchen, tmp_path_factory):
     out = tmp_path_factory.mktemp("kitchen_data")
-    build_dataset(kitchen.bank, out, per_goal=10, seed=3, domain="kitchen",
-                  domain_hash=domain_hash(kitchen))
+    build_dataset(
+        kitchen.bank, out, per_goal=10, seed=3, domain="kitchen", domain_hash=domain_hash(kitchen)
+    )
     return out
 
 
@@ -77,8 +85,9 @@ def _check_posteriors(bank, seqs, lens):
     assert np.isfinite(post).all()
     for i in range(len(seqs)):
         if lens[i]:
-            np.testing.assert_allclose(post[i, :lens[i]], replay(bank, seqs[i, :lens[i]]),
-                                       rtol=0, atol=1e-12)
+            np.testing.assert_allclose(
+                post[i, : lens[i]], replay(bank, seqs[i, : lens[i]]), rtol=0, atol=1e-12
+            )
 
 
 @pytest.mark.parametrize("name", ["kitchen", "furniture"])
@@ -101,9 +110,11 @@ def test_furniture_needs_the_slow_path(furniture):
 
 
 def test_batch_sampler_is_uniform():
-    nets = [clique(chain("(a)", "(b)"), chain("(c)", "(d)")),
-            clique(chain("(a)", "(b)"), "(c)", chain("(d)", "(e)"), interleave=False),
-            chain(clique("(a)", "(b)"), clique("(c)", chain("(d)", "(e)")))]
+    nets = [
+        clique(chain("(a)", "(b)"), chain("(c)", "(d)")),
+        clique(chain("(a)", "(b)"), "(c)", chain("(d)", "(e)"), interleave=False),
+        chain(clique("(a)", "(b)"), clique("(c)", chain("(d)", "(e)"))),
+    ]
     rng = np.random.default_rng(1)
     for net in nets:
         g = build_bank(GoalSet((Goal("g", net),)))["g"]
@@ -124,25 +135,34 @@ def test_kitchen_samples_are_linearizations(kitchen):
 
 
 def test_dataset_is_deterministic_split_and_readable(kitchen, kitchen_data, tmp_path):
-    build_dataset(kitchen.bank, tmp_path, per_goal=10, seed=3, domain="kitchen",
-                  domain_hash=domain_hash(kitchen), workers=2)
+    build_dataset(
+        kitchen.bank,
+        tmp_path,
+        per_goal=10,
+        seed=3,
+        domain="kitchen",
+        domain_hash=domain_hash(kitchen),
+        workers=2,
+    )
     for split in ("train.jsonl", "val.jsonl"):
         assert (tmp_path / split).read_bytes() == (kitchen_data / split).read_bytes()
     card = read_card(kitchen_data)
     # a group split by sequence hash: the shares are 80/20 in expectation, not per goal
     counts = card["counts"]
     assert counts["train"] + counts["val"] == 300 and 30 <= counts["val"] <= 90
-    assert all(c["train"] + c["val"] == 10 and c["distinct"] + c["duplicates"] == 10
-               for c in counts["per_goal"].values())
+    assert all(
+        c["train"] + c["val"] == 10 and c["distinct"] + c["duplicates"] == 10
+        for c in counts["per_goal"].values()
+    )
     assert counts["distinct"] == sum(c["distinct"] for c in counts["per_goal"].values())
-    assert card["domain_hash"] == domain_hash(kitchen) and card["goals"] == list(
-        kitchen.bank.names)
+    assert card["domain_hash"] == domain_hash(kitchen) and card["goals"] == list(kitchen.bank.names)
     first = json.loads((kitchen_data / "train.jsonl").read_text().splitlines()[0])
     assert list(first) == ["goal", "steps", "posteriors"]
     val = read_split(kitchen_data, "val", dtype=np.float64)
     assert len(val) == counts["val"] and val.posteriors.shape == (val.num_prefixes, 30)
-    exact = predictor_class("bayes")(kitchen.bank.names, kitchen.bank.vocab.steps, "",
-                                     bank=kitchen.bank).prefix_proba(val)
+    exact = predictor_class("bayes")(
+        kitchen.bank.names, kitchen.bank.vocab.steps, "", bank=kitchen.bank
+    ).prefix_proba(val)
     np.testing.assert_allclose(val.posteriors, exact, rtol=1e-7, atol=1e-12)
     # the val split is made of whole sequences, disjoint from train by sample
     assert (val.posteriors[val.offsets[1:] - 1, val.goal] > 0).all()
@@ -155,10 +175,18 @@ def test_parquet_roundtrip(furniture, tmp_path):
 
     from cdp_symbolic.learning import Format
 
-    build_dataset(furniture.bank, tmp_path / "pq", per_goal=10, seed=0, domain="furniture",
-                  domain_hash="h", fmt=Format.PARQUET)
-    build_dataset(furniture.bank, tmp_path / "js", per_goal=10, seed=0, domain="furniture",
-                  domain_hash="h")
+    build_dataset(
+        furniture.bank,
+        tmp_path / "pq",
+        per_goal=10,
+        seed=0,
+        domain="furniture",
+        domain_hash="h",
+        fmt=Format.PARQUET,
+    )
+    build_dataset(
+        furniture.bank, tmp_path / "js", per_goal=10, seed=0, domain="furniture", domain_hash="h"
+    )
     a, b = read_split(tmp_path / "pq", "train"), read_split(tmp_path / "js", "train")
     assert (a.tokens == b.tokens).all() and (a.goal == b.goal).all()
     np.testing.assert_allclose(a.posteriors, b.posteriors, rtol=1e-6)
@@ -168,8 +196,9 @@ def test_parquet_roundtrip(furniture, tmp_path):
 def test_predictor_interface_and_roundtrip(kind, kitchen, furniture, kitchen_data, tmp_path):
     bank = kitchen.bank
     extra = {"bank": bank} if kind == "bayes" else {}
-    model = predictor_class(kind)(bank.names, bank.vocab.steps, domain_hash(kitchen),
-                                  TINY[kind], **extra)
+    model = predictor_class(kind)(
+        bank.names, bank.vocab.steps, domain_hash(kitchen), TINY[kind], **extra
+    )
     train = read_split(kitchen_data, "train", posteriors=kind == "transformer")
     val = read_split(kitchen_data, "val", posteriors=False)
     model.fit(train, val)
@@ -208,11 +237,12 @@ def test_metrics_ties_and_bayes_ceiling():
 
 
 def test_learning_does_not_import_torch():
-    code = ("import sys, cdp_symbolic, cdp_symbolic.learning, cdp_symbolic.commands.train, "
-            "cdp_symbolic.commands.eval_predictor, cdp_symbolic.commands.dataset; "
-            "print('torch' in sys.modules)")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True)
+    code = (
+        "import sys, cdp_symbolic, cdp_symbolic.learning, cdp_symbolic.commands.train, "
+        "cdp_symbolic.commands.eval_predictor, cdp_symbolic.commands.dataset; "
+        "print('torch' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
 
 
@@ -224,24 +254,50 @@ def test_cli_dataset_train_eval(tmp_path, capsys):
     counts = card["counts"]  # split by sequence hash: 20 % in expectation, 17 here
     assert counts["train"] + counts["val"] == 60 and 0 < counts["val"] < 30
     assert len((data / "val.jsonl").read_text().splitlines()) == counts["val"]
-    assert _run(["train", dom, "--data", str(data), "--model", "ngram", "--out", str(model)],
-                None) == 0
+    assert (
+        _run(["train", dom, "--data", str(data), "--model", "ngram", "--out", str(model)], None)
+        == 0
+    )
     capsys.readouterr()
-    assert _run(["eval-predictor", dom, "--data", str(data), "--model", str(model), "--json"],
-                None) == 0
+    assert (
+        _run(["eval-predictor", dom, "--data", str(data), "--model", str(model), "--json"], None)
+        == 0
+    )
     res = json.loads(capsys.readouterr().out)
-    for key in ("accuracy_top1", "accuracy_top3", "nll", "ece", "bayes_accuracy_top1",
-                "kl_to_bayes"):
+    for key in (
+        "accuracy_top1",
+        "accuracy_top3",
+        "nll",
+        "ece",
+        "bayes_accuracy_top1",
+        "kl_to_bayes",
+    ):
         assert key in res
     assert Path(res["plot"]).is_file()
     assert _run(["eval-predictor", dom, "--data", str(data), "--model", "bayes"], None) == 0
     assert "exact Bayes" in capsys.readouterr().out
     # bad input: exit 2 with a message, no traceback
-    assert _run(["eval-predictor", dom, "--data", str(tmp_path / "none"), "--model", "bayes"],
-                None) == 2
+    assert (
+        _run(["eval-predictor", dom, "--data", str(tmp_path / "none"), "--model", "bayes"], None)
+        == 2
+    )
     kitchen = str(ROOT / "domains" / "kitchen")
-    assert _run(["train", kitchen, "--data", str(data), "--model", "ngram", "--out",
-                 str(tmp_path / "x")], None) == 2
+    assert (
+        _run(
+            [
+                "train",
+                kitchen,
+                "--data",
+                str(data),
+                "--model",
+                "ngram",
+                "--out",
+                str(tmp_path / "x"),
+            ],
+            None,
+        )
+        == 2
+    )
     assert "another domain" in capsys.readouterr().err
     assert _run(["dataset", dom, "--per-goal", "0", "--out", str(tmp_path / "y")], None) == 2
 
@@ -252,5 +308,12 @@ def test_parquet_without_pyarrow_is_an_input_error(furniture, tmp_path, monkeypa
     monkeypatch.setitem(sys.modules, "pyarrow", None)  # import pyarrow -> ImportError
     monkeypatch.setitem(sys.modules, "pyarrow.parquet", None)
     with pytest.raises(CdpInputError, match="needs pyarrow"):
-        build_dataset(furniture.bank, tmp_path, per_goal=5, seed=0, domain="furniture",
-                      domain_hash="h", fmt=Format.PARQUET)
+        build_dataset(
+            furniture.bank,
+            tmp_path,
+            per_goal=5,
+            seed=0,
+            domain="furniture",
+            domain_hash="h",
+            fmt=Format.PARQUET,
+        )

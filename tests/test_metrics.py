@@ -17,8 +17,10 @@ from cdp_symbolic.scenarios.collab import Episode, TurnRecord
 
 def ep(ranks, steps=None, goal_steps=3):
     steps = steps or ["(s)"] * len(ranks)
-    turns = tuple(TurnRecord(i + 1, "human" if i % 2 == 0 else "robot", s, (("g", 1.0),), r)
-                  for i, (r, s) in enumerate(zip(ranks, steps, strict=True)))
+    turns = tuple(
+        TurnRecord(i + 1, "human" if i % 2 == 0 else "robot", s, (("g", 1.0),), r)
+        for i, (r, s) in enumerate(zip(ranks, steps, strict=True))
+    )
     return Episode("g", "m", 0, goal_steps, turns)
 
 
@@ -41,15 +43,17 @@ def test_extra_steps_count_passes_as_nothing() -> None:
 
 
 def test_mean_sd() -> None:
-    assert mean_sd([1.0, 3.0]) == {"mean": 2.0, "sd": pytest.approx(2 ** 0.5), "n": 2}
+    assert mean_sd([1.0, 3.0]) == {"mean": 2.0, "sd": pytest.approx(2**0.5), "n": 2}
     assert mean_sd([]) == {"mean": 0.0, "sd": 0.0, "n": 0}
 
 
 def _tied(spec, goal_steps=3):
     """Turns from (ahead, tied) pairs: the true goal behind ``ahead`` and tied with
     ``tied`` goals (itself included)."""
-    turns = tuple(TurnRecord(i + 1, "human", "(s)", (("g", 1.0),), a + t, ahead=a, tied=t)
-                  for i, (a, t) in enumerate(spec))
+    turns = tuple(
+        TurnRecord(i + 1, "human", "(s)", (("g", 1.0),), a + t, ahead=a, tied=t)
+        for i, (a, t) in enumerate(spec)
+    )
     return Episode("g", "m", 0, goal_steps, turns)
 
 
@@ -72,9 +76,15 @@ def _brute(spec, k):
     return float(first), float(last), float(pct)
 
 
-@pytest.mark.parametrize("spec", [[(0, 2), (0, 1), (1, 2), (0, 3)],
-                                  [(0, 30), (0, 2), (0, 2), (2, 1)],
-                                  [(0, 1), (0, 2)], [(3, 1), (0, 4), (1, 3)]])
+@pytest.mark.parametrize(
+    "spec",
+    [
+        [(0, 2), (0, 1), (1, 2), (0, 3)],
+        [(0, 30), (0, 2), (0, 2), (2, 1)],
+        [(0, 1), (0, 2)],
+        [(3, 1), (0, 4), (1, 3)],
+    ],
+)
 @pytest.mark.parametrize("k", [1, 3])
 def test_a_tie_gets_its_share_as_a_random_tie_break_would(spec, k) -> None:
     e = _tied(spec)
@@ -100,7 +110,8 @@ def test_the_two_tie_conventions_agree() -> None:
         rec = TurnRecord(1, "human", "(s)", (), a + t, ahead=a, tied=t)
         for k in (1, 3):
             assert rec.credit(k) == pytest.approx(
-                float(topk_credit(b[None, :], np.array([g]), k)[0]), abs=1e-12)
+                float(topk_credit(b[None, :], np.array([g]), k)[0]), abs=1e-12
+            )
 
 
 def test_ece_of_an_exact_posterior_and_its_stored_copy_agree() -> None:

@@ -11,8 +11,12 @@ from cdp_symbolic.policies.sampling import sample_steps
 
 
 def test_ngram_converges_to_the_exact_mixture() -> None:
-    goals = GoalSet((Goal("a", chain(clique("(x)", "(y)", "(z)"), "(w)")),
-                     Goal("b", clique("(x)", chain("(v)", "(w)")))))
+    goals = GoalSet(
+        (
+            Goal("a", chain(clique("(x)", "(y)", "(z)"), "(w)")),
+            Goal("b", clique("(x)", chain("(v)", "(w)"))),
+        )
+    )
     bank = build_bank(goals)
     rng = np.random.default_rng(1)
     seqs = [s for g in bank.goals for s in sample_steps(g, rng, 20000)]

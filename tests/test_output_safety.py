@@ -34,8 +34,19 @@ FURNITURE = str(ROOT / "domains" / "furniture")
 
 
 def _eval(out, *extra):
-    return ["eval", FURNITURE, "--methods", "passive", "--trials", "1", "--goals", "Chair",
-            "--out", str(out), *extra]
+    return [
+        "eval",
+        FURNITURE,
+        "--methods",
+        "passive",
+        "--trials",
+        "1",
+        "--goals",
+        "Chair",
+        "--out",
+        str(out),
+        *extra,
+    ]
 
 
 def _cli(capsys, argv):
@@ -109,8 +120,9 @@ def test_special_paths_are_refused(capsys, tmp_path, monkeypatch, bad):
     assert sorted(os.listdir(tmp_path)) == []
 
 
-@pytest.mark.parametrize("target", ["domains/furniture", "domains/furniture/sub",
-                                    "htn_specs/furniture", "domains"])
+@pytest.mark.parametrize(
+    "target", ["domains/furniture", "domains/furniture/sub", "htn_specs/furniture", "domains"]
+)
 def test_inputs_are_never_written(capsys, target):
     before = sorted(str(p) for p in (ROOT / "domains").rglob("*"))
     code, _, err = _cli(capsys, _eval(ROOT / target))
@@ -124,13 +136,16 @@ def test_compile_into_its_own_domain_is_refused(capsys):
     _one_error_line(err)
 
 
-@pytest.mark.parametrize("argv", [
-    ["dataset", FURNITURE, "--per-goal", "2", "--out", "{file}"],
-    ["compile", FURNITURE, "--no-fd", "--out", "{file}"],
-    ["dataset", FURNITURE, "--per-goal", "2", "--out", "{dir}"],
-    ["play", str(ROOT / "domains/hide_and_seek/small-dense-room"), "--gif", "{dir}"],
-    ["play", str(ROOT / "domains/hide_and_seek/small-dense-room"), "--gif", "{file}"],
-])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["dataset", FURNITURE, "--per-goal", "2", "--out", "{file}"],
+        ["compile", FURNITURE, "--no-fd", "--out", "{file}"],
+        ["dataset", FURNITURE, "--per-goal", "2", "--out", "{dir}"],
+        ["play", str(ROOT / "domains/hide_and_seek/small-dense-room"), "--gif", "{dir}"],
+        ["play", str(ROOT / "domains/hide_and_seek/small-dense-room"), "--gif", "{file}"],
+    ],
+)
 def test_every_writer_obeys_the_rule(capsys, tmp_path, argv):
     f, d = tmp_path / "f.bin", tmp_path / "d"
     f.write_bytes(b"user")
@@ -185,20 +200,32 @@ def test_an_interrupted_dataset_leaves_nothing(tmp_path, monkeypatch):
     real = dataset.build_goal_part
     monkeypatch.setattr(dataset, "build_goal_part", boom)
     with pytest.raises(KeyboardInterrupt):
-        dataset.build_dataset(dom.bank, tmp_path / "ds", per_goal=3, seed=0, domain="f",
-                              domain_hash="h")
+        dataset.build_dataset(
+            dom.bank, tmp_path / "ds", per_goal=3, seed=0, domain="f", domain_hash="h"
+        )
     assert list(tmp_path.iterdir()) == []
 
 
 def test_a_killed_run_is_cleaned_up_by_the_next(tmp_path):
     out = tmp_path / "ds"
-    cmd = [sys.executable, "-m", "cdp_symbolic.cli", "dataset", str(ROOT / "domains/kitchen"),
-           "--per-goal", "200000", "--seed", "0", "--out", str(out)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "cdp_symbolic.cli",
+        "dataset",
+        str(ROOT / "domains/kitchen"),
+        "--per-goal",
+        "200000",
+        "--seed",
+        "0",
+        "--out",
+        str(out),
+    ]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and not any(
-            p.name.startswith(".ds.tmp-") and any(p.rglob("part-*"))
-            for p in tmp_path.iterdir()):
+        p.name.startswith(".ds.tmp-") and any(p.rglob("part-*")) for p in tmp_path.iterdir()
+    ):
         time.sleep(0.1)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
@@ -215,8 +242,9 @@ def test_a_live_runs_temporary_is_left_alone(tmp_path):
     assert live.exists()
 
 
-@pytest.mark.parametrize("mask,dmode,fmode", [(0o022, 0o755, 0o644), (0o027, 0o750, 0o640),
-                                              (0o077, 0o700, 0o600)])
+@pytest.mark.parametrize(
+    "mask,dmode,fmode", [(0o022, 0o755, 0o644), (0o027, 0o750, 0o640), (0o077, 0o700, 0o600)]
+)
 def test_modes_follow_the_umask(tmp_path, mask, dmode, fmode):
     old = os.umask(mask)
     try:
@@ -237,8 +265,9 @@ def test_no_sequence_is_in_both_splits(tmp_path):
     from cdp_symbolic.learning.dataset import build_dataset
 
     dom = load(ROOT / "domains/kitchen")
-    card = build_dataset(dom.bank, tmp_path / "ds", per_goal=400, seed=1, domain="kitchen",
-                         domain_hash="h")
+    card = build_dataset(
+        dom.bank, tmp_path / "ds", per_goal=400, seed=1, domain="kitchen", domain_hash="h"
+    )
     seqs = {}
     for split in ("train", "val"):
         with open(tmp_path / "ds" / f"{split}.jsonl") as fh:
@@ -281,8 +310,9 @@ def _base_argv(name, sp, out):
         if not a.option_strings and a.dest not in ("help", "command"):
             argv.append(FURNITURE)
         elif a.required:
-            value = a.choices and sorted(a.choices)[0] or ("Chair" if a.dest == "goal" else
-                                                           str(out))
+            value = (
+                a.choices and sorted(a.choices)[0] or ("Chair" if a.dest == "goal" else str(out))
+            )
             argv += [a.option_strings[0], value]
     return argv
 
@@ -303,8 +333,12 @@ def test_every_bad_argument_exits_2_before_any_work(capsys, tmp_path, name, sp, 
 def test_the_table_covers_every_numeric_option():
     parser = build_parser()
     sub = next(a for a in parser._actions if a.dest == "command")
-    unchecked = [f"{n} {a.option_strings[0]}" for n, sp in sub.choices.items()
-                 for a in sp._actions if a.type in (int, float) and a.dest not in RULES]
+    unchecked = [
+        f"{n} {a.option_strings[0]}"
+        for n, sp in sub.choices.items()
+        for a in sp._actions
+        if a.type in (int, float) and a.dest not in RULES
+    ]
     assert unchecked == []
 
 
@@ -316,24 +350,37 @@ def test_workers_are_clamped_with_one_warning(capsys, tmp_path):
 
 
 def test_sample_has_a_stated_maximum(capsys):
-    code, out, err = _cli(capsys, ["sample", FURNITURE, "--goal", "Chair", "-n",
-                                   str(10**19), "--json"])
+    code, out, err = _cli(
+        capsys, ["sample", FURNITURE, "--goal", "Chair", "-n", str(10**19), "--json"]
+    )
     assert code == 2 and out == "" and f"{MAX_SAMPLES:,}" in err
 
 
 def test_a_plot_may_join_the_model_folder_it_reads_but_never_replace_it(capsys, tmp_path):
     ds, sk = tmp_path / "ds", tmp_path / "sk"
     assert _run(["dataset", FURNITURE, "--per-goal", "20", "--out", str(ds)], None) == 0
-    assert _run(["train", FURNITURE, "--data", str(ds), "--model", "sklearn", "--out",
-                 str(sk)], None) == 0
+    assert (
+        _run(["train", FURNITURE, "--data", str(ds), "--model", "sklearn", "--out", str(sk)], None)
+        == 0
+    )
     model = (sk / "model.json").read_bytes()
     for _ in range(2):  # the default plot goes beside the model, and may be redrawn
-        assert _run(["eval-predictor", FURNITURE, "--data", str(ds), "--model", str(sk)],
-                    None) == 0
+        assert _run(["eval-predictor", FURNITURE, "--data", str(ds), "--model", str(sk)], None) == 0
     assert read_marker(sk)["added"] == {"accuracy_vs_prefix.png": "eval-predictor"}
     capsys.readouterr()
-    code, _, err = _cli(capsys, ["eval-predictor", FURNITURE, "--data", str(ds), "--model",
-                                 str(sk), "--plot", str(sk / "model.json")])
+    code, _, err = _cli(
+        capsys,
+        [
+            "eval-predictor",
+            FURNITURE,
+            "--data",
+            str(ds),
+            "--model",
+            str(sk),
+            "--plot",
+            str(sk / "model.json"),
+        ],
+    )
     assert code == 2 and "input" in err and (sk / "model.json").read_bytes() == model
 
 
@@ -342,7 +389,8 @@ def test_layout_rules_live_in_one_place(tmp_path):
 
     assert find_specs(ROOT / "domains/kitchen") == ROOT / "htn_specs/kitchen"
     assert map_spec(ROOT / "domains/hide_and_seek/crossroad") == (
-        ROOT / "htn_specs/hide_and_seek/crossroad.yaml")
+        ROOT / "htn_specs/hide_and_seek/crossroad.yaml"
+    )
     assert build_dir(ROOT / "domains/kitchen") == ROOT / "build/kitchen"
     # outside domains/: beside the domain, never inside the input
     assert build_dir(tmp_path / "mine") == tmp_path / "build" / "mine"

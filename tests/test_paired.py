@@ -17,13 +17,24 @@ def _brute_sign(diffs):
     if n == 0:
         return 1.0
     k = min(sum(d > 0 for d in nz), sum(d < 0 for d in nz))
-    extreme = sum(1 for signs in itertools.product([0, 1], repeat=n)
-                  if min(sum(signs), n - sum(signs)) <= k)
-    return extreme / 2 ** n
+    extreme = sum(
+        1 for signs in itertools.product([0, 1], repeat=n) if min(sum(signs), n - sum(signs)) <= k
+    )
+    return extreme / 2**n
 
 
-@pytest.mark.parametrize("diffs", [[1, 1, 1, 1, 1], [1, -1, 2, 0, 3, 4], [0, 0], [],
-                                   [-1] * 7 + [1] * 2, [1, -1, 1, -1], [2] * 10 + [-1]])
+@pytest.mark.parametrize(
+    "diffs",
+    [
+        [1, 1, 1, 1, 1],
+        [1, -1, 2, 0, 3, 4],
+        [0, 0],
+        [],
+        [-1] * 7 + [1] * 2,
+        [1, -1, 1, -1],
+        [2] * 10 + [-1],
+    ],
+)
 def test_sign_test_is_the_exact_binomial(diffs) -> None:
     assert sign_test(diffs) == pytest.approx(_brute_sign(diffs), abs=1e-12)
 

@@ -17,7 +17,7 @@ from cdp_symbolic.policies import build_bank, enumerate_sequences, randbelow, sa
 
 
 def bank_of(net: Node):
-    return build_bank(GoalSet((Goal("g", net),)))[ "g"]
+    return build_bank(GoalSet((Goal("g", net),)))["g"]
 
 
 # A registry of small specs with known answers (hand-computed).
@@ -92,11 +92,14 @@ def test_enumeration_is_the_language(net: Node) -> None:
     assert len(list(enumerate_sequences(bank, limit=2))) == min(2, len(got))
 
 
-@pytest.mark.parametrize("net", [
-    clique(chain("(a)", "(b)"), "(c)", chain("(d)", "(e)")),          # structural sampler
-    clique(choice("(a)", chain("(b)", "(c)")), "(d)", "(e)"),           # exact sequential sampler
-    clique(chain("(a)", "(b)"), "(c)", chain("(d)", "(e)"), interleave=False),
-])
+@pytest.mark.parametrize(
+    "net",
+    [
+        clique(chain("(a)", "(b)"), "(c)", chain("(d)", "(e)")),  # structural sampler
+        clique(choice("(a)", chain("(b)", "(c)")), "(d)", "(e)"),  # exact sequential sampler
+        clique(chain("(a)", "(b)"), "(c)", chain("(d)", "(e)"), interleave=False),
+    ],
+)
 def test_sampler_is_uniform(net: Node) -> None:
     """Chi-square goodness of fit against the uniform law on the bank."""
     from scipy.stats import chisquare

@@ -29,8 +29,12 @@ def _episode(dom: Any, goal_index: int, rng: np.random.Generator) -> list[int]:
     state, done, acts = task.init, 0, []
     while not g.is_complete(done):
         if len(acts) % 2 == 1 and "robot" in task.agents:
-            apps = [i for i in task.applicable(state) if task.actions[i].agent == "robot"
-                    and not (done >> index[task.actions[i].step]) & 1]
+            apps = [
+                i
+                for i in task.applicable(state)
+                if task.actions[i].agent == "robot"
+                and not (done >> index[task.actions[i].step]) & 1
+            ]
             a = apps[int(rng.integers(len(apps)))] if apps else None
         else:
             a = task.step_action("human", names[sample_sequence(g, rng, done)[0]])
@@ -43,8 +47,9 @@ def _episode(dom: Any, goal_index: int, rng: np.random.Generator) -> list[int]:
 
 
 def _holds(dom: Any, goal_index: int, atoms: frozenset[str]) -> bool:
-    return all((atom in atoms) == positive
-               for positive, atom in dom.bank.goals[goal_index].goal.condition)
+    return all(
+        (atom in atoms) == positive for positive, atom in dom.bank.goals[goal_index].goal.condition
+    )
 
 
 @pytest.mark.parametrize("which", ["kitchen", "furniture"])
@@ -64,8 +69,7 @@ def test_episodes_agree_on_up_and_pddlgym(which, request, tmp_path, monkeypatch)
     wrong_steps = 0
     for gi in picks:
         acts = _episode(dom, int(gi), rng)
-        wrong_steps += sum(task.actions[a].step not in dom.bank.goals[gi].goal.steps
-                           for a in acts)
+        wrong_steps += sum(task.actions[a].step not in dom.bank.goals[gi].goal.steps for a in acts)
         state, up_state, gym_state = task.init, up.init(), gym.start
         for a in acts:
             name = task.actions[a].name

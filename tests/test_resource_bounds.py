@@ -53,9 +53,11 @@ WIDE_DOMAIN = """(define (domain wide)
 
 def _problem(domain: str, n: int, init: str, goal: str) -> str:
     things = " ".join(f"o{i}" for i in range(n))
-    return (f"(define (problem {domain}-{n})\n  (:domain {domain})\n"
-            f"  (:objects {things} - thing robot - agent)\n"
-            f"  (:init {init})\n  (:goal {goal}))\n")
+    return (
+        f"(define (problem {domain}-{n})\n  (:domain {domain})\n"
+        f"  (:objects {things} - thing robot - agent)\n"
+        f"  (:init {init})\n  (:goal {goal}))\n"
+    )
 
 
 def _folder(tmp_path: Path, name: str, domain: str, problem: str) -> Path:
@@ -68,8 +70,12 @@ def _folder(tmp_path: Path, name: str, domain: str, problem: str) -> Path:
 
 def _ternary(tmp_path: Path, n: int) -> Path:
     rel = " ".join(f"(rel o{i} o{(i + 1) % n} o{(i + 2) % n})" for i in range(n))
-    return _folder(tmp_path, f"ternary{n}", TERNARY_DOMAIN,
-                   _problem("ternary", n, f"(free robot) {rel}", "(link o0 o1 o2)"))
+    return _folder(
+        tmp_path,
+        f"ternary{n}",
+        TERNARY_DOMAIN,
+        _problem("ternary", n, f"(free robot) {rel}", "(link o0 o1 o2)"),
+    )
 
 
 def _limit_memory() -> None:
@@ -80,8 +86,9 @@ def _cdp(*args: str | Path) -> subprocess.CompletedProcess[str]:
     """``cdp ARGS`` under the 2 GB / 60 s bounds; asserts the outcome is clean: exit 0, or
     exit 2 with one error line."""
     cmd = [sys.executable, "-m", "cdp_symbolic.cli", *map(str, args)]
-    run = subprocess.run(cmd, capture_output=True, text=True, timeout=TIMEOUT,
-                         preexec_fn=_limit_memory)  # noqa: PLW1509 - no threads yet
+    run = subprocess.run(
+        cmd, capture_output=True, text=True, timeout=TIMEOUT, preexec_fn=_limit_memory
+    )
     assert run.returncode in (0, 2), (run.returncode, run.stderr[-2000:])
     assert "Traceback" not in run.stderr and "MemoryError" not in run.stderr, run.stderr[-2000:]
     if run.returncode == 2:
@@ -149,8 +156,9 @@ def test_thousand_nested_ands_give_a_located_error(tmp_path: Path) -> None:
 
 def test_nesting_up_to_the_limit_works(tmp_path: Path) -> None:
     # (define (:action (and x (MAX_DEPTH - 3)) (mark ?x)): MAX_DEPTH lists deep
-    folder = _folder(tmp_path, "deep", _nested(MAX_DEPTH - 3),
-                     _problem("wide", 2, "(mark o0)", "(mark o1)"))
+    folder = _folder(
+        tmp_path, "deep", _nested(MAX_DEPTH - 3), _problem("wide", 2, "(mark o0)", "(mark o1)")
+    )
     run = _cdp("ground", folder, "--json")
     assert run.returncode == 0 and '"ground_actions": 8' in run.stdout
 
@@ -179,7 +187,8 @@ def test_slow_parse_reports_progress(tmp_path: Path) -> None:
 
 
 def test_heartbeat_is_silent_when_quick_and_speaks_when_slow(
-        caplog: pytest.LogCaptureFixture) -> None:
+    caplog: pytest.LogCaptureFixture,
+) -> None:
     with caplog.at_level(logging.INFO, logger=PROGRESS_LOGGER):
         with heartbeat("quick", after=0.5):
             pass
@@ -191,13 +200,16 @@ def test_heartbeat_is_silent_when_quick_and_speaks_when_slow(
     assert len(caplog.messages) >= 3
 
 
-@pytest.mark.parametrize("argv", [
-    ["compile", "domains/furniture", "--no-fd"],
-    ["compile", "domains/hide_and_seek/small-dense-room"],
-    ["eval", "domains/hide_and_seek/small-dense-room", "--episodes", "1"],
-    ["diagnose", "domains/furniture"],
-    ["play", "domains/furniture"],
-])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["compile", "domains/furniture", "--no-fd"],
+        ["compile", "domains/hide_and_seek/small-dense-room"],
+        ["eval", "domains/hide_and_seek/small-dense-room", "--episodes", "1"],
+        ["diagnose", "domains/furniture"],
+        ["play", "domains/furniture"],
+    ],
+)
 def test_every_domain_command_honours_max_ground_actions(tmp_path: Path, capsys, argv) -> None:
     from cdp_symbolic.cli import _run
 

@@ -15,9 +15,21 @@ from cdp_symbolic.planning import CdpCost, Expander, Root, TreeConfig, search
 from cdp_symbolic.planning.costs import cosine, future_belief, generality
 from cdp_symbolic.scenarios.collab import Context, human_step, run_episode
 
-NAMES = {"cdp", "cdp-general", "vanilla-cdp", "igm-best-leaf", "igm-original", "recursive-bayes",
-         "bd-original", "passive", "oracle", "generality-only", "similarity-only",
-         "expect-entropy", "expect-cdp"}  # the last two: issue 16's expectimax planners
+NAMES = {
+    "cdp",
+    "cdp-general",
+    "vanilla-cdp",
+    "igm-best-leaf",
+    "igm-original",
+    "recursive-bayes",
+    "bd-original",
+    "passive",
+    "oracle",
+    "generality-only",
+    "similarity-only",
+    "expect-entropy",
+    "expect-cdp",
+}  # the last two: issue 16's expectimax planners
 
 
 def test_registry_has_exactly_the_methods() -> None:
@@ -39,8 +51,11 @@ def test_old_names_are_aliases_with_a_notice() -> None:
 def test_every_method_finishes_every_furniture_goal(furniture, name) -> None:
     m = METHODS[name]
     for gi in range(len(furniture.bank)):
-        ctx = Context(Tracker(furniture.task, furniture.bank),
-                      Expander(furniture.task, furniture.bank, m.tree), gi)
+        ctx = Context(
+            Tracker(furniture.task, furniture.bank),
+            Expander(furniture.task, furniture.bank, m.tree),
+            gi,
+        )
         ep = run_episode(ctx, m.build(furniture.bank), gi, np.random.default_rng(gi), name)
         g = furniture.bank.goals[gi]
         assert g.is_complete(ctx.tracker.done)
@@ -63,8 +78,9 @@ def test_search_is_deterministic_and_full_width_dominates(kitchen) -> None:
     a = search(Expander(kitchen.task, kitchen.bank, cfg), root, CdpCost())
     b = search(Expander(kitchen.task, kitchen.bank, cfg), root, CdpCost())
     assert a == b and a.move is not None
-    full = search(Expander(kitchen.task, kitchen.bank, replace(cfg, robot_top=None)), root,
-                  CdpCost())
+    full = search(
+        Expander(kitchen.task, kitchen.bank, replace(cfg, robot_top=None)), root, CdpCost()
+    )
     assert full.leaves > a.leaves
     assert full.cost <= a.cost + 1e-12  # a superset of leaves cannot do worse
 
@@ -80,8 +96,7 @@ def test_leaf_terms_match_their_definitions(kitchen) -> None:
     h = ex.human_moves(n1, None)[0]
     leaf = ex.child(n1, h)
     bank = kitchen.bank
-    lik = np.array([g.pi(r.bit, tr.done) * g.pi(h.bit, tr.done | (1 << r.bit))
-                    for g in bank.goals])
+    lik = np.array([g.pi(r.bit, tr.done) * g.pi(h.bit, tr.done | (1 << r.bit)) for g in bank.goals])
     assert generality(root, leaf) == pytest.approx(float(tr.belief @ lik), abs=1e-12)
     assert future_belief(leaf) == pytest.approx(lik / lik.sum(), abs=1e-12)
     j, terms = CdpCost(1.0, 10.0)(root, leaf)
@@ -95,8 +110,11 @@ def _start(root, n):
 
 
 def test_human_model_follows_pi(furniture) -> None:
-    ctx = Context(Tracker(furniture.task, furniture.bank),
-                  Expander(furniture.task, furniture.bank, TreeConfig()), 0)
+    ctx = Context(
+        Tracker(furniture.task, furniture.bank),
+        Expander(furniture.task, furniture.bank, TreeConfig()),
+        0,
+    )
     g = furniture.bank.goals[0]
     rng = np.random.default_rng(0)
     counts: dict[str, int] = {}
@@ -135,8 +153,12 @@ def test_every_human_model_expands_live_replies(kitchen, model) -> None:
 
     tr = _root(kitchen, [("human", "(gather oats)"), ("robot", "(gather yogurt)")])
     cfg = TreeConfig(depth=2, robot_top=3, human_top=3, human_model=HumanModel(model))
-    ex = Expander(kitchen.task, kitchen.bank, cfg,
-                  ngram=fit_ngram(kitchen.bank, 0, samples=50) if model == "ngram" else None)
+    ex = Expander(
+        kitchen.task,
+        kitchen.bank,
+        cfg,
+        ngram=fit_ngram(kitchen.bank, 0, samples=50) if model == "ngram" else None,
+    )
     history = tuple(t.step for t in tr.history)
     node = _start(Root(tr.state, tr.done, tr.belief), len(kitchen.bank))
     replies = ex.human_moves(node, np.random.default_rng(0), history)

@@ -53,8 +53,7 @@ def test_same_bytes_with_two_joblib_workers(capsys, smoke_run, tmp_path) -> None
 
 @pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="ray is not installed")
 def test_same_bytes_on_ray(capsys, smoke_run, tmp_path) -> None:
-    code, out, err = _sweep(capsys, SMOKE, tmp_path / "ray", "--backend", "ray",
-                            "--workers", "2")
+    code, out, err = _sweep(capsys, SMOKE, tmp_path / "ray", "--backend", "ray", "--workers", "2")
     assert code == 0, err
     assert "to run on ray" in out
     assert (tmp_path / "ray" / "runs.csv").read_bytes() == (smoke_run / "runs.csv").read_bytes()
@@ -111,23 +110,48 @@ def test_cache_folder_not_ours_is_refused(capsys, tmp_path) -> None:
 
 FURNITURE = ROOT / "domains" / "furniture"
 BAD = {  # study text ({D}: the furniture domain), where the error points, what it says
-    "unknown_key": ("seed: 0\ntrials: 1\ndomains: [{D}]\ngrid: {method: cdp}\ntrails: 3\n",
-                    ":5:1:", "did you mean trials?"),
-    "unknown_factor": ("seed: 0\ntrials: 1\ndomains: [x]\ngrid:\n  method: cdp\n"
-                       "  g-scal: [goals]\n", ":6:3:", "did you mean g_scale?"),
-    "unknown_method": ("seed: 0\ntrials: 1\ndomains: [x]\ngrid:\n  method: [cdp, passiv]\n",
-                       ":5:17:", "did you mean passive?"),
-    "bad_value": ("seed: 0\ntrials: 1\ndomains: [x]\ngrid:\n  method: cdp\n"
-                  "  ties: [order, randm]\n", ":6:17:", "did you mean random?"),
-    "bad_epsilon": ("seed: 0\ntrials: 1\ndomains: [x]\ngrid:\n  method: cdp\n"
-                    "  epsilon: [0, 2]\n", ":6:16:", "epsilon must lie in [0, 1]"),
-    "bad_trials": ("seed: 0\ntrials: 0\ndomains: [x]\ngrid: {method: cdp}\n", ":2:9:",
-                   "integer >= 1"),
+    "unknown_key": (
+        "seed: 0\ntrials: 1\ndomains: [{D}]\ngrid: {method: cdp}\ntrails: 3\n",
+        ":5:1:",
+        "did you mean trials?",
+    ),
+    "unknown_factor": (
+        "seed: 0\ntrials: 1\ndomains: [x]\ngrid:\n  method: cdp\n  g-scal: [goals]\n",
+        ":6:3:",
+        "did you mean g_scale?",
+    ),
+    "unknown_method": (
+        "seed: 0\ntrials: 1\ndomains: [x]\ngrid:\n  method: [cdp, passiv]\n",
+        ":5:17:",
+        "did you mean passive?",
+    ),
+    "bad_value": (
+        "seed: 0\ntrials: 1\ndomains: [x]\ngrid:\n  method: cdp\n  ties: [order, randm]\n",
+        ":6:17:",
+        "did you mean random?",
+    ),
+    "bad_epsilon": (
+        "seed: 0\ntrials: 1\ndomains: [x]\ngrid:\n  method: cdp\n  epsilon: [0, 2]\n",
+        ":6:16:",
+        "epsilon must lie in [0, 1]",
+    ),
+    "bad_trials": (
+        "seed: 0\ntrials: 0\ndomains: [x]\ngrid: {method: cdp}\n",
+        ":2:9:",
+        "integer >= 1",
+    ),
     "syntax": ("seed: 0\ngrid: [method: cdp\n", ":3:1:", "YAML syntax error"),
-    "exclude_nothing": ("seed: 0\ntrials: 1\ndomains: [x]\ngrid: {method: [cdp, passive]}\n"
-                        "exclude:\n  - {method: oracle}\n", ":6:5:", "matches no cell"),
-    "unknown_goal": ("seed: 0\ntrials: 1\ndomains:\n  - path: {D}\n    goals: [Chiar]\n"
-                     "grid: {method: cdp}\n", ":5:13:", "did you mean Chair?"),
+    "exclude_nothing": (
+        "seed: 0\ntrials: 1\ndomains: [x]\ngrid: {method: [cdp, passive]}\n"
+        "exclude:\n  - {method: oracle}\n",
+        ":6:5:",
+        "matches no cell",
+    ),
+    "unknown_goal": (
+        "seed: 0\ntrials: 1\ndomains:\n  - path: {D}\n    goals: [Chiar]\ngrid: {method: cdp}\n",
+        ":5:13:",
+        "did you mean Chair?",
+    ),
 }
 
 
@@ -150,11 +174,14 @@ def test_absurd_grid_is_refused_before_running(capsys, tmp_path) -> None:
 
 
 def test_import_does_not_load_ray() -> None:
-    code = ("import sys, cdp_symbolic, cdp_symbolic.cli, cdp_symbolic.commands.sweep, "
-            "cdp_symbolic.evaluation.sweep, cdp_symbolic.evaluation.sweep_backends, "
-            "cdp_symbolic.evaluation.sweep_output; print('ray' in sys.modules)")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True).stdout.split()
+    code = (
+        "import sys, cdp_symbolic, cdp_symbolic.cli, cdp_symbolic.commands.sweep, "
+        "cdp_symbolic.evaluation.sweep, cdp_symbolic.evaluation.sweep_backends, "
+        "cdp_symbolic.evaluation.sweep_output; print('ray' in sys.modules)"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    ).stdout.split()
     assert out == ["False"]
 
 
@@ -166,16 +193,19 @@ def test_out_inside_an_input_is_refused_before_running(capsys) -> None:
 
 
 def test_study_report_pairs_episodes_and_shows_every_configuration(tmp_path) -> None:
-    spec = importlib.util.spec_from_file_location("study_report",
-                                                  ROOT / "tools" / "study_report.py")
+    spec = importlib.util.spec_from_file_location(
+        "study_report", ROOT / "tools" / "study_report.py"
+    )
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     (tmp_path / "s").mkdir()
     lines = ["domain,method,ties,goal,trial,extra_steps,pct_correct"]
     # per tie rule: ours' and theirs' extra steps on goals g0..g4 (the same draws per pair)
-    plan = {"order": ([0, 1, 0, 1, 0], [2, 3, 2, 3, 2]),    # ours ahead
-            "random": ([3, 4, 3, 4, 3], [1, 1, 1, 2, 1]),   # ours behind
-            "cand": ([1, 2, 1, 2, 1], [1, 2, 1, 2, 1])}     # level
+    plan = {
+        "order": ([0, 1, 0, 1, 0], [2, 3, 2, 3, 2]),  # ours ahead
+        "random": ([3, 4, 3, 4, 3], [1, 1, 1, 2, 1]),  # ours behind
+        "cand": ([1, 2, 1, 2, 1], [1, 2, 1, 2, 1]),
+    }  # level
     for ties, (mine, theirs) in plan.items():
         for method, vals in (("cdp", mine), ("igm", theirs)):
             lines += [f"kitchen,{method},{ties},g{g},0,{v},50.0" for g, v in enumerate(vals)]
@@ -193,10 +223,12 @@ def test_blocks_exclude_and_old_method_names(tmp_path) -> None:
 
     old, new = next(iter(ALIASES.items()))
     study = tmp_path / "s.yaml"
-    study.write_text(f"seed: 0\ntrials: 1\ndomains: [x]\ngrid:\n"
-                     f"  - {{method: cdp, ties: [order, random]}}\n"
-                     f"  - {{method: [{old}, cdp]}}\n"
-                     f"exclude:\n  - {{method: cdp, ties: random}}\n")
+    study.write_text(
+        f"seed: 0\ntrials: 1\ndomains: [x]\ngrid:\n"
+        f"  - {{method: cdp, ties: [order, random]}}\n"
+        f"  - {{method: [{old}, cdp]}}\n"
+        f"exclude:\n  - {{method: cdp, ties: random}}\n"
+    )
     s = load_study(study)
     assert [(m, o.ties.value) for m, o in s.configs] == [("cdp", "order"), (new, "order")]
     assert s.notices == (f"{study}:6:15: note: method {old!r} is now called {new!r}",)

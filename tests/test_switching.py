@@ -40,14 +40,16 @@ def relabel(n: Node, offset: int) -> Node:
     """``(sK)`` -> ``(s{K+offset})``: goals that overlap in some steps, not all."""
     if n.kind is NodeKind.STEP:
         return Node(NodeKind.STEP, step=f"(s{int(str(n.step)[2:-1]) + offset})")
-    return Node(n.kind, children=tuple(relabel(c, offset) for c in n.children),
-                interleave=n.interleave)
+    return Node(
+        n.kind, children=tuple(relabel(c, offset) for c in n.children), interleave=n.interleave
+    )
 
 
 @st.composite
 def specs(draw, min_goals: int = 1, max_goals: int = 3, max_steps: int = 3):
     """min_goals..max_goals chain/clique goals of 2 to 2 * max_steps steps each, over a
     shared alphabet and shifted by 0..3, so that goals overlap in some steps, not all."""
+
     def goal() -> Node:
         a = draw(networks(max_steps=max_steps, choice=False, noninterleave=False))
         b = draw(networks(max_steps=max_steps, choice=False, noninterleave=False))
@@ -112,8 +114,10 @@ def sequence_posterior(langs, hist, hazard, max_switches=None):
     n = len(langs)
     human = [(k, s) for k, (a, s) in enumerate(hist) if a == "human"]
     done_before = [frozenset(s for _, s in hist[:k]) for k, _ in human]
-    lik = [[next_steps(lang, d).get(s, Fraction(0)) for lang in langs]
-           for (_, s), d in zip(human, done_before, strict=True)]
+    lik = [
+        [next_steps(lang, d).get(s, Fraction(0)) for lang in langs]
+        for (_, s), d in zip(human, done_before, strict=True)
+    ]
     post = [Fraction(0)] * n
     for zs in product(range(n), repeat=len(human) + 1):
         changes = sum(a != b for a, b in zip(zs, zs[1:], strict=False))
@@ -178,8 +182,7 @@ def _check_all_histories(nets, agents, hazard) -> tuple[int, int]:
         assert exact == ref, hist
         assert not bad, hist  # a reachable history never hits the all-zero branch
         assert np.max(np.abs(belief - np.array([float(x) for x in ref]))) < 1e-12
-    after_robot = sum(any(a == "robot" for a, _ in h[:-1]) and h[-1][0] == "human"
-                      for h in joint)
+    after_robot = sum(any(a == "robot" for a, _ in h[:-1]) and h[-1][0] == "human" for h in joint)
     return len(joint), after_robot
 
 
@@ -191,12 +194,16 @@ def test_filter_is_the_hmm_posterior_on_every_solo_history(nets, hazard, horizon
 
 
 @settings(max_examples=40, deadline=None)
-@given(specs(max_steps=2), st.sampled_from(HAZARDS),
-       st.lists(st.sampled_from(["human", "robot"]), min_size=0, max_size=2))
+@given(
+    specs(max_steps=2),
+    st.sampled_from(HAZARDS),
+    st.lists(st.sampled_from(["human", "robot"]), min_size=0, max_size=2),
+)
 def test_filter_is_the_hmm_posterior_with_robot_steps_interleaved(nets, hazard, turns) -> None:
     # a robot turn, then human turns after it (robot steps change D only)
-    _, after_robot = _check_all_histories(nets, ["human", *turns, "robot", "human", "human"],
-                                          hazard)
+    _, after_robot = _check_all_histories(
+        nets, ["human", *turns, "robot", "human", "human"], hazard
+    )
     assume(after_robot > 0)
 
 
@@ -225,13 +232,14 @@ def sample_switching_history(nets, hazard, agents, rng):
 
 
 @settings(max_examples=30, deadline=None)
-@given(specs(min_goals=2), st.sampled_from(HAZARDS[1:4]), st.integers(0, 2**31 - 1),
-       st.booleans())
-def test_filter_equals_goal_sequence_enumeration_up_to_six_steps(nets, hazard, seed,
-                                                                 robot) -> None:
+@given(specs(min_goals=2), st.sampled_from(HAZARDS[1:4]), st.integers(0, 2**31 - 1), st.booleans())
+def test_filter_equals_goal_sequence_enumeration_up_to_six_steps(nets, hazard, seed, robot) -> None:
     rng = np.random.default_rng(seed)
-    agents = ["human", "robot", "human", "human", "robot", "human", "human", "human"] if robot \
+    agents = (
+        ["human", "robot", "human", "human", "robot", "human", "human", "human"]
+        if robot
         else ["human"] * 6
+    )
     hist = sample_switching_history(nets, hazard, agents, rng)
     # every goal has two steps or more; the robot may finish some of them
     assert sum(a == "human" for a, _ in hist) >= (1 if robot else 2)
@@ -266,8 +274,10 @@ def test_at_most_one_switch_is_exact_for_one_human_step_only(hazard) -> None:
     langs = [language(n) for n in ONE_SWITCH]
     bank = _bank(ONE_SWITCH)
     one_step = (("human", "(x)"),)
-    assert sequence_posterior(langs, one_step, hazard, max_switches=1) == \
-        run_filter(bank, one_step, hazard)[0]
+    assert (
+        sequence_posterior(langs, one_step, hazard, max_switches=1)
+        == run_filter(bank, one_step, hazard)[0]
+    )
     # after two human steps a second switch is possible under the HMM, not for this
     # human: x then y is g0's plan, or g2 -> g1 ... the two posteriors differ
     hist = (("human", "(x)"), ("human", "(y)"), ("human", "(z)"))
@@ -283,18 +293,21 @@ def test_at_most_one_switch_and_the_filter_agree_at_zero_hazard() -> None:
     langs = [language(n) for n in ONE_SWITCH]
     hist = (("human", "(x)"), ("human", "(y)"), ("human", "(z)"))
     zero = Fraction(0)
-    assert sequence_posterior(langs, hist, zero, max_switches=1) == \
-        sequence_posterior(langs, hist, zero) == run_filter(_bank(ONE_SWITCH), hist, zero)[0]
+    assert (
+        sequence_posterior(langs, hist, zero, max_switches=1)
+        == sequence_posterior(langs, hist, zero)
+        == run_filter(_bank(ONE_SWITCH), hist, zero)[0]
+    )
 
 
 # -- datasets of a human who changes their mind (cdp dataset --switch-prob) ------------
+
 
 def _switching_sample(bank, p, k, n, seed):
     from cdp_symbolic.learning.sampler import switching_batch
 
     rng = np.random.default_rng(seed)
-    parts = [switching_batch(bank, gi, rng, n, len(bank.vocab), p, k)
-             for gi in range(len(bank))]
+    parts = [switching_batch(bank, gi, rng, n, len(bank.vocab), p, k) for gi in range(len(bank))]
     return parts
 
 
@@ -316,7 +329,7 @@ def test_switching_posteriors_are_the_exact_filter(name, request) -> None:
                 done |= 1 << bit
                 worst = max(worst, float(np.max(np.abs(post[i, t] - [float(e) for e in exact]))))
             # past the length the last belief repeats
-            assert (post[i, lens[i]:] == post[i, lens[i] - 1]).all()
+            assert (post[i, lens[i] :] == post[i, lens[i] - 1]).all()
     assert worst < 1e-12
 
 
@@ -346,6 +359,7 @@ def test_the_switching_human_follows_its_current_goal(name, request) -> None:
 def _process_law(bank, start, p, k):
     """{(steps, switches): probability} of the switching human, by enumeration; a goal
     it may switch to is one not complete yet (chain/clique goals can always absorb D)."""
+
     def completable(goal, done):
         return not goal.is_complete(done)
 
@@ -376,11 +390,20 @@ def _process_law(bank, start, p, k):
 def test_the_switching_human_has_the_stated_law() -> None:
     from cdp_symbolic.learning.sampler import sample_switching
 
-    goals = GoalSet((Goal("a", chain("(x)", "(y)", "(z)")),
-                     Goal("b", Node(NodeKind.CLIQUE, children=(
-                         Node(NodeKind.STEP, step="(y)"), Node(NodeKind.STEP, step="(w)")))),
-                     Goal("c", chain("(w)", "(x)")),
-                     Goal("d", chain("(x)"))))  # complete after x: never switched to then
+    goals = GoalSet(
+        (
+            Goal("a", chain("(x)", "(y)", "(z)")),
+            Goal(
+                "b",
+                Node(
+                    NodeKind.CLIQUE,
+                    children=(Node(NodeKind.STEP, step="(y)"), Node(NodeKind.STEP, step="(w)")),
+                ),
+            ),
+            Goal("c", chain("(w)", "(x)")),
+            Goal("d", chain("(x)")),
+        )
+    )  # complete after x: never switched to then
     bank = build_bank(goals)
     p, n = Fraction(2, 5), 6000
     law = _process_law(bank, 0, p, 1)
@@ -398,14 +421,34 @@ def test_the_switching_human_has_the_stated_law() -> None:
 
 
 GOLDEN = {  # `cdp dataset DOMAIN --per-goal 40 --seed 5` before --switch-prob existed (6b51018)
-    "kitchen": {"train.jsonl": "0a1af040c13b7edb8dd63237864ff86b6bc1b3e6a1df53c009408dd47fb2590b",
-                "val.jsonl": "d5e02b37c23e997876b648a21130f877bd956f7aab7c240c330a5e4e29dd62a3"},
-    "furniture": {"train.jsonl": "e625c08cd730b68a773d54c0e9265bc26f4bf36339936d2f883678e77ef853fc",
-                  "val.jsonl": "cff253c4fc2ec007c85d8468076ab99c6c29a44b51598d25920d255250e321fc"},
+    "kitchen": {
+        "train.jsonl": "0a1af040c13b7edb8dd63237864ff86b6bc1b3e6a1df53c009408dd47fb2590b",
+        "val.jsonl": "d5e02b37c23e997876b648a21130f877bd956f7aab7c240c330a5e4e29dd62a3",
+    },
+    "furniture": {
+        "train.jsonl": "e625c08cd730b68a773d54c0e9265bc26f4bf36339936d2f883678e77ef853fc",
+        "val.jsonl": "cff253c4fc2ec007c85d8468076ab99c6c29a44b51598d25920d255250e321fc",
+    },
 }
-CARD_KEYS = ["format", "file_format", "domain", "domain_hash", "seed", "per_goal", "val_fraction",
-             "split", "files", "counts", "mean_length", "goals", "vocab", "schema",
-             "posterior_digits", "workers", "seconds"]
+CARD_KEYS = [
+    "format",
+    "file_format",
+    "domain",
+    "domain_hash",
+    "seed",
+    "per_goal",
+    "val_fraction",
+    "split",
+    "files",
+    "counts",
+    "mean_length",
+    "goals",
+    "vocab",
+    "schema",
+    "posterior_digits",
+    "workers",
+    "seconds",
+]
 
 
 @pytest.mark.parametrize("name", ["kitchen", "furniture"])
@@ -415,8 +458,16 @@ def test_zero_switch_prob_gives_todays_bytes(name, request, tmp_path) -> None:
     from cdp_symbolic.learning import build_dataset, domain_hash
 
     dom = request.getfixturevalue(name)
-    card = build_dataset(dom.bank, tmp_path / "d", per_goal=40, seed=5, domain=dom.name,
-                         domain_hash=domain_hash(dom), switch_prob=0.0, max_switches=3)
+    card = build_dataset(
+        dom.bank,
+        tmp_path / "d",
+        per_goal=40,
+        seed=5,
+        domain=dom.name,
+        domain_hash=domain_hash(dom),
+        switch_prob=0.0,
+        max_switches=3,
+    )
     for f, digest in GOLDEN[name].items():
         assert hashlib.sha256((tmp_path / "d" / f).read_bytes()).hexdigest() == digest
     assert list(card) == CARD_KEYS
@@ -430,8 +481,27 @@ def test_switching_dataset_train_and_eval_predictor(tmp_path, capsys, root, furn
 
     dom = str(root / "domains" / "furniture")
     data, model = tmp_path / "data", tmp_path / "ngram"
-    assert _run(["dataset", dom, "--per-goal", "60", "--seed", "2", "--out", str(data),
-                 "--switch-prob", "0.2", "--max-switches", "2", "--json"], None) == 0
+    assert (
+        _run(
+            [
+                "dataset",
+                dom,
+                "--per-goal",
+                "60",
+                "--seed",
+                "2",
+                "--out",
+                str(data),
+                "--switch-prob",
+                "0.2",
+                "--max-switches",
+                "2",
+                "--json",
+            ],
+            None,
+        )
+        == 0
+    )
     card = json.loads(capsys.readouterr().out)
     sw = card["switches"]
     assert sw["switch_prob"] == sw["hazard"] == 0.2 and sw["max_switches"] == 2
@@ -449,11 +519,27 @@ def test_switching_dataset_train_and_eval_predictor(tmp_path, capsys, root, furn
             done |= 1 << bit
             np.testing.assert_allclose(row, [float(e) for e in exact], rtol=1e-7, atol=1e-12)
     assert len(read_split(data, "val")) == card["counts"]["val"]
-    assert _run(["train", dom, "--data", str(data), "--model", "ngram", "--out", str(model)],
-                None) == 0
+    assert (
+        _run(["train", dom, "--data", str(data), "--model", "ngram", "--out", str(model)], None)
+        == 0
+    )
     capsys.readouterr()
-    assert _run(["eval-predictor", dom, "--data", str(data), "--model", str(model),
-                 "--no-plot", "--json"], None) == 0
+    assert (
+        _run(
+            [
+                "eval-predictor",
+                dom,
+                "--data",
+                str(data),
+                "--model",
+                str(model),
+                "--no-plot",
+                "--json",
+            ],
+            None,
+        )
+        == 0
+    )
     res = json.loads(capsys.readouterr().out)
     assert res["prefixes"] == card["counts"]["val_prefixes"]
     assert 0.0 <= res["kl_to_bayes"] and 0.0 <= res["agreement_with_bayes_top1"] <= 1.0
@@ -464,6 +550,14 @@ def test_switching_refuses_parquet(furniture, tmp_path) -> None:
     from cdp_symbolic.learning import Format, build_dataset
 
     with pytest.raises(CdpInputError, match="JSONL only"):
-        build_dataset(furniture.bank, tmp_path / "d", per_goal=2, seed=0, domain="f",
-                      domain_hash="x", fmt=Format.PARQUET, switch_prob=0.1)
+        build_dataset(
+            furniture.bank,
+            tmp_path / "d",
+            per_goal=2,
+            seed=0,
+            domain="f",
+            domain_hash="x",
+            fmt=Format.PARQUET,
+            switch_prob=0.1,
+        )
     assert not (tmp_path / "d").exists()

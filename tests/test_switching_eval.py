@@ -36,8 +36,13 @@ def _dump(episodes: list[Episode]) -> list[str]:
 
 def test_p0_is_the_run_without_switching_options(kitchen) -> None:
     before = run_here(kitchen.task, kitchen.bank, _jobs(), 0, EvalOptions())
-    after = run_here(kitchen.task, kitchen.bank, _jobs(), 0,
-                     EvalOptions(switch_prob=0.0, max_switches=1, hazard=None))
+    after = run_here(
+        kitchen.task,
+        kitchen.bank,
+        _jobs(),
+        0,
+        EvalOptions(switch_prob=0.0, max_switches=1, hazard=None),
+    )
     assert _dump(before) == _dump(after)
     assert all(not e.switches for e in after)
     assert "switches" not in after[0].to_json()
@@ -57,15 +62,32 @@ def test_switch_at_2_switches_once_at_the_second_human_turn(kitchen) -> None:
         assert d["start_goal"] == w.previous and d["switches"][0]["goal"] == e.goal
     # the switch draws are the same for every method facing the same goal and trial
     by = {(e.method, e.trial, e.switches[0].previous): e.goal for e in eps}
-    assert {k[1:]: v for k, v in by.items() if k[0] == "cdp"} == \
-        {k[1:]: v for k, v in by.items() if k[0] == "recursive-bayes"}
+    assert {k[1:]: v for k, v in by.items() if k[0] == "cdp"} == {
+        k[1:]: v for k, v in by.items() if k[0] == "recursive-bayes"
+    }
 
 
 def test_switch_at_via_the_cli(kitchen, tmp_path) -> None:
     goal = kitchen.bank.names[0]
     with pytest.raises(SystemExit) as ex:
-        main(["eval", "domains/kitchen", "--methods", "cdp", "--trials", "2", "--goals", goal,
-              "--switch-at", "2", "--hazard", "0.1", "--out", str(tmp_path)])
+        main(
+            [
+                "eval",
+                "domains/kitchen",
+                "--methods",
+                "cdp",
+                "--trials",
+                "2",
+                "--goals",
+                goal,
+                "--switch-at",
+                "2",
+                "--hazard",
+                "0.1",
+                "--out",
+                str(tmp_path),
+            ]
+        )
     assert ex.value.code == 0
     rows = [json.loads(x) for x in (tmp_path / "episodes.jsonl").read_text().splitlines()]
     assert len(rows) == 2
@@ -77,8 +99,9 @@ def test_switch_at_via_the_cli(kitchen, tmp_path) -> None:
 
 
 def test_switch_prob_one_switches_at_the_first_turn_at_most_max(kitchen) -> None:
-    eps = run_here(kitchen.task, kitchen.bank, _jobs(2), 0,
-                   EvalOptions(switch_prob=1.0, max_switches=2))
+    eps = run_here(
+        kitchen.task, kitchen.bank, _jobs(2), 0, EvalOptions(switch_prob=1.0, max_switches=2)
+    )
     for e in eps:
         assert [w.human_turn for w in e.switches] == [1, 2]
 
@@ -88,11 +111,14 @@ def test_switch_targets_are_the_other_completable_goals(kitchen) -> None:
     assert switch_targets(bank, 0, 0) == list(range(1, len(bank)))
 
 
-def _episode(turns: list[tuple[str, int, int | None, int]], switch_t: int | None,
-             off: tuple[int, ...] = ()) -> Episode:
+def _episode(
+    turns: list[tuple[str, int, int | None, int]], switch_t: int | None, off: tuple[int, ...] = ()
+) -> Episode:
     """(agent, rank, ahead, tied) per turn; a switch just before joint turn switch_t."""
-    recs = tuple(TurnRecord(i + 1, a, "(s)", (("g", 1.0),), r, {}, (), ah, tied)
-                 for i, (a, r, ah, tied) in enumerate(turns))
+    recs = tuple(
+        TurnRecord(i + 1, a, "(s)", (("g", 1.0),), r, {}, (), ah, tied)
+        for i, (a, r, ah, tied) in enumerate(turns)
+    )
     sw = (Switch(switch_t, (switch_t + 1) // 2, "new", "old"),) if switch_t else ()
     return Episode("new", "m", 0, 3, recs, sw, off)
 
@@ -102,8 +128,20 @@ def test_detection_delay_hand_computed() -> None:
     # (turns 3, 5), right after the 3rd (turn 7): delay 3. Robot turns never count,
     # nor do turns before the switch (turn 1 is right).
     h, r = "human", "robot"
-    e = _episode([(h, 1, 0, 1), (r, 1, 0, 1), (h, 2, 1, 1), (r, 1, 0, 1), (h, 3, 2, 1),
-                  (r, 2, 1, 1), (h, 1, 0, 1), (r, 1, 0, 1)], 3, off=(2, 6))
+    e = _episode(
+        [
+            (h, 1, 0, 1),
+            (r, 1, 0, 1),
+            (h, 2, 1, 1),
+            (r, 1, 0, 1),
+            (h, 3, 2, 1),
+            (r, 2, 1, 1),
+            (h, 1, 0, 1),
+            (r, 1, 0, 1),
+        ],
+        3,
+        off=(2, 6),
+    )
     assert detection_delay(e) == 3 and redetected(e) == 1.0
     assert robot_wasted(e) == 2
     # never redetected: delay undefined, redetected 0

@@ -69,14 +69,20 @@ def main() -> None:
     t_m = (time.perf_counter() - t0) / len(states)
 
     us_update = 1e6 * t_float / len(cases)
-    print(json.dumps({
-        "domain": dom.name, "goals": len(bank), "updates": len(cases),
-        "us_per_belief_update": round(us_update, 2),
-        "us_per_belief_update_exact_rational": round(1e6 * t_exact, 2),
-        "speedup_vs_rational": round(1e6 * t_exact / us_update, 1),
-        "us_per_M": round(1e6 * t_m, 2),
-        "M_states": len(states),
-    }))
+    print(
+        json.dumps(
+            {
+                "domain": dom.name,
+                "goals": len(bank),
+                "updates": len(cases),
+                "us_per_belief_update": round(us_update, 2),
+                "us_per_belief_update_exact_rational": round(1e6 * t_exact, 2),
+                "speedup_vs_rational": round(1e6 * t_exact / us_update, 1),
+                "us_per_M": round(1e6 * t_m, 2),
+                "M_states": len(states),
+            }
+        )
+    )
 
 
 if __name__ == "__main__":

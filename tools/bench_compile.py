@@ -70,15 +70,30 @@ def main(argv: list[str] | None = None) -> int:
                 wall, cpu = _run(cmd)
                 m = json.loads((out / "manifest.json").read_text(encoding="utf-8"))
                 stages = m["timings"] if kind != "rerun" else {"unchanged?": None}
-                runs[kind].append({"wall_s": round(wall, 3), "cpu_s": round(cpu, 3),
-                                   "stages_s": stages})
+                runs[kind].append(
+                    {"wall_s": round(wall, 3), "cpu_s": round(cpu, 3), "stages_s": stages}
+                )
                 load.append(os.getloadavg()[0])
-    summary = {kind: {"median_wall_s": statistics.median(r["wall_s"] for r in rs),  # type: ignore[misc]
-                      "median_cpu_s": statistics.median(r["cpu_s"] for r in rs),  # type: ignore[misc]
-                      "runs": rs}
-               for kind, rs in runs.items()}
-    print(json.dumps({"domain": args.domain, "fd": not args.no_fd, "cpus": os.cpu_count(),
-                      "load_average_1min": [round(x, 2) for x in load], **summary}, indent=2))
+    summary = {
+        kind: {
+            "median_wall_s": statistics.median(r["wall_s"] for r in rs),  # type: ignore[misc]
+            "median_cpu_s": statistics.median(r["cpu_s"] for r in rs),  # type: ignore[misc]
+            "runs": rs,
+        }
+        for kind, rs in runs.items()
+    }
+    print(
+        json.dumps(
+            {
+                "domain": args.domain,
+                "fd": not args.no_fd,
+                "cpus": os.cpu_count(),
+                "load_average_1min": [round(x, 2) for x in load],
+                **summary,
+            },
+            indent=2,
+        )
+    )
     return 0
 
 

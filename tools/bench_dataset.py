@@ -46,23 +46,40 @@ def main() -> int:
     out = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="cdp-bench-"))
     try:
         t1 = time.perf_counter()
-        card = build_dataset(dom.bank, out, per_goal=args.per_goal, seed=args.seed,
-                             domain=dom.name, domain_hash=domain_hash(dom),
-                             fmt=Format(args.format), workers=args.workers)
+        card = build_dataset(
+            dom.bank,
+            out,
+            per_goal=args.per_goal,
+            seed=args.seed,
+            domain=dom.name,
+            domain_hash=domain_hash(dom),
+            fmt=Format(args.format),
+            workers=args.workers,
+        )
         seconds = time.perf_counter() - t1
         size = sum(f.stat().st_size for f in out.iterdir() if f.is_file())
     finally:
         if not args.keep:
             shutil.rmtree(out, ignore_errors=True)
     n = card["counts"]["train"] + card["counts"]["val"]
-    print(json.dumps({
-        "domain": dom.name, "goals": len(dom.bank), "per_goal": args.per_goal,
-        "sequences": n, "prefixes": card["counts"]["train_prefixes"]
-        + card["counts"]["val_prefixes"], "workers": args.workers, "format": args.format,
-        "seconds": round(seconds, 2), "load_domain_seconds": round(load_s, 2),
-        "sequences_per_second": round(n / seconds), "bytes": size,
-        "out": str(out) if args.keep else None,
-    }))
+    print(
+        json.dumps(
+            {
+                "domain": dom.name,
+                "goals": len(dom.bank),
+                "per_goal": args.per_goal,
+                "sequences": n,
+                "prefixes": card["counts"]["train_prefixes"] + card["counts"]["val_prefixes"],
+                "workers": args.workers,
+                "format": args.format,
+                "seconds": round(seconds, 2),
+                "load_domain_seconds": round(load_s, 2),
+                "sequences_per_second": round(n / seconds),
+                "bytes": size,
+                "out": str(out) if args.keep else None,
+            }
+        )
+    )
     return 0
 
 

@@ -40,15 +40,24 @@ def main() -> None:
             best_wall = min(best_wall, time.perf_counter() - w0)
             best_cpu = min(best_cpu, time.process_time() - c0)
         w0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "cdp_symbolic.cli", "diagnose", str(d), "--json"],
-                       check=True, capture_output=True)
+        subprocess.run(
+            [sys.executable, "-m", "cdp_symbolic.cli", "diagnose", str(d), "--json"],
+            check=True,
+            capture_output=True,
+        )
         t_cli = time.perf_counter() - w0
         ets = [float(g.expected_id_steps) for g in res.identification]
-        out[name] = {"goals": len(res.goals), "states": res.states,
-                     "state_bound": res.state_bound, "wcd_max": res.wcd_max,
-                     "expected_id_steps_range": [round(min(ets), 4), round(max(ets), 4)],
-                     "load_s": round(t_load, 3), "pass_wall_s": round(best_wall, 3),
-                     "pass_cpu_s": round(best_cpu, 3), "command_wall_s": round(t_cli, 3)}
+        out[name] = {
+            "goals": len(res.goals),
+            "states": res.states,
+            "state_bound": res.state_bound,
+            "wcd_max": res.wcd_max,
+            "expected_id_steps_range": [round(min(ets), 4), round(max(ets), 4)],
+            "load_s": round(t_load, 3),
+            "pass_wall_s": round(best_wall, 3),
+            "pass_cpu_s": round(best_cpu, 3),
+            "command_wall_s": round(t_cli, 3),
+        }
     print(json.dumps(out, indent=2))
 
 

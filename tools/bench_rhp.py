@@ -57,29 +57,40 @@ def main() -> None:
     dom = load(args.domain)
     paper = METHODS["cdp"].tree
     goals = list(range(0, len(dom.bank), max(1, len(dom.bank) // 6)))
-    t_paper = decision_times(dom, paper, goals, np.random.default_rng(args.seed),
-                             args.decisions)
+    t_paper = decision_times(dom, paper, goals, np.random.default_rng(args.seed), args.decisions)
     full = replace(paper, robot_top=None)
-    t_full = decision_times(dom, full, goals[:2], np.random.default_rng(args.seed),
-                            max(4, args.decisions // 10))
+    t_full = decision_times(
+        dom, full, goals[:2], np.random.default_rng(args.seed), max(4, args.decisions // 10)
+    )
     # the expectimax planners (issue 16), each on its own depth-4 tree; same goals and seed
     expect = {}
     for name in ("expect-entropy", "expect-cdp"):
-        t = decision_times(dom, METHODS[name].tree, goals, np.random.default_rng(args.seed),
-                           args.decisions, name)
+        t = decision_times(
+            dom, METHODS[name].tree, goals, np.random.default_rng(args.seed), args.decisions, name
+        )
         expect[f"ms_per_decision_{name}"] = round(1e3 * statistics.median(t), 2)
         expect[f"ms_per_decision_{name}_p90"] = round(1e3 * sorted(t)[int(0.9 * len(t))], 2)
         expect[f"decisions_{name}"] = len(t)
-    print(json.dumps({
-        "domain": dom.name, "depth": paper.depth, "B": paper.human_top,
-        "decisions_paper": len(t_paper),
-        "ms_per_decision_paper": round(1e3 * statistics.median(t_paper), 2),
-        "ms_per_decision_paper_p90": round(1e3 * sorted(t_paper)[int(0.9 * len(t_paper))], 2),
-        "decisions_full_width": len(t_full),
-        "ms_per_decision_full_width": round(1e3 * statistics.median(t_full), 2),
-        "full_width_over_paper": round(statistics.median(t_full) / statistics.median(t_paper), 1),
-        **expect,
-    }))
+    print(
+        json.dumps(
+            {
+                "domain": dom.name,
+                "depth": paper.depth,
+                "B": paper.human_top,
+                "decisions_paper": len(t_paper),
+                "ms_per_decision_paper": round(1e3 * statistics.median(t_paper), 2),
+                "ms_per_decision_paper_p90": round(
+                    1e3 * sorted(t_paper)[int(0.9 * len(t_paper))], 2
+                ),
+                "decisions_full_width": len(t_full),
+                "ms_per_decision_full_width": round(1e3 * statistics.median(t_full), 2),
+                "full_width_over_paper": round(
+                    statistics.median(t_full) / statistics.median(t_paper), 1
+                ),
+                **expect,
+            }
+        )
+    )
 
 
 if __name__ == "__main__":

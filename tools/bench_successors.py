@@ -154,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
         for name, run in runs.items():
             try:
                 sec, count = run()
-            except Exception as err:  # noqa: BLE001 - e.g. pddlgym cannot read equality
+            except Exception as err:
                 if name == "cdp_symbolic":
                     raise
                 print(f"{name} failed: {type(err).__name__}: {err}", file=sys.stderr)

@@ -34,12 +34,20 @@ class ExpectimaxPolicy:
         if len(tied) > 1 and ex.config.ties is Ties.RANDOM and ctx.tie_rng is not None:
             pick = tied[int(ctx.tie_rng.integers(len(tied)))]
         move, v = scored[pick]
-        ranked = sorted(((m.step, float(val)) for (m, _), val in zip(scored, vals, strict=True)),
-                        key=lambda t: (t[1], t[0]))
+        ranked = sorted(
+            ((m.step, float(val)) for (m, _), val in zip(scored, vals, strict=True)),
+            key=lambda t: (t[1], t[0]),
+        )
         shown = tuple(ranked[:8])
         if all(s != move.step for s, _ in shown):
             shown = shown[:7] + ((move.step, float(vals[pick])),)
-        terms = {"J": float(vals[pick]), "waste": float(v.waste), "info": float(v.info),
-                 "pruned": float(v.pruned), "pruned_max": float(max(x.pruned for _, x in scored)),
-                 "ties": float(len(tied)), "nodes": float(search.nodes)}
+        terms = {
+            "J": float(vals[pick]),
+            "waste": float(v.waste),
+            "info": float(v.info),
+            "pruned": float(v.pruned),
+            "pruned_max": float(max(x.pruned for _, x in scored)),
+            "ties": float(len(tied)),
+            "nodes": float(search.nodes),
+        }
         return Decision(move, terms, shown)

@@ -36,8 +36,9 @@ def bd_prior(ex: Expander, done: int) -> np.ndarray:
     return w / w.sum()
 
 
-def bd_likelihood(ex: Expander, state: int, done: int, bit: int,
-                  beta: float = BD_BETA) -> np.ndarray:
+def bd_likelihood(
+    ex: Expander, state: int, done: int, bit: int, beta: float = BD_BETA
+) -> np.ndarray:
     """P_g(a | s) = softmax_a(-beta Q_g(s, a)) over the human's applicable steps, at the
     step taken. Q_g(s, a) = 1 + (g's remaining steps after a); a step counts as
     progress only if g's network allows it now, so P_g(a) ∝ exp(beta [a enabled in g]).
@@ -72,7 +73,7 @@ class BdOriginalPolicy:
         seen, state, done, b = self.memo.get("at", ([], task.init, 0, bd_prior(ex, 0)))
         if hist[: len(seen)] != seen:
             seen, state, done, b = [], task.init, 0, bd_prior(ex, 0)
-        for agent, step in hist[len(seen):]:
+        for agent, step in hist[len(seen) :]:
             bit = idx[step]
             if agent == ex.human:
                 post = b * bd_likelihood(ex, state, done, bit, self.beta)
@@ -88,8 +89,7 @@ class BdOriginalPolicy:
         b = self.belief(ctx)
         root = Root(tr.state, tr.done, b, tuple(t.step for t in tr.history))
         plan = search(ex, root, DelegationCost(ex.bank), rng, ctx.tie_rng)
-        terms = dict(plan.terms, leaves=plan.leaves, ties=plan.ties,
-                     b_map=float(b.max()))
+        terms = dict(plan.terms, leaves=plan.leaves, ties=plan.ties, b_map=float(b.max()))
         return Decision(plan.move, terms, _considered(plan))
 
 
@@ -120,23 +120,33 @@ class IgmOriginalPolicy:
         pick = tied[0]
         if len(tied) > 1 and ex.config.ties is Ties.RANDOM and ctx.tie_rng is not None:
             pick = tied[int(ctx.tie_rng.integers(len(tied)))]
-        ranked = tuple(sorted(((m.step, -v) for m, v in zip(moves, vals, strict=True)),
-                              key=lambda t: (t[1], t[0])))
+        ranked = tuple(
+            sorted(
+                ((m.step, -v) for m, v in zip(moves, vals, strict=True)), key=lambda t: (t[1], t[0])
+            )
+        )
         shown = ranked[:8]
         if all(st != moves[pick].step for st, _ in shown):
             shown = shown[:7] + ((moves[pick].step, -vals[pick]),)
-        return Decision(moves[pick], {"V": vals[pick], "J": -vals[pick], "ties": len(tied)},
-                        shown)
+        return Decision(moves[pick], {"V": vals[pick], "J": -vals[pick], "ties": len(tied)}, shown)
 
-    def _leaf(self, node: Node, h0: float, goal, robot: str) -> float:  # noqa: ANN001
+    def _leaf(self, node: Node, h0: float, goal, robot: str) -> float:
         fit = sum(1 for m in node.path if m.agent == robot and (goal.mask >> m.bit) & 1)
         off = sum(1 for m in node.path if m.agent == robot and not (goal.mask >> m.bit) & 1)
         if node.tail and goal.is_complete(node.done):
             fit += sum(1 for a in node.tail if a == robot)
         return self.explore * (h0 - entropy(node.belief)) + self.exploit * (fit - off)
 
-    def _value(self, ex: Expander, node: Node, ply: int, h0: float, goal,  # noqa: ANN001
-               rng: np.random.Generator, hist: tuple[str, ...]) -> float:
+    def _value(
+        self,
+        ex: Expander,
+        node: Node,
+        ply: int,
+        h0: float,
+        goal,
+        rng: np.random.Generator,
+        hist: tuple[str, ...],
+    ) -> float:
         """The expectimax value of ``node``; ``hist``: the real history's steps."""
         depth = ex.config.depth
         if ply >= depth:
@@ -164,7 +174,10 @@ class IgmOriginalPolicy:
             else:
                 w = ex.mixture(replies, node.done, node.belief)
                 w = w / w.sum() if w.sum() > 0 else np.full(len(replies), 1 / len(replies))
-                v = float(sum(wi * self._value(ex, ex.child(node, m), ply + 1, h0, goal, rng,
-                                               hist)
-                              for wi, m in zip(w, replies, strict=True)))
+                v = float(
+                    sum(
+                        wi * self._value(ex, ex.child(node, m), ply + 1, h0, goal, rng, hist)
+                        for wi, m in zip(w, replies, strict=True)
+                    )
+                )
         return p_end * v_end + (1.0 - p_end) * v

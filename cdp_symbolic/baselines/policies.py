@@ -14,8 +14,15 @@ from cdp_symbolic.inference.cdp import History, score
 from cdp_symbolic.planning.rhp import CostFn, Plan, Root, search
 from cdp_symbolic.scenarios.collab import Context, Decision, RobotPolicy
 
-__all__ = ["Context", "Decision", "OraclePolicy", "PassivePolicy", "RhpPolicy", "RobotPolicy",
-           "VanillaCdpPolicy"]
+__all__ = [
+    "Context",
+    "Decision",
+    "OraclePolicy",
+    "PassivePolicy",
+    "RhpPolicy",
+    "RobotPolicy",
+    "VanillaCdpPolicy",
+]
 
 
 @dataclass(frozen=True, slots=True)
@@ -28,8 +35,9 @@ class RhpPolicy:
         tr = ctx.tracker
         root = Root(tr.state, tr.done, tr.belief, tuple(t.step for t in tr.history))
         plan = search(ctx.expander, root, self.cost, rng, ctx.tie_rng)
-        return Decision(plan.move, dict(plan.terms, leaves=plan.leaves, ties=plan.ties),
-                        _considered(plan))
+        return Decision(
+            plan.move, dict(plan.terms, leaves=plan.leaves, ties=plan.ties), _considered(plan)
+        )
 
 
 def _considered(plan: Plan, k: int = 8) -> tuple[tuple[str, float], ...]:
@@ -53,8 +61,10 @@ class VanillaCdpPolicy:
         moves = ex.moves(tr.state, tr.done, ex.robot)
         if not moves:
             return Decision(None, {})
-        scored = [(score(ex.bank, tr.done | (1 << m.bit), None, self.divergence,
-                         History.AGNOSTIC), m) for m in moves]
+        scored = [
+            (score(ex.bank, tr.done | (1 << m.bit), None, self.divergence, History.AGNOSTIC), m)
+            for m in moves
+        ]
         best_m, best = max(scored, key=lambda t: t[0])  # first maximum: moves are name-sorted
         ranked = tuple(sorted(((m.step, -s) for s, m in scored), key=lambda t: (t[1], t[0])))
         return Decision(best, {"M": best_m}, ranked[:8])

@@ -39,42 +39,97 @@ PAPER_TREE = TreeConfig(depth=4, robot_top=5, human_top=5)
 # agent by planning for its most likely subtask: full robot width, the MAP goal's reply
 BD_TREE = TreeConfig(depth=2, robot_top=None, human_top=1, human_model=HumanModel.MAP)
 
-METHODS: dict[str, Method] = {m.name: m for m in (
-    Method("cdp", "ours, Eq. 11: l1 (1 - G(F)) + l2 (1 - cos(bel(H), bel(F)))",
-           lambda bank, o: RhpPolicy(o.cdp(1.0, 10.0)), PAPER_TREE),
-    Method("cdp-general", "ours, Alg. 1 form: l1 C_task - l2 M(s_leaf, H_leaf)",
-           lambda bank, o: RhpPolicy(GeneralCost(bank, *o.weights(1.0, 10.0))), PAPER_TREE),
-    Method("generality-only", "ablation: l1 (1 - G(F))",
-           lambda bank, o: RhpPolicy(o.cdp(1.0, 0.0)), PAPER_TREE),
-    Method("similarity-only", "ablation: l2 (1 - cos(bel(H), bel(F)))",
-           lambda bank, o: RhpPolicy(o.cdp(0.0, 10.0)), PAPER_TREE),
-    Method("vanilla-cdp", "history-agnostic M(s, {}), greedy (the time-dependency ablation)",
-           lambda bank, o: VanillaCdpPolicy("tv"), TreeConfig(depth=1, robot_top=None)),
-    Method("igm-best-leaf", "information gain at the best leaf of a depth-4 tree, 1:1 with "
-           "the MAP goal's fit (the simple IGM; formerly 'igm')",
-           lambda bank, o: RhpPolicy(IgmCost(bank)), PAPER_TREE),
-    Method("igm-original", "IGM after Sadigh et al. 2016: expectimax over the human's "
-           "replies, 100 x expected entropy reduction + task reward, depth 4",
-           lambda bank, o: IgmOriginalPolicy(), PAPER_TREE),
-    Method("recursive-bayes", "exact recursive Bayes filter + a depth-2 count of the MAP "
-           "goal's steps (formerly 'bayesian-delegation')",
-           lambda bank, o: RhpPolicy(DelegationCost(bank)), TreeConfig(depth=2, robot_top=5)),
-    Method("bd-original", "Bayesian Delegation after gym-cooking (Wu et al. 2021): "
-           "Boltzmann beta = 1.3 likelihood, spatial prior, depth-2 plan for the MAP goal",
-           lambda bank, o: BdOriginalPolicy(), BD_TREE),
-    Method("expect-entropy", "expectimax over the exact human replies: E[wasted robot "
-           "steps] + lam E[posterior entropy at the leaf], lam = 1 (--lambda2), depth 4",
-           lambda bank, o: ExpectimaxPolicy(ExpectConfig(o.weights(1.0, 1.0)[1],
-                                                         LeafTerm.ENTROPY)), PAPER_TREE),
-    Method("expect-cdp", "expectimax over the exact human replies: E[wasted robot steps] "
-           "+ lam E[-M(s_leaf, H_leaf)], lam = 1 (--lambda2), depth 4",
-           lambda bank, o: ExpectimaxPolicy(ExpectConfig(o.weights(1.0, 1.0)[1],
-                                                         LeafTerm.CDP)), PAPER_TREE),
-    Method("passive", "floor: the most likely goal's next step, or pass",
-           lambda bank, o: PassivePolicy(), TreeConfig(depth=1)),
-    Method("oracle", "ceiling: knows the goal, does its next step",
-           lambda bank, o: OraclePolicy(), TreeConfig(depth=1)),
-)}
+METHODS: dict[str, Method] = {
+    m.name: m
+    for m in (
+        Method(
+            "cdp",
+            "ours, Eq. 11: l1 (1 - G(F)) + l2 (1 - cos(bel(H), bel(F)))",
+            lambda bank, o: RhpPolicy(o.cdp(1.0, 10.0)),
+            PAPER_TREE,
+        ),
+        Method(
+            "cdp-general",
+            "ours, Alg. 1 form: l1 C_task - l2 M(s_leaf, H_leaf)",
+            lambda bank, o: RhpPolicy(GeneralCost(bank, *o.weights(1.0, 10.0))),
+            PAPER_TREE,
+        ),
+        Method(
+            "generality-only",
+            "ablation: l1 (1 - G(F))",
+            lambda bank, o: RhpPolicy(o.cdp(1.0, 0.0)),
+            PAPER_TREE,
+        ),
+        Method(
+            "similarity-only",
+            "ablation: l2 (1 - cos(bel(H), bel(F)))",
+            lambda bank, o: RhpPolicy(o.cdp(0.0, 10.0)),
+            PAPER_TREE,
+        ),
+        Method(
+            "vanilla-cdp",
+            "history-agnostic M(s, {}), greedy (the time-dependency ablation)",
+            lambda bank, o: VanillaCdpPolicy("tv"),
+            TreeConfig(depth=1, robot_top=None),
+        ),
+        Method(
+            "igm-best-leaf",
+            "information gain at the best leaf of a depth-4 tree, 1:1 with "
+            "the MAP goal's fit (the simple IGM; formerly 'igm')",
+            lambda bank, o: RhpPolicy(IgmCost(bank)),
+            PAPER_TREE,
+        ),
+        Method(
+            "igm-original",
+            "IGM after Sadigh et al. 2016: expectimax over the human's "
+            "replies, 100 x expected entropy reduction + task reward, depth 4",
+            lambda bank, o: IgmOriginalPolicy(),
+            PAPER_TREE,
+        ),
+        Method(
+            "recursive-bayes",
+            "exact recursive Bayes filter + a depth-2 count of the MAP "
+            "goal's steps (formerly 'bayesian-delegation')",
+            lambda bank, o: RhpPolicy(DelegationCost(bank)),
+            TreeConfig(depth=2, robot_top=5),
+        ),
+        Method(
+            "bd-original",
+            "Bayesian Delegation after gym-cooking (Wu et al. 2021): "
+            "Boltzmann beta = 1.3 likelihood, spatial prior, depth-2 plan for the MAP goal",
+            lambda bank, o: BdOriginalPolicy(),
+            BD_TREE,
+        ),
+        Method(
+            "expect-entropy",
+            "expectimax over the exact human replies: E[wasted robot "
+            "steps] + lam E[posterior entropy at the leaf], lam = 1 (--lambda2), depth 4",
+            lambda bank, o: ExpectimaxPolicy(
+                ExpectConfig(o.weights(1.0, 1.0)[1], LeafTerm.ENTROPY)
+            ),
+            PAPER_TREE,
+        ),
+        Method(
+            "expect-cdp",
+            "expectimax over the exact human replies: E[wasted robot steps] "
+            "+ lam E[-M(s_leaf, H_leaf)], lam = 1 (--lambda2), depth 4",
+            lambda bank, o: ExpectimaxPolicy(ExpectConfig(o.weights(1.0, 1.0)[1], LeafTerm.CDP)),
+            PAPER_TREE,
+        ),
+        Method(
+            "passive",
+            "floor: the most likely goal's next step, or pass",
+            lambda bank, o: PassivePolicy(),
+            TreeConfig(depth=1),
+        ),
+        Method(
+            "oracle",
+            "ceiling: knows the goal, does its next step",
+            lambda bank, o: OraclePolicy(),
+            TreeConfig(depth=1),
+        ),
+    )
+}
 
 # old names -> what they are now; the command layer prints a one-line notice
 ALIASES: dict[str, str] = {"igm": "igm-best-leaf", "bayesian-delegation": "recursive-bayes"}

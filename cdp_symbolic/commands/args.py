@@ -58,19 +58,47 @@ POSITIVE = Rule(float, 0.0, lo_open=True)
 NONNEG = Rule(float, 0.0)
 
 RULES: dict[str, Rule] = {
-    "seed": SEED, "trial": SEED,
-    "trials": COUNT, "episodes": COUNT, "samples": COUNT, "per_goal": COUNT,
-    "n": Rule(int, 0, MAX_SAMPLES), "check_limit": COUNT, "cdp_limit": COUNT,
-    "max_sequences": COUNT, "min_length": COUNT, "max_train": COUNT, "layers": COUNT,
-    "heads": COUNT, "d_model": COUNT, "ff": COUNT, "batch_size": COUNT, "max_steps": COUNT,
-    "threads": COUNT, "max_prefixes": COUNT, "max_iter": COUNT, "ngram_n": COUNT,
-    "max_ground_actions": COUNT, "max_switches": COUNT, "switch_at": COUNT,
-    "top": COUNT, "max_states": COUNT, "max_episodes": COUNT,
-    "epsilon": PROB, "hazard": PROB, "switch_prob": PROB,
+    "seed": SEED,
+    "trial": SEED,
+    "trials": COUNT,
+    "episodes": COUNT,
+    "samples": COUNT,
+    "per_goal": COUNT,
+    "n": Rule(int, 0, MAX_SAMPLES),
+    "check_limit": COUNT,
+    "cdp_limit": COUNT,
+    "max_sequences": COUNT,
+    "min_length": COUNT,
+    "max_train": COUNT,
+    "layers": COUNT,
+    "heads": COUNT,
+    "d_model": COUNT,
+    "ff": COUNT,
+    "batch_size": COUNT,
+    "max_steps": COUNT,
+    "threads": COUNT,
+    "max_prefixes": COUNT,
+    "max_iter": COUNT,
+    "ngram_n": COUNT,
+    "max_ground_actions": COUNT,
+    "max_switches": COUNT,
+    "switch_at": COUNT,
+    "top": COUNT,
+    "max_states": COUNT,
+    "max_episodes": COUNT,
+    "epsilon": PROB,
+    "hazard": PROB,
+    "switch_prob": PROB,
     "val_fraction": Rule(float, 0.0, 1.0, lo_open=True, hi_open=True),
     "dropout": Rule(float, 0.0, 1.0, hi_open=True),
-    "theta": FINITE, "lambda1": NONNEG, "lambda2": NONNEG, "lam": NONNEG,
-    "C": POSITIVE, "lr": POSITIVE, "epochs": POSITIVE, "time_limit": POSITIVE,
+    "theta": FINITE,
+    "lambda1": NONNEG,
+    "lambda2": NONNEG,
+    "lam": NONNEG,
+    "C": POSITIVE,
+    "lr": POSITIVE,
+    "epochs": POSITIVE,
+    "time_limit": POSITIVE,
     "alpha": POSITIVE,
     "workers": COUNT,
 }
@@ -86,12 +114,12 @@ HELP: dict[str, str] = {
     "epsilon": "noise: probability of a uniformly random applicable step",
     "problem": "problem file name or stem",
     "domain_dir": "a domain folder: domain.pddl + problem.pddl or problems/ (e.g. "
-                  "domains/kitchen), or a hide-and-seek map folder",
+    "domains/kitchen), or a hide-and-seek map folder",
 }
 
 
 def flag_of(parser: argparse.ArgumentParser, dest: str) -> str:
-    for action in parser._actions:  # noqa: SLF001 - argparse has no public lookup
+    for action in parser._actions:
         if action.dest == dest:
             return action.option_strings[0] if action.option_strings else dest
     return dest
@@ -113,8 +141,9 @@ def check_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -> lis
     workers = getattr(args, "workers", None)
     cpus = os.cpu_count() or 1
     if isinstance(workers, int) and workers > cpus:
-        warnings.append(f"warning: --workers {workers} is more than the {cpus} CPUs here; "
-                        f"using {cpus}")
+        warnings.append(
+            f"warning: --workers {workers} is more than the {cpus} CPUs here; using {cpus}"
+        )
         args.workers = cpus
     return warnings
 
@@ -135,4 +164,3 @@ def input_paths(args: argparse.Namespace) -> tuple[Path, ...]:
     if isinstance(domain, str) and domain:
         found.extend(p for p in spec_candidates(domain) if p.exists())
     return tuple(found)
-

@@ -17,30 +17,46 @@ from cdp_symbolic.commands.output import console, print_json, progress_bar, tabl
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("domain_dir")
-    p.add_argument("--per-goal", type=int, default=10_000,
-                   help="uniform sequences per goal (paper: 10,000)")
+    p.add_argument(
+        "--per-goal", type=int, default=10_000, help="uniform sequences per goal (paper: 10,000)"
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--format", choices=["jsonl", "parquet"], default="jsonl",
-                   help="parquet needs pyarrow")
-    p.add_argument("--workers", type=int, default=1, help="processes (the bytes do not depend "
-                                                          "on it)")
+    p.add_argument(
+        "--format", choices=["jsonl", "parquet"], default="jsonl", help="parquet needs pyarrow"
+    )
+    p.add_argument(
+        "--workers", type=int, default=1, help="processes (the bytes do not depend on it)"
+    )
     p.add_argument("--val-fraction", type=float, default=0.2)
-    p.add_argument("--switch-prob", type=float, default=0.0,
-                   help="before each step the human switches goal with this probability, to "
-                        "a goal drawn uniformly from the other goals it can still complete; "
-                        "posteriors use the switching filter with this hazard (default 0: "
-                        "one goal, today's data)")
-    p.add_argument("--max-switches", type=int, default=1,
-                   help="at most this many switches per sequence (default 1; only with "
-                        "--switch-prob)")
-    p.add_argument("--joint", action="store_true",
-                   help="sequences from simulated joint episodes: the human's steps only, "
-                        "with the joint filter's exact posteriors (robot steps change the "
-                        "done-set, they are not evidence); JSONL only")
-    p.add_argument("--robots", default=None,
-                   help="with --joint: comma-separated robot methods, cycled over the "
-                        "episodes (default cdp,recursive-bayes,passive)")
+    p.add_argument(
+        "--switch-prob",
+        type=float,
+        default=0.0,
+        help="before each step the human switches goal with this probability, to "
+        "a goal drawn uniformly from the other goals it can still complete; "
+        "posteriors use the switching filter with this hazard (default 0: "
+        "one goal, today's data)",
+    )
+    p.add_argument(
+        "--max-switches",
+        type=int,
+        default=1,
+        help="at most this many switches per sequence (default 1; only with --switch-prob)",
+    )
+    p.add_argument(
+        "--joint",
+        action="store_true",
+        help="sequences from simulated joint episodes: the human's steps only, "
+        "with the joint filter's exact posteriors (robot steps change the "
+        "done-set, they are not evidence); JSONL only",
+    )
+    p.add_argument(
+        "--robots",
+        default=None,
+        help="with --joint: comma-separated robot methods, cycled over the "
+        "episodes (default cdp,recursive-bayes,passive)",
+    )
     p.add_argument("--specs")
     p.add_argument("--json", action="store_true", help="print the dataset card as JSON")
 
@@ -54,37 +70,58 @@ def run(args: argparse.Namespace) -> int:
     from cdp_symbolic.learning.predictor import domain_hash
 
     if not 0.0 < args.val_fraction < 1.0:
-        raise CdpInputError(f"expected 0 < val fraction < 1, found {args.val_fraction}",
-                            path="--val-fraction")
+        raise CdpInputError(
+            f"expected 0 < val fraction < 1, found {args.val_fraction}", path="--val-fraction"
+        )
     if args.robots is not None and not args.joint:
         raise CdpInputError("--robots needs --joint", path="--robots")
     if args.joint:
         return _run_joint(args)
     dom = load(args.domain_dir, args.specs, max_ground_actions=args.max_ground_actions)
     with progress_bar() as progress:
-        card = build_dataset(dom.bank, Path(args.out), per_goal=args.per_goal, seed=args.seed,
-                             domain=dom.name, domain_hash=domain_hash(dom),
-                             fmt=Format(args.format), workers=args.workers,
-                             val_fraction=args.val_fraction, progress=progress,
-                             switch_prob=args.switch_prob, max_switches=args.max_switches)
+        card = build_dataset(
+            dom.bank,
+            Path(args.out),
+            per_goal=args.per_goal,
+            seed=args.seed,
+            domain=dom.name,
+            domain_hash=domain_hash(dom),
+            fmt=Format(args.format),
+            workers=args.workers,
+            val_fraction=args.val_fraction,
+            progress=progress,
+            switch_prob=args.switch_prob,
+            max_switches=args.max_switches,
+        )
     if args.json:
         print_json(card)
         return 0
     c = card["counts"]
     out = console()
-    out.print(table(f"dataset {args.out}", ["split", "sequences", "prefixes", "file"],
-                    [["train", c["train"], c["train_prefixes"], card["files"]["train"]],
-                     ["val", c["val"], c["val_prefixes"], card["files"]["val"]]]))
-    out.print(f"{len(card['goals'])} goals x {card['per_goal']} sequences, mean length "
-              f"{card['mean_length']:.2f} steps, seed {card['seed']}, {card['seconds']:.1f} s "
-              f"with {card['workers']} worker(s)")
+    out.print(
+        table(
+            f"dataset {args.out}",
+            ["split", "sequences", "prefixes", "file"],
+            [
+                ["train", c["train"], c["train_prefixes"], card["files"]["train"]],
+                ["val", c["val"], c["val_prefixes"], card["files"]["val"]],
+            ],
+        )
+    )
+    out.print(
+        f"{len(card['goals'])} goals x {card['per_goal']} sequences, mean length "
+        f"{card['mean_length']:.2f} steps, seed {card['seed']}, {card['seconds']:.1f} s "
+        f"with {card['workers']} worker(s)"
+    )
     if "switches" in card:
         sw = card["switches"]
         n = c["train"] + c["val"]
-        out.print(f"switching human: p = {sw['switch_prob']:g} per step, at most "
-                  f"{sw['max_switches']} switch(es); {sw['sequences_with_a_switch']} of {n} "
-                  f"sequences switched ({sw['total']} switches); posteriors: switching filter "
-                  f"with hazard {sw['hazard']:g}")
+        out.print(
+            f"switching human: p = {sw['switch_prob']:g} per step, at most "
+            f"{sw['max_switches']} switch(es); {sw['sequences_with_a_switch']} of {n} "
+            f"sequences switched ({sw['total']} switches); posteriors: switching filter "
+            f"with hazard {sw['hazard']:g}"
+        )
     return 0
 
 
@@ -99,11 +136,16 @@ def _run_joint(args: argparse.Namespace) -> int:
     from cdp_symbolic.learning.predictor import domain_hash
 
     if args.format != "jsonl":
-        raise CdpInputError("--joint writes JSONL only (the Parquet schema has no robot or "
-                            "turns); use --format jsonl", path="--format")
+        raise CdpInputError(
+            "--joint writes JSONL only (the Parquet schema has no robot or "
+            "turns); use --format jsonl",
+            path="--format",
+        )
     if args.switch_prob > 0.0:
-        raise CdpInputError("--joint and --switch-prob do not combine (the simulated human "
-                            "keeps one goal)", path="--switch-prob")
+        raise CdpInputError(
+            "--joint and --switch-prob do not combine (the simulated human keeps one goal)",
+            path="--switch-prob",
+        )
     if args.robots is not None and not args.robots.strip():
         raise CdpInputError("no robot method given", path="--robots")
     robots = parse_methods(args.robots, [*METHODS, *ALIASES], JOINT_ROBOTS, option="--robots")
@@ -116,20 +158,37 @@ def _run_joint(args: argparse.Namespace) -> int:
         names.append(name)
     dom = load(args.domain_dir, args.specs, max_ground_actions=args.max_ground_actions)
     with progress_bar() as progress:
-        card = build_joint_dataset(dom.task, dom.bank, Path(args.out), per_goal=args.per_goal,
-                                   seed=args.seed, domain=dom.name,
-                                   domain_hash=domain_hash(dom), robots=tuple(names),
-                                   workers=args.workers, val_fraction=args.val_fraction,
-                                   progress=progress)
+        card = build_joint_dataset(
+            dom.task,
+            dom.bank,
+            Path(args.out),
+            per_goal=args.per_goal,
+            seed=args.seed,
+            domain=dom.name,
+            domain_hash=domain_hash(dom),
+            robots=tuple(names),
+            workers=args.workers,
+            val_fraction=args.val_fraction,
+            progress=progress,
+        )
     if args.json:
         print_json(card)
         return 0
     c = card["counts"]
-    out.print(table(f"dataset {args.out}", ["split", "sequences", "prefixes", "file"],
-                    [["train", c["train"], c["train_prefixes"], card["files"]["train"]],
-                     ["val", c["val"], c["val_prefixes"], card["files"]["val"]]]))
+    out.print(
+        table(
+            f"dataset {args.out}",
+            ["split", "sequences", "prefixes", "file"],
+            [
+                ["train", c["train"], c["train_prefixes"], card["files"]["train"]],
+                ["val", c["val"], c["val_prefixes"], card["files"]["val"]],
+            ],
+        )
+    )
     mix = ", ".join(f"{r} {k}" for r, k in card["joint"]["episodes_per_robot"].items())
-    out.print(f"{len(card['goals'])} goals x {card['per_goal']} joint episodes ({mix}), mean "
-              f"human length {card['mean_length']:.2f} steps, seed {card['seed']}, "
-              f"{card['seconds']:.1f} s with {card['workers']} worker(s)")
+    out.print(
+        f"{len(card['goals'])} goals x {card['per_goal']} joint episodes ({mix}), mean "
+        f"human length {card['mean_length']:.2f} steps, seed {card['seed']}, "
+        f"{card['seconds']:.1f} s with {card['workers']} worker(s)"
+    )
     return 0

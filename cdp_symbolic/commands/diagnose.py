@@ -27,22 +27,39 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
     p.add_argument("domain_dir")
     p.add_argument("--specs")
-    p.add_argument("--goals", help="comma-separated goal names: the observer's candidates "
-                                   "(default: every goal)")
+    p.add_argument(
+        "--goals",
+        help="comma-separated goal names: the observer's candidates (default: every goal)",
+    )
     p.add_argument("--top", type=int, default=5, help="ambiguous pairs to list (default: 5)")
-    p.add_argument("--max-states", type=int, default=MAX_STATES,
-                   help=f"past this many (D, L) states, fall back to Monte Carlo (default: "
-                        f"{MAX_STATES:,})")
-    p.add_argument("--exact-only", action="store_true",
-                   help="refuse (exit 2) past --max-states instead of falling back")
-    p.add_argument("--samples", type=int, default=SAMPLES,
-                   help=f"Monte Carlo: linearizations per goal (default: {SAMPLES:,})")
-    p.add_argument("--seed", type=int, default=0,
-                   help="seed of the Monte Carlo samples and of the --robot episodes")
-    p.add_argument("--robot", help="also measure E[T_id] in simulation with this robot "
-                                   "method (a `cdp eval` method name)")
-    p.add_argument("--trials", type=int, default=3,
-                   help="--robot: episodes per goal (default: 3)")
+    p.add_argument(
+        "--max-states",
+        type=int,
+        default=MAX_STATES,
+        help=f"past this many (D, L) states, fall back to Monte Carlo (default: {MAX_STATES:,})",
+    )
+    p.add_argument(
+        "--exact-only",
+        action="store_true",
+        help="refuse (exit 2) past --max-states instead of falling back",
+    )
+    p.add_argument(
+        "--samples",
+        type=int,
+        default=SAMPLES,
+        help=f"Monte Carlo: linearizations per goal (default: {SAMPLES:,})",
+    )
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="seed of the Monte Carlo samples and of the --robot episodes",
+    )
+    p.add_argument(
+        "--robot",
+        help="also measure E[T_id] in simulation with this robot method (a `cdp eval` method name)",
+    )
+    p.add_argument("--trials", type=int, default=3, help="--robot: episodes per goal (default: 3)")
     p.add_argument("--json", action="store_true")
     p.add_argument("--out", help="write diagnose.json, diagnose.md and two PNGs here")
 
@@ -58,8 +75,9 @@ def run(args: argparse.Namespace) -> int:
 
     robot = _check_robot(args.robot)
     if args.max_states < 1:
-        raise CdpInputError(f"expected a positive number, found {args.max_states}",
-                            path="--max-states")
+        raise CdpInputError(
+            f"expected a positive number, found {args.max_states}", path="--max-states"
+        )
     if args.top < 0:
         raise CdpInputError(f"expected a count >= 0, found {args.top}", path="--top")
     dom = load(args.domain_dir, args.specs, max_ground_actions=args.max_ground_actions)
@@ -83,12 +101,15 @@ def run(args: argparse.Namespace) -> int:
     if args.out is not None:
         from cdp_symbolic.artifacts import dumps, write_dir_atomic
 
-        write_dir_atomic(Path(args.out), {
-            "diagnose.json": dumps(data),
-            "diagnose.md": markdown(data, dom.name),
-            "wcd_heatmap.png": wcd_heatmap(data, dom.name),
-            "id_ratio.png": ratio_chart(data, dom.name),
-        })
+        write_dir_atomic(
+            Path(args.out),
+            {
+                "diagnose.json": dumps(data),
+                "diagnose.md": markdown(data, dom.name),
+                "wcd_heatmap.png": wcd_heatmap(data, dom.name),
+                "id_ratio.png": ratio_chart(data, dom.name),
+            },
+        )
     if args.json:
         print_json(data)
         return 0
@@ -109,8 +130,9 @@ def _check_robot(name: str | None) -> str | None:
     if notice:
         sys.stderr.write(notice + "\n")
     if name not in METHODS:
-        raise CdpInputError(f"unknown method {name!r}", path="--robot",
-                            hint=suggest(name, list(METHODS)))
+        raise CdpInputError(
+            f"unknown method {name!r}", path="--robot", hint=suggest(name, list(METHODS))
+        )
     return name
 
 
@@ -127,8 +149,9 @@ def _monte_carlo(bank: Any, goals: list[int], args: argparse.Namespace) -> dict[
     return data
 
 
-def with_robot(dom: Any, goals: list[int], data: dict[str, Any], method: str, trials: int,
-               seed: int) -> dict[str, Any]:
+def with_robot(
+    dom: Any, goals: list[int], data: dict[str, Any], method: str, trials: int, seed: int
+) -> dict[str, Any]:
     """E[T_id] in simulated episodes with ``method``, beside the passive value.
 
     T_id of an episode: the human steps until the exact belief, replayed through
@@ -165,12 +188,21 @@ def with_robot(dom: Any, goals: list[int], data: dict[str, Any], method: str, tr
         arr = np.array(times, dtype=float)
         se = float(arr.std(ddof=1)) / np.sqrt(len(arr)) if len(arr) > 1 else 0.0
         passive = data["expected_id_steps"][name]
-        per_goal[name] = {"passive": passive, "simulated": round(float(arr.mean()), 6),
-                          "se": round(se, 6),
-                          "difference": round(float(arr.mean()) - passive, 6),
-                          "t_id": times, "human_steps": humans}
-    return {"method": method, "trials": trials, "seed": seed,
-            "passive_method": data["method"], "goals": per_goal}
+        per_goal[name] = {
+            "passive": passive,
+            "simulated": round(float(arr.mean()), 6),
+            "se": round(se, 6),
+            "difference": round(float(arr.mean()) - passive, 6),
+            "t_id": times,
+            "human_steps": humans,
+        }
+    return {
+        "method": method,
+        "trials": trials,
+        "seed": seed,
+        "passive_method": data["method"],
+        "goals": per_goal,
+    }
 
 
 def _parse_goals(text: str | None, names: tuple[str, ...]) -> list[int]:
@@ -211,9 +243,14 @@ def to_json(res: Any, top: int) -> dict[str, Any]:
         "revealing_steps": {g.name: {s: r(p) for s, p in g.revealing.items()} for g in ident},
         "length": {g.name: r(g.expected_length) for g in ident},
         "id_ratio": {g.name: r(g.ratio) for g in ident},
-        "most_ambiguous": [{"goals": [names[a], names[b]], "wcd": res.wcd[a][b],
-                            "witness": list(res.witness[(a, b)])}
-                           for a, b in res.most_ambiguous(top)],
+        "most_ambiguous": [
+            {
+                "goals": [names[a], names[b]],
+                "wcd": res.wcd[a][b],
+                "witness": list(res.witness[(a, b)]),
+            }
+            for a, b in res.most_ambiguous(top)
+        ],
         "never_identified_early": [g.name for g in ident if g.p_identified_before_end == 0],
         "exact": {
             "expected_id_steps": {g.name: str(g.expected_id_steps) for g in ident},
@@ -247,20 +284,22 @@ def mc_json(res: Any, top: int) -> dict[str, Any]:
         "witness": {f"{names[a]}|{names[b]}": list(w) for (a, b), w in sorted(res.witness.items())},
         "expected_id_steps": {g.name: r(g.expected_id_steps.mean) for g in ident},
         "p_identified_before_end": {g.name: r(g.p_identified_before_end.mean) for g in ident},
-        "revealing_steps": {g.name: {s: r(p.mean) for s, p in g.revealing.items()}
-                            for g in ident},
+        "revealing_steps": {g.name: {s: r(p.mean) for s, p in g.revealing.items()} for g in ident},
         "length": {g.name: r(g.expected_length) for g in ident},
         "id_ratio": {g.name: r(g.ratio) for g in ident},
-        "most_ambiguous": [{"goals": [names[a], names[b]], "wcd": res.wcd[a][b],
-                            "witness": list(res.witness[(a, b)])}
-                           for a, b in res.most_ambiguous(top)],
-        "never_identified_early": [g.name for g in ident
-                                   if g.p_identified_before_end.mean == 0],
+        "most_ambiguous": [
+            {
+                "goals": [names[a], names[b]],
+                "wcd": res.wcd[a][b],
+                "witness": list(res.witness[(a, b)]),
+            }
+            for a, b in res.most_ambiguous(top)
+        ],
+        "never_identified_early": [g.name for g in ident if g.p_identified_before_end.mean == 0],
         "ci": {
             "level": 0.95,
             "expected_id_steps": {g.name: ci(g.expected_id_steps) for g in ident},
             "p_identified_before_end": {g.name: ci(g.p_identified_before_end) for g in ident},
-            "revealing_steps": {g.name: {s: ci(p) for s, p in g.revealing.items()}
-                                for g in ident},
+            "revealing_steps": {g.name: {s: ci(p) for s, p in g.revealing.items()} for g in ident},
         },
     }

@@ -21,43 +21,72 @@ def _rows(data: dict[str, Any]) -> list[list[Any]]:
         shown = ", ".join(f"{s} {p:.2f}" for s, p in list(rev.items())[:3])
         e, p = f"{data['expected_id_steps'][g]:.2f}", f"{data['p_identified_before_end'][g]:.3f}"
         if ci is not None:
-            (e_lo, e_hi), (p_lo, p_hi) = ci["expected_id_steps"][g], \
-                ci["p_identified_before_end"][g]
+            (e_lo, e_hi), (p_lo, p_hi) = (
+                ci["expected_id_steps"][g],
+                ci["p_identified_before_end"][g],
+            )
             e, p = f"{e} [{e_lo:.2f}, {e_hi:.2f}]", f"{p} [{p_lo:.3f}, {p_hi:.3f}]"
-        rows.append([g, f"{data['length'][g]:g}", e, f"{data['id_ratio'][g]:.2f}", p,
-                     (shown + (" ..." if len(rev) > 3 else "")) or "-"])
+        rows.append(
+            [
+                g,
+                f"{data['length'][g]:g}",
+                e,
+                f"{data['id_ratio'][g]:.2f}",
+                p,
+                (shown + (" ..." if len(rev) > 3 else "")) or "-",
+            ]
+        )
     return rows
 
 
-_COLUMNS = ["goal", "|g|", "E[T_id]", "E[T_id]/|g|", "P(T_id<|g|)",
-            "revealing steps (first-seen mass)"]
-_ROBOT_COLUMNS = ["goal", "passive E[T_id]", "with robot (mean ± se)", "difference",
-                  "episodes"]
+_COLUMNS = [
+    "goal",
+    "|g|",
+    "E[T_id]",
+    "E[T_id]/|g|",
+    "P(T_id<|g|)",
+    "revealing steps (first-seen mass)",
+]
+_ROBOT_COLUMNS = ["goal", "passive E[T_id]", "with robot (mean ± se)", "difference", "episodes"]
 
 
 def _header(data: dict[str, Any], name: str, seconds: float | None = None) -> list[str]:
     took = "" if seconds is None else f" in {seconds:.2f} s"
     n = len(data["goals"])
     if data["method"] == "exact":
-        return [f"{name}: {n} goals; wcd_max = {data['wcd_max']}; exact pass over "
-                f"{data['states']:,} (D, L) states{took}"]
-    return [f"{name}: {n} goals; MONTE CARLO ({data['samples']:,} samples per goal, 95 % CI, "
-            f"seed {data['seed']}){took}",
-            f"the exact pass passed --max-states {data['state_limit']:,} (D, L) states; "
-            "every value below is an estimate",
-            f"wcd_max >= {data['wcd_max']}: wcd here is the longest common prefix among the "
-            "sampled sequences, a lower bound on the exact wcd"]
+        return [
+            f"{name}: {n} goals; wcd_max = {data['wcd_max']}; exact pass over "
+            f"{data['states']:,} (D, L) states{took}"
+        ]
+    return [
+        f"{name}: {n} goals; MONTE CARLO ({data['samples']:,} samples per goal, 95 % CI, "
+        f"seed {data['seed']}){took}",
+        f"the exact pass passed --max-states {data['state_limit']:,} (D, L) states; "
+        "every value below is an estimate",
+        f"wcd_max >= {data['wcd_max']}: wcd here is the longest common prefix among the "
+        "sampled sequences, a lower bound on the exact wcd",
+    ]
 
 
 def _robot_title(w: dict[str, Any]) -> str:
-    return (f"with robot {w['method']} ({w['trials']} episodes per goal, seed {w['seed']}; "
-            "T_id = human steps until only the true goal has b > 0; passive = "
-            f"{w['passive_method']})")
+    return (
+        f"with robot {w['method']} ({w['trials']} episodes per goal, seed {w['seed']}; "
+        "T_id = human steps until only the true goal has b > 0; passive = "
+        f"{w['passive_method']})"
+    )
 
 
 def _robot_rows(w: dict[str, Any]) -> list[list[Any]]:
-    return [[g, f"{r['passive']:.2f}", f"{r['simulated']:.2f} ± {r['se']:.2f}",
-             f"{r['difference']:+.2f}", len(r["t_id"])] for g, r in w["goals"].items()]
+    return [
+        [
+            g,
+            f"{r['passive']:.2f}",
+            f"{r['simulated']:.2f} ± {r['se']:.2f}",
+            f"{r['difference']:+.2f}",
+            len(r["t_id"]),
+        ]
+        for g, r in w["goals"].items()
+    ]
 
 
 def print_report(data: dict[str, Any], name: str, seconds: float, out: str | None) -> None:
@@ -65,43 +94,75 @@ def print_report(data: dict[str, Any], name: str, seconds: float, out: str | Non
     for line in _header(data, name, seconds):
         c.print(line)
     lower = " (lower bounds from the samples)" if data["method"] != "exact" else ""
-    c.print(table(f"most ambiguous pairs (wcd = longest common prefix){lower}",
-                  ["goals", "wcd", "witness prefix"],
-                  [[" / ".join(p["goals"]), p["wcd"], _short(p["witness"])]
-                   for p in data["most_ambiguous"]]))
+    c.print(
+        table(
+            f"most ambiguous pairs (wcd = longest common prefix){lower}",
+            ["goals", "wcd", "witness prefix"],
+            [
+                [" / ".join(p["goals"]), p["wcd"], _short(p["witness"])]
+                for p in data["most_ambiguous"]
+            ],
+        )
+    )
     never = data["never_identified_early"]
     seen = " in the samples" if data["method"] != "exact" else ""
-    c.print(f"never identified before completion{seen}: " + (", ".join(never) if never
-                                                              else "none"))
-    how = "exact" if data["method"] == "exact" else \
-        f"Monte Carlo, {data['samples']:,} samples per goal, 95 % CI"
-    c.print(table(f"passive identification (human alone, uniform linearization; {how})",
-                  _COLUMNS, _rows(data)))
+    c.print(f"never identified before completion{seen}: " + (", ".join(never) if never else "none"))
+    how = (
+        "exact"
+        if data["method"] == "exact"
+        else f"Monte Carlo, {data['samples']:,} samples per goal, 95 % CI"
+    )
+    c.print(
+        table(
+            f"passive identification (human alone, uniform linearization; {how})",
+            _COLUMNS,
+            _rows(data),
+        )
+    )
     ets = data["expected_id_steps"].values()
     c.print(f"E[T_id] ranges from {min(ets):.2f} to {max(ets):.2f} steps")
     if "with_robot" in data:
-        c.print(table(_robot_title(data["with_robot"]), _ROBOT_COLUMNS,
-                      _robot_rows(data["with_robot"])))
+        c.print(
+            table(_robot_title(data["with_robot"]), _ROBOT_COLUMNS, _robot_rows(data["with_robot"]))
+        )
     if out is not None:
         c.print(f"wrote {out}/diagnose.json, diagnose.md, wcd_heatmap.png, id_ratio.png")
 
 
 def markdown(data: dict[str, Any], name: str) -> str:
     """diagnose.md: the report as Markdown tables."""
-    lines = [f"# Distinctiveness of {name}", "", *(line + "." for line in _header(data, name)),
-             "", "## Most ambiguous pairs", "", "| goals | wcd | witness prefix |",
-             "|---|---|---|"]
+    lines = [
+        f"# Distinctiveness of {name}",
+        "",
+        *(line + "." for line in _header(data, name)),
+        "",
+        "## Most ambiguous pairs",
+        "",
+        "| goals | wcd | witness prefix |",
+        "|---|---|---|",
+    ]
     for p in data["most_ambiguous"]:
         lines.append(f"| {' / '.join(p['goals'])} | {p['wcd']} | {' '.join(p['witness'])} |")
     never = data["never_identified_early"]
-    lines += ["", "Never identified before completion: " + (", ".join(never) or "none") + ".",
-              "", "## Passive identification", "",
-              "| " + " | ".join(_COLUMNS) + " |", "|" + "---|" * len(_COLUMNS)]
+    lines += [
+        "",
+        "Never identified before completion: " + (", ".join(never) or "none") + ".",
+        "",
+        "## Passive identification",
+        "",
+        "| " + " | ".join(_COLUMNS) + " |",
+        "|" + "---|" * len(_COLUMNS),
+    ]
     lines += ["| " + " | ".join(str(x) for x in row) + " |" for row in _rows(data)]
     if "with_robot" in data:
         w = data["with_robot"]
-        lines += ["", "## " + _robot_title(w), "",
-                  "| " + " | ".join(_ROBOT_COLUMNS) + " |", "|" + "---|" * len(_ROBOT_COLUMNS)]
+        lines += [
+            "",
+            "## " + _robot_title(w),
+            "",
+            "| " + " | ".join(_ROBOT_COLUMNS) + " |",
+            "|" + "---|" * len(_ROBOT_COLUMNS),
+        ]
         lines += ["| " + " | ".join(str(x) for x in row) + " |" for row in _robot_rows(w)]
     return "\n".join(lines) + "\n"
 
@@ -115,10 +176,13 @@ def _cluster_order(data: dict[str, Any]) -> list[int]:
     from scipy.spatial.distance import squareform
 
     wcd = data["wcd"]
-    dist = [[0.0 if i == j else 1.0 - wcd[i][j] / max(1, min(wcd[i][i], wcd[j][j]))
-             for j in range(n)] for i in range(n)]
-    return [int(i) for i in leaves_list(linkage(squareform(dist), "average",
-                                                optimal_ordering=True))]
+    dist = [
+        [0.0 if i == j else 1.0 - wcd[i][j] / max(1, min(wcd[i][i], wcd[j][j])) for j in range(n)]
+        for i in range(n)
+    ]
+    return [
+        int(i) for i in leaves_list(linkage(squareform(dist), "average", optimal_ordering=True))
+    ]
 
 
 def _png(fig: Any) -> bytes:
@@ -176,8 +240,13 @@ def ratio_chart(data: dict[str, Any], name: str) -> bytes:
     n = len(goals)
     fig, ax = plt.subplots(figsize=(max(4.0, 0.3 * n + 2), 3.6))
     ax.bar(range(n), [data["id_ratio"][g] for g in goals], color="C0", label="E[T_id] / |g|")
-    ax.plot(range(n), [data["p_identified_before_end"][g] for g in goals], "C1o", ms=4,
-            label="P(T_id < |g|)")
+    ax.plot(
+        range(n),
+        [data["p_identified_before_end"][g] for g in goals],
+        "C1o",
+        ms=4,
+        label="P(T_id < |g|)",
+    )
     ax.set_xticks(range(n))
     ax.set_xticklabels(goals, rotation=70, ha="right", fontsize=7)
     ax.set_ylim(0, 1.05)

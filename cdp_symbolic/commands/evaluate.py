@@ -20,8 +20,11 @@ PANELS = ("first_correct", "last_incorrect", "extra_steps", "pct_correct")
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("domain_dir")
-    p.add_argument("--methods", default=None,
-                   help="comma-separated method names (default: all of the scenario's)")
+    p.add_argument(
+        "--methods",
+        default=None,
+        help="comma-separated method names (default: all of the scenario's)",
+    )
     p.add_argument("--trials", type=int, default=3, help="trials per goal (collaborative)")
     p.add_argument("--episodes", type=int, default=20, help="episodes per map (hide-and-seek)")
     p.add_argument("--goals", default=None, help="comma-separated goal names (default: all)")
@@ -29,56 +32,107 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--epsilon", type=float, default=0.0, help="simulated human noise")
-    p.add_argument("--human-model", choices=["mixture", "map", "sampled", "ngram"],
-                   help="override the tree's human expansion")
-    p.add_argument("--informativeness", choices=["similarity", "change"], default="similarity",
-                   help="Eq. 11's second term: minimise l2 (1 - cos) (similarity) or l2 cos "
-                        "(change)")
-    p.add_argument("--g-scale", choices=["probability", "per-step", "goals"],
-                   default="probability",
-                   help="G(F): the product of next-step probabilities, its geometric mean "
-                        "per step, or the belief mass of the goals compatible with F")
-    p.add_argument("--ties", choices=["order", "random"], default="order",
-                   help="equal-cost robot moves: candidate order, or a seeded draw")
-    p.add_argument("--width", choices=["belief", "ngram", "full"], default="belief",
-                   help="robot candidates: each method's top-B by the belief mixture, "
-                        "top-B by the n-gram model, or every applicable action")
-    p.add_argument("--lambda1", type=float, default=None,
-                   help="override l1 of ours (default: each method's own)")
-    p.add_argument("--lambda2", type=float, default=None,
-                   help="override l2 of ours (default: each method's own)")
+    p.add_argument(
+        "--human-model",
+        choices=["mixture", "map", "sampled", "ngram"],
+        help="override the tree's human expansion",
+    )
+    p.add_argument(
+        "--informativeness",
+        choices=["similarity", "change"],
+        default="similarity",
+        help="Eq. 11's second term: minimise l2 (1 - cos) (similarity) or l2 cos (change)",
+    )
+    p.add_argument(
+        "--g-scale",
+        choices=["probability", "per-step", "goals"],
+        default="probability",
+        help="G(F): the product of next-step probabilities, its geometric mean "
+        "per step, or the belief mass of the goals compatible with F",
+    )
+    p.add_argument(
+        "--ties",
+        choices=["order", "random"],
+        default="order",
+        help="equal-cost robot moves: candidate order, or a seeded draw",
+    )
+    p.add_argument(
+        "--width",
+        choices=["belief", "ngram", "full"],
+        default="belief",
+        help="robot candidates: each method's top-B by the belief mixture, "
+        "top-B by the n-gram model, or every applicable action",
+    )
+    p.add_argument(
+        "--lambda1",
+        type=float,
+        default=None,
+        help="override l1 of ours (default: each method's own)",
+    )
+    p.add_argument(
+        "--lambda2",
+        type=float,
+        default=None,
+        help="override l2 of ours (default: each method's own)",
+    )
     add_switching(p)
     p.add_argument("--specs")
-    p.add_argument("--belief", metavar="MODEL",
-                   help="a trained goal predictor (cdp train) in place of the exact belief "
-                        "b(.|H); 'bayes' is the exact one through the same interface")
+    p.add_argument(
+        "--belief",
+        metavar="MODEL",
+        help="a trained goal predictor (cdp train) in place of the exact belief "
+        "b(.|H); 'bayes' is the exact one through the same interface",
+    )
 
 
 def add_switching(p: argparse.ArgumentParser) -> None:
     """The goal-switching options of ``cdp eval`` and ``cdp play`` (docs/switching.md)."""
-    p.add_argument("--switch-prob", type=float, default=0.0,
-                   help="the simulated human switches goal with this probability at each of "
-                        "its turns (to another goal it can still complete)")
-    p.add_argument("--switch-at", type=int, default=None, metavar="K",
-                   help="the simulated human switches goal at its K-th turn")
-    p.add_argument("--max-switches", type=int, default=1,
-                   help="at most this many switches per episode (default 1)")
-    p.add_argument("--hazard", type=float, default=None,
-                   help="the filter's switch probability per human step, for every method "
-                        "(default: --switch-prob, else 0)")
+    p.add_argument(
+        "--switch-prob",
+        type=float,
+        default=0.0,
+        help="the simulated human switches goal with this probability at each of "
+        "its turns (to another goal it can still complete)",
+    )
+    p.add_argument(
+        "--switch-at",
+        type=int,
+        default=None,
+        metavar="K",
+        help="the simulated human switches goal at its K-th turn",
+    )
+    p.add_argument(
+        "--max-switches",
+        type=int,
+        default=1,
+        help="at most this many switches per episode (default 1)",
+    )
+    p.add_argument(
+        "--hazard",
+        type=float,
+        default=None,
+        help="the filter's switch probability per human step, for every method "
+        "(default: --switch-prob, else 0)",
+    )
 
 
 def switching_options(args: argparse.Namespace) -> dict[str, object]:
-    return {"hazard": args.hazard, "switch_prob": args.switch_prob,
-            "switch_at": args.switch_at, "max_switches": args.max_switches}
+    return {
+        "hazard": args.hazard,
+        "switch_prob": args.switch_prob,
+        "switch_at": args.switch_at,
+        "max_switches": args.max_switches,
+    }
 
 
 def tree_summary(tree: TreeConfig) -> str:
     """One line for results.md: depth, widths, human model, width and tie rules."""
     top = tree.robot_top
-    return (f"depth {tree.depth}, robot {'all' if top is None else f'top-{top}'} "
-            f"({tree.width.value}), human top-{tree.human_top} ({tree.human_model.value}), "
-            f"ties {tree.ties.value}")
+    return (
+        f"depth {tree.depth}, robot {'all' if top is None else f'top-{top}'} "
+        f"({tree.width.value}), human top-{tree.human_top} ({tree.human_model.value}), "
+        f"ties {tree.ties.value}"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -103,12 +157,22 @@ def run_collaborative(args: argparse.Namespace) -> int:
         if notice:
             sys.stderr.write(notice + "\n")
     if len(set(methods)) != len(methods):
-        raise CdpInputError("a method is named twice (an old name and its new one)",
-                            path="--methods")
-    options = EvalOptions.from_mapping({
-        "informativeness": args.informativeness, "g_scale": args.g_scale, "ties": args.ties,
-        "width": args.width, "epsilon": args.epsilon, "lambda1": args.lambda1,
-        "lambda2": args.lambda2, "human_model": args.human_model, **switching_options(args)})
+        raise CdpInputError(
+            "a method is named twice (an old name and its new one)", path="--methods"
+        )
+    options = EvalOptions.from_mapping(
+        {
+            "informativeness": args.informativeness,
+            "g_scale": args.g_scale,
+            "ties": args.ties,
+            "width": args.width,
+            "epsilon": args.epsilon,
+            "lambda1": args.lambda1,
+            "lambda2": args.lambda2,
+            "human_model": args.human_model,
+            **switching_options(args),
+        }
+    )
     if args.trials < 1:
         raise CdpInputError(f"expected --trials >= 1, found {args.trials}", path="--trials")
     dom = load(args.domain_dir, args.specs, max_ground_actions=args.max_ground_actions)
@@ -117,8 +181,9 @@ def run_collaborative(args: argparse.Namespace) -> int:
         goals = []
         for name in (g.strip() for g in args.goals.split(",")):
             if name not in dom.bank.names:
-                raise CdpInputError(f"unknown goal {name!r}", path="--goals",
-                                    hint=suggest(name, dom.bank.names))
+                raise CdpInputError(
+                    f"unknown goal {name!r}", path="--goals", hint=suggest(name, dom.bank.names)
+                )
             goals.append(dom.bank.index(name))
     jobs = plan_jobs(methods, len(dom.bank), args.trials, goals)
     predictor = None
@@ -127,25 +192,39 @@ def run_collaborative(args: argparse.Namespace) -> int:
 
         predictor = load_predictor(args.belief, dom)
     with progress_bar() as prog:
-        episodes = run_jobs(dom.task, dom.bank, jobs, args.seed, args.workers,
-                            options,
-                            lambda k, n: prog("episodes", k, n), predictor)
-    config = {"domain": dom.name, "methods": methods, "trials": args.trials, "seed": args.seed,
-              "epsilon": args.epsilon, "human_model": args.human_model or "per method",
-              "goals": [dom.bank.names[g] for g in goals] if goals else "all",
-              "belief": args.belief or "exact Bayes filter",
-              "options": options.to_json(),
-              "trees": {m: tree_summary(options.tree(METHODS[m].tree)) for m in methods}}
+        episodes = run_jobs(
+            dom.task,
+            dom.bank,
+            jobs,
+            args.seed,
+            args.workers,
+            options,
+            lambda k, n: prog("episodes", k, n),
+            predictor,
+        )
+    config = {
+        "domain": dom.name,
+        "methods": methods,
+        "trials": args.trials,
+        "seed": args.seed,
+        "epsilon": args.epsilon,
+        "human_model": args.human_model or "per method",
+        "goals": [dom.bank.names[g] for g in goals] if goals else "all",
+        "belief": args.belief or "exact Bayes filter",
+        "options": options.to_json(),
+        "trees": {m: tree_summary(options.tree(METHODS[m].tree)) for m in methods},
+    }
     res = results(episodes, methods, config)
     files: dict[str, str | bytes] = {
         "results.json": dumps(res),
         "results.md": markdown(res),
         "episodes.jsonl": jsonl(e.to_json() for e in episodes),
     }
-    charts = {"results.png": (MAIN + ("passive", "oracle"), f"{dom.name}: results"),
-              "ablation.png": (ABLATION, f"{dom.name}: cost-function ablation"),
-              "time_ablation.png": (TIME_ABLATION,
-                                    f"{dom.name}: history (time-dependency) ablation")}
+    charts = {
+        "results.png": (MAIN + ("passive", "oracle"), f"{dom.name}: results"),
+        "ablation.png": (ABLATION, f"{dom.name}: cost-function ablation"),
+        "time_ablation.png": (TIME_ABLATION, f"{dom.name}: history (time-dependency) ablation"),
+    }
     for name, (ms, title) in charts.items():
         ran = [m for m in ms if m in methods]
         # an ablation chart only when an ablation ran (not for ours alone)

@@ -26,10 +26,14 @@ def run(args: argparse.Namespace) -> int:
     t2 = time.perf_counter()
     by = Counter((a.schema, a.agent or "-") for a in task.actions)
     summary = {
-        "domain": str(args.domain_dir), "problem": model.problem_path.name,
-        "objects": len(task.objects), "atoms": len(task.atoms),
-        "static_atoms": task.static_mask.bit_count(), "ground_actions": len(task.actions),
-        "agents": list(task.agents), "applicable_in_init": len(task.applicable(task.init)),
+        "domain": str(args.domain_dir),
+        "problem": model.problem_path.name,
+        "objects": len(task.objects),
+        "atoms": len(task.atoms),
+        "static_atoms": task.static_mask.bit_count(),
+        "ground_actions": len(task.actions),
+        "agents": list(task.agents),
+        "applicable_in_init": len(task.applicable(task.init)),
         "by_schema": [{"schema": s, "agent": a, "actions": n} for (s, a), n in sorted(by.items())],
         "seconds": {"parse": round(t1 - t0, 4), "ground": round(t2 - t1, 4)},
     }
@@ -37,11 +41,18 @@ def run(args: argparse.Namespace) -> int:
         print_json(summary)
         return 0
     out = console()
-    out.print(f"[bold]{args.domain_dir}[/bold] ({model.problem_path.name}): "
-              f"{summary['objects']} objects, {summary['atoms']} atoms "
-              f"({summary['static_atoms']} static), {summary['ground_actions']} ground actions, "
-              f"agents: {', '.join(task.agents) or '-'}")
-    out.print(table("ground actions by schema and agent", ["schema", "agent", "actions"],
-                    [[r["schema"], r["agent"], r["actions"]] for r in summary["by_schema"]]))
+    out.print(
+        f"[bold]{args.domain_dir}[/bold] ({model.problem_path.name}): "
+        f"{summary['objects']} objects, {summary['atoms']} atoms "
+        f"({summary['static_atoms']} static), {summary['ground_actions']} ground actions, "
+        f"agents: {', '.join(task.agents) or '-'}"
+    )
+    out.print(
+        table(
+            "ground actions by schema and agent",
+            ["schema", "agent", "actions"],
+            [[r["schema"], r["agent"], r["actions"]] for r in summary["by_schema"]],
+        )
+    )
     out.print(f"parse {t1 - t0:.3f} s, ground {t2 - t1:.3f} s")
     return 0

@@ -16,11 +16,12 @@ from pathlib import Path
 from cdp_symbolic.commands.output import console, print_json, progress_bar, table
 
 
-def _scenario(args: argparse.Namespace):  # noqa: ANN202 - Scenario, imported lazily
+def _scenario(args: argparse.Namespace):
     from cdp_symbolic.scenarios.hide_seek.game import load_scenario
 
-    return load_scenario(args.domain_dir, getattr(args, "specs", None),
-                         max_ground_actions=args.max_ground_actions)
+    return load_scenario(
+        args.domain_dir, getattr(args, "specs", None), max_ground_actions=args.max_ground_actions
+    )
 
 
 def _methods(text: str | None) -> list[str]:
@@ -31,7 +32,7 @@ def _methods(text: str | None) -> list[str]:
     return parse_methods(text, SEEKERS, METHODS)
 
 
-def _config(scenario, args: argparse.Namespace, methods: list[str]) -> dict:  # noqa: ANN001
+def _config(scenario, args: argparse.Namespace, methods: list[str]) -> dict:
     from cdp_symbolic.scenarios.hide_seek.belief import DEFAULT_EPSILON
     from cdp_symbolic.scenarios.hide_seek.episode import MAX_STEPS
     from cdp_symbolic.scenarios.hide_seek.rhp import RhpConfig
@@ -51,8 +52,13 @@ def _config(scenario, args: argparse.Namespace, methods: list[str]) -> dict:  # 
         "num_cdps": len(scenario.cdp_cells),
         "evasion_steps": spec.evasion.steps,
         "epsilon": DEFAULT_EPSILON,
-        "rhp": {"depth": rhp.depth, "lambda_1": rhp.task_weight, "lambda_2": rhp.cdp_weight,
-                "radius": rhp.radius, "prune": rhp.prune},
+        "rhp": {
+            "depth": rhp.depth,
+            "lambda_1": rhp.task_weight,
+            "lambda_2": rhp.cdp_weight,
+            "radius": rhp.radius,
+            "prune": rhp.prune,
+        },
     }
 
 
@@ -60,23 +66,38 @@ def compile_hide_and_seek(args: argparse.Namespace) -> int:
     """A map folder (with map.txt): precompute the CDP map and its heatmap."""
     from cdp_symbolic.scenarios.hide_seek.compile import compile_map
 
-    m = compile_map(args.domain_dir, args.out, args.seed, args.divergence, args.theta,
-                    args.specs, max_ground_actions=args.max_ground_actions)
+    m = compile_map(
+        args.domain_dir,
+        args.out,
+        args.seed,
+        args.divergence,
+        args.theta,
+        args.specs,
+        max_ground_actions=args.max_ground_actions,
+    )
     if args.json:
         print_json(m)
         return 0
     out = console()
     c = m["cdp"]
-    out.print(f"[bold]{m['domain']}[/bold]: {m['map']['rows']}x{m['map']['cols']}, "
-              f"{m['map']['free_cells']} free cells, {len(m['strategies'])} hider strategies, "
-              f"{m['grounding']['actions']} ground actions")
-    out.print(table(None, ["strategy", "waypoints", "hides at"],
-                    [[s["name"], " ".join(s["waypoints"]) or "-", s["hide_at"]]
-                     for s in m["strategies"]]))
-    out.print(f"CDP map ({c['divergence']}, {c['pairs']} strategy pairs): M from "
-              f"{c['M']['min']:g} to {c['M']['max']:g}; theta {c['theta']:g} "
-              f"({c['theta_chosen_by']}): {c['num_cdps']} CDP cells "
-              f"(theta 4 would give {c['cdps_at_theta_4']})")
+    out.print(
+        f"[bold]{m['domain']}[/bold]: {m['map']['rows']}x{m['map']['cols']}, "
+        f"{m['map']['free_cells']} free cells, {len(m['strategies'])} hider strategies, "
+        f"{m['grounding']['actions']} ground actions"
+    )
+    out.print(
+        table(
+            None,
+            ["strategy", "waypoints", "hides at"],
+            [[s["name"], " ".join(s["waypoints"]) or "-", s["hide_at"]] for s in m["strategies"]],
+        )
+    )
+    out.print(
+        f"CDP map ({c['divergence']}, {c['pairs']} strategy pairs): M from "
+        f"{c['M']['min']:g} to {c['M']['max']:g}; theta {c['theta']:g} "
+        f"({c['theta_chosen_by']}): {c['num_cdps']} CDP cells "
+        f"(theta 4 would give {c['cdps_at_theta_4']})"
+    )
     out.print(f"time {sum(m['timings'].values()):.2f} s; artifacts: {', '.join(m['files'])}")
     return 0
 
@@ -130,9 +151,12 @@ def play_hide_and_seek(args: argparse.Namespace) -> int:
     out.print(legend(scenario), markup=False)
     out.print(render_all(ascii_frames(scenario, res)), markup=False)
     verdict = f"caught after {res.steps} steps" if res.caught else f"not caught in {res.steps}"
-    out.print(f"{scenario.world.grid.name}, episode {args.trial} of seed {args.seed}: "
-              f"{method} vs hider strategy {res.strategy}: {verdict} "
-              f"({res.sightings} sightings)", markup=False)
+    out.print(
+        f"{scenario.world.grid.name}, episode {args.trial} of seed {args.seed}: "
+        f"{method} vs hider strategy {res.strategy}: {verdict} "
+        f"({res.sightings} sightings)",
+        markup=False,
+    )
     if args.gif:
         out.print(f"wrote {args.gif}", markup=False)
     return 0

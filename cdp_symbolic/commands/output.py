@@ -44,14 +44,22 @@ def progress_bar() -> Iterator[Any]:
             tenth = 10 * done // max(total, 1)
             if total >= 10 and tenth > shown.get(stage, 0):
                 shown[stage] = tenth
-                sys.stderr.write(f"{stage}: {done}/{total} ({10 * tenth}%), "
-                                 f"{time.perf_counter() - start:.0f} s\n")
+                sys.stderr.write(
+                    f"{stage}: {done}/{total} ({10 * tenth}%), "
+                    f"{time.perf_counter() - start:.0f} s\n"
+                )
                 sys.stderr.flush()
 
         yield plain
         return
-    with Progress(TextColumn("{task.description:<14}"), BarColumn(), MofNCompleteColumn(),
-                  TimeElapsedColumn(), console=err, transient=True) as prog:
+    with Progress(
+        TextColumn("{task.description:<14}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=err,
+        transient=True,
+    ) as prog:
         tasks: dict[str, Any] = {}
 
         def update(stage: str, done: int, total: int) -> None:
@@ -70,8 +78,9 @@ def sci(n: int) -> str:
     return f"{s[0]}.{s[1:3]}e+{len(s) - 1}"
 
 
-def parse_methods(text: str | None, registry: Iterable[str], default: Iterable[str],
-                  option: str = "--methods") -> list[str]:
+def parse_methods(
+    text: str | None, registry: Iterable[str], default: Iterable[str], option: str = "--methods"
+) -> list[str]:
     """A comma-separated method list checked against ``registry`` (input errors, exit 2)."""
     from cdp_symbolic.errors import CdpInputError, suggest
 
@@ -81,8 +90,11 @@ def parse_methods(text: str | None, registry: Iterable[str], default: Iterable[s
         raise CdpInputError("no method given", path=option)
     for m in names:
         if m not in known:
-            raise CdpInputError(f"unknown method {m!r}; expected one of {sorted(known)}",
-                                path=option, hint=suggest(m, known))
+            raise CdpInputError(
+                f"unknown method {m!r}; expected one of {sorted(known)}",
+                path=option,
+                hint=suggest(m, known),
+            )
     if len(set(names)) != len(names):
         raise CdpInputError("a method is named twice", path=option)
     return names

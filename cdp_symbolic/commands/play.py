@@ -43,25 +43,37 @@ def play_collaborative(args: argparse.Namespace) -> int:
     if notice:
         sys.stderr.write(notice + "\n")
     if args.method not in METHODS:
-        raise CdpInputError(f"unknown method {args.method!r}", path="--method",
-                            hint=suggest(args.method, list(METHODS)))
+        raise CdpInputError(
+            f"unknown method {args.method!r}",
+            path="--method",
+            hint=suggest(args.method, list(METHODS)),
+        )
     dom = load(args.domain_dir, args.specs, max_ground_actions=args.max_ground_actions)
     goal = args.goal or dom.bank.names[0]
     if goal not in dom.bank.names:
-        raise CdpInputError(f"unknown goal {goal!r}", path="--goal",
-                            hint=suggest(goal, dom.bank.names))
-    (ep,) = run_here(dom.task, dom.bank, [Job(args.method, dom.bank.index(goal), args.trial)],
-                     args.seed, EvalOptions.from_mapping({"epsilon": args.epsilon,
-                                                          **switching_options(args)}))
+        raise CdpInputError(
+            f"unknown goal {goal!r}", path="--goal", hint=suggest(goal, dom.bank.names)
+        )
+    (ep,) = run_here(
+        dom.task,
+        dom.bank,
+        [Job(args.method, dom.bank.index(goal), args.trial)],
+        args.seed,
+        EvalOptions.from_mapping({"epsilon": args.epsilon, **switching_options(args)}),
+    )
     if args.json:
         print_json(ep.to_json())
         return 0
     out = console()
     for w in ep.switches:
-        out.print(f"the human switched from {w.previous} to [bold]{w.goal}[/bold] before "
-                  f"turn {w.t} (its turn {w.human_turn})")
-    out.print(f"[bold]{ep.goal}[/bold] ({ep.goal_steps} steps) with [bold]{args.method}[/bold]: "
-              f"{METHODS[args.method].description}")
+        out.print(
+            f"the human switched from {w.previous} to [bold]{w.goal}[/bold] before "
+            f"turn {w.t} (its turn {w.human_turn})"
+        )
+    out.print(
+        f"[bold]{ep.goal}[/bold] ({ep.goal_steps} steps) with [bold]{args.method}[/bold]: "
+        f"{METHODS[args.method].description}"
+    )
     rows = []
     for t in ep.turns:
         top = ", ".join(f"{'*' if g == ep.goal else ''}{g} {p:.2f}" for g, p in t.top3)
@@ -71,8 +83,19 @@ def play_collaborative(args: argparse.Namespace) -> int:
             shown = shown[:3] + [c for c in t.considered if c[0] == t.step][:1]
         considered = "; ".join(f"{'>' if s == t.step else ''}{s} {v:.3g}" for s, v in shown)
         rows.append([t.t, t.agent, t.step or "(pass)", top, considered])
-    out.print(table(None, ["t", "agent", "step", "belief top 3 (* = true goal)",
-                           "robot considered (best cost first; > = taken)"], rows))
+    out.print(
+        table(
+            None,
+            [
+                "t",
+                "agent",
+                "step",
+                "belief top 3 (* = true goal)",
+                "robot considered (best cost first; > = taken)",
+            ],
+            rows,
+        )
+    )
     m = episode_metrics(ep)
     out.print(", ".join(f"{k} {v:g}" for k, v in m.items()))
     return 0

@@ -23,8 +23,9 @@ def run(args: argparse.Namespace) -> int:
 
     dom = load(args.domain_dir, args.specs, max_ground_actions=args.max_ground_actions)
     if args.goal not in dom.bank.names:
-        raise CdpInputError(f"unknown goal {args.goal!r}", path="--goal",
-                            hint=suggest(args.goal, dom.bank.names))
+        raise CdpInputError(
+            f"unknown goal {args.goal!r}", path="--goal", hint=suggest(args.goal, dom.bank.names)
+        )
     if args.n < 0:
         raise CdpInputError(f"expected -n >= 0, found {args.n}", path="-n")
     seqs = sample_steps(dom.bank[args.goal], rng_for(args.seed), args.n)

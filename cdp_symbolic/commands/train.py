@@ -15,8 +15,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--model", required=True, choices=sorted(PREDICTORS))
     p.add_argument("--out", required=True, help="the model folder to write")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--max-train", type=int, help="use a seeded subsample of this many "
-                                                 "training sequences")
+    p.add_argument(
+        "--max-train", type=int, help="use a seeded subsample of this many training sequences"
+    )
     p.add_argument("--specs")
     p.add_argument("--json", action="store_true")
     t = p.add_argument_group("transformer (defaults: 4 layers, 8 heads, d_model 128)")
@@ -28,26 +29,44 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     t.add_argument("--epochs", type=float, help="fractional epochs allowed (default 1)")
     t.add_argument("--batch-size", type=int)
     t.add_argument("--lr", type=float)
-    t.add_argument("--labels", choices=["soft", "hard"],
-                   help="soft: the exact posterior of each prefix (default); hard: the goal")
+    t.add_argument(
+        "--labels",
+        choices=["soft", "hard"],
+        help="soft: the exact posterior of each prefix (default); hard: the goal",
+    )
     t.add_argument("--max-steps", type=int, help="stop after this many optimiser steps")
-    t.add_argument("--time-limit", type=float,
-                   help="stop after this many seconds (then the result depends on speed)")
+    t.add_argument(
+        "--time-limit",
+        type=float,
+        help="stop after this many seconds (then the result depends on speed)",
+    )
     t.add_argument("--threads", type=int, help="torch CPU threads")
     s = p.add_argument_group("sklearn")
     s.add_argument("--C", type=float, dest="C", help="inverse L2 strength (default 10)")
     s.add_argument("--max-prefixes", type=int, help="training prefixes sampled (default 300k)")
     s.add_argument("--max-iter", type=int)
     g = p.add_argument_group("ngram")
-    g.add_argument("--ngram-n", type=int,
-                   help="context length in previous steps (default 1: a bigram)")
+    g.add_argument(
+        "--ngram-n", type=int, help="context length in previous steps (default 1: a bigram)"
+    )
     g.add_argument("--alpha", type=float, help="back-off smoothing strength (default 1)")
 
 
 def _config(args: argparse.Namespace) -> dict:
     if args.model == "transformer":
-        keys = ["layers", "heads", "d_model", "ff", "dropout", "epochs", "batch_size", "lr",
-                "labels", "max_steps", "time_limit"]
+        keys = [
+            "layers",
+            "heads",
+            "d_model",
+            "ff",
+            "dropout",
+            "epochs",
+            "batch_size",
+            "lr",
+            "labels",
+            "max_steps",
+            "time_limit",
+        ]
     elif args.model == "sklearn":
         keys = ["C", "max_prefixes", "max_iter"]
     elif args.model == "ngram":
@@ -91,6 +110,5 @@ def run(args: argparse.Namespace) -> int:
         print_json(result)
         return 0
     out = console()
-    out.print(table(f"{args.model} -> {args.out}", ["", "value"],
-                    [[k, v] for k, v in log.items()]))
+    out.print(table(f"{args.model} -> {args.out}", ["", "value"], [[k, v] for k, v in log.items()]))
     return 0

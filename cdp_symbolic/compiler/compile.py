@@ -62,17 +62,24 @@ class CompileReport:
     warnings: tuple[str, ...] = ()
 
 
-def compile_domain(domain_dir: Path | str, out: Path | str | None = None,
-                   specs: Path | str | None = None, opts: Options = Options(),
-                   progress: Progress | None = None, *,
-                   max_ground_actions: int = DEFAULT_MAX_GROUND_ACTIONS) -> CompileReport:
+def compile_domain(
+    domain_dir: Path | str,
+    out: Path | str | None = None,
+    specs: Path | str | None = None,
+    opts: Options = Options(),
+    progress: Progress | None = None,
+    *,
+    max_ground_actions: int = DEFAULT_MAX_GROUND_ACTIONS,
+) -> CompileReport:
     """Run every stage; a failed check raises (CdpInputError) and nothing is written.
 
     ``max_ground_actions`` bounds grounding (not part of the input hash: it changes
     whether a domain compiles, never what it compiles to)."""
     if opts.divergence not in DIVERGENCES:
-        raise CdpInputError(f"unknown divergence {opts.divergence!r}; expected one of "
-                            f"{sorted(DIVERGENCES)}", param="divergence")
+        raise CdpInputError(
+            f"unknown divergence {opts.divergence!r}; expected one of {sorted(DIVERGENCES)}",
+            param="divergence",
+        )
     timer = Timer()
     out_dir = Path(out) if out is not None else default_out(Path(domain_dir))
     with timer.stage("unchanged?"):
@@ -110,6 +117,7 @@ def compile_domain(domain_dir: Path | str, out: Path | str | None = None,
 
 # -- stages ---------------------------------------------------------------------------
 
+
 def _input_hash(domain_dir: Path | str, specs: Path | str | None, opts: Options) -> str:
     """The hash of the inputs, found without parsing them (a re-run stops here)."""
     from cdp_symbolic.htn import find_specs
@@ -132,13 +140,18 @@ def _previous(out_dir: Path, digest: str) -> dict[str, Any] | None:
         prev = json.loads((out_dir / "manifest.json").read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return None
-    same = (isinstance(prev, dict) and prev.get("input_hash") == digest
-            and prev.get("format") == FORMAT and (out_dir / "cdp_table.json").is_file())
+    same = (
+        isinstance(prev, dict)
+        and prev.get("input_hash") == digest
+        and prev.get("format") == FORMAT
+        and (out_dir / "cdp_table.json").is_file()
+    )
     return prev if same else None
 
 
-def _start_fd(pool: ThreadPoolExecutor, dom: Domain, out_dir: Path,
-              opts: Options) -> Future[tuple[_FD, dict[str, Any]]] | None:
+def _start_fd(
+    pool: ThreadPoolExecutor, dom: Domain, out_dir: Path, opts: Options
+) -> Future[tuple[_FD, dict[str, Any]]] | None:
     """Fast Downward per goal condition in the background, reusing the last run's plans."""
     if not opts.fd:
         return None
@@ -149,12 +162,18 @@ def _start_fd(pool: ThreadPoolExecutor, dom: Domain, out_dir: Path,
     except (OSError, ValueError):
         cache = {}
     conditions = {g.name: g.condition for g in dom.goals.goals}
-    return pool.submit(fd_reachable_cached, dom.model, conditions,
-                       cache if isinstance(cache, dict) else {})
+    return pool.submit(
+        fd_reachable_cached, dom.model, conditions, cache if isinstance(cache, dict) else {}
+    )
 
 
-def _start_table(pool: ThreadPoolExecutor, dom: Domain, opts: Options, stop: threading.Event,
-                 progress: Progress | None) -> Future[CdpTable]:
+def _start_table(
+    pool: ThreadPoolExecutor,
+    dom: Domain,
+    opts: Options,
+    stop: threading.Event,
+    progress: Progress | None,
+) -> Future[CdpTable]:
     def report(k: int, total: int) -> None:
         if stop.is_set():
             raise InterruptedError("compile stopped")
@@ -162,12 +181,21 @@ def _start_table(pool: ThreadPoolExecutor, dom: Domain, opts: Options, stop: thr
             progress("cdp table", k, total)
 
     # its own generator (from the same seed): it runs beside the checks' draws
-    return pool.submit(precompute, dom.bank, opts.divergence, opts.theta, opts.cdp_limit,
-                       rng_for(opts.seed), opts.samples, report)
+    return pool.submit(
+        precompute,
+        dom.bank,
+        opts.divergence,
+        opts.theta,
+        opts.cdp_limit,
+        rng_for(opts.seed),
+        opts.samples,
+        report,
+    )
 
 
-def _checks(dom: Domain, opts: Options, rng: np.random.Generator, timer: Timer,
-            progress: Progress | None) -> tuple[list[CheckResult], DeadEnds, GymCompat]:
+def _checks(
+    dom: Domain, opts: Options, rng: np.random.Generator, timer: Timer, progress: Progress | None
+) -> tuple[list[CheckResult], DeadEnds, GymCompat]:
     """Executability, dead ends, pddlgym compatibility; a failure raises, naming its cause."""
     n = len(dom.bank)
     with timer.stage("executable"):
@@ -194,8 +222,10 @@ def _refuse_fd_failures(dom: Domain, fd: _FD) -> None:
     if fail:
         lines = [f"goal {name!r}: Fast Downward found no plan for its condition" for name in fail]
         where = dom.goals.get(fail[0]).where  # type: ignore[union-attr]
-        more = "".join(f"\n{dom.goals.get(f).where}: error: {ln}"  # type: ignore[union-attr]
-                       for f, ln in zip(fail[1:], lines[1:], strict=True))
+        more = "".join(
+            f"\n{dom.goals.get(f).where}: error: {ln}"  # type: ignore[union-attr]
+            for f, ln in zip(fail[1:], lines[1:], strict=True)
+        )
         raise CdpInputError(lines[0] + more, path=where.path, line=where.line, col=where.col)
 
 
@@ -210,20 +240,40 @@ def _distinctiveness(dom: Domain) -> dict[str, Any]:
         d = distinctiveness(dom.bank, max_states=DISTINCT_STATES)
     except CdpInputError as err:
         return {"skipped": f"{err.message} (run cdp diagnose with a larger --max-states)"}
-    pairs = [{"goals": [d.goals[i], d.goals[j]], "wcd": d.wcd[i][j],
-              "witness": list(d.witness.get((i, j), ()))} for i, j in d.most_ambiguous(3)]
-    return {"wcd_max": d.wcd_max, "most_ambiguous": pairs,
-            "see": "cdp diagnose for identification times and revealing steps"}
+    pairs = [
+        {
+            "goals": [d.goals[i], d.goals[j]],
+            "wcd": d.wcd[i][j],
+            "witness": list(d.witness.get((i, j), ())),
+        }
+        for i, j in d.most_ambiguous(3)
+    ]
+    return {
+        "wcd_max": d.wcd_max,
+        "most_ambiguous": pairs,
+        "see": "cdp diagnose for identification times and revealing steps",
+    }
 
 
-def _manifest(dom: Domain, opts: Options, digest: str, results: list[CheckResult],
-              dead: DeadEnds, gym: GymCompat, fd: _FD, table: CdpTable,
-              timer: Timer) -> dict[str, Any]:
+def _manifest(
+    dom: Domain,
+    opts: Options,
+    digest: str,
+    results: list[CheckResult],
+    dead: DeadEnds,
+    gym: GymCompat,
+    fd: _FD,
+    table: CdpTable,
+    timer: Timer,
+) -> dict[str, Any]:
     goals = []
     for g, res in zip(dom.bank.goals, results, strict=True):
         entry: dict[str, Any] = {
-            "name": g.name, "num_steps": len(g.bits), "num_policies": str(g.num_policies),
-            "mean_length": g.mean_length, "executable": res.describe(),
+            "name": g.name,
+            "num_steps": len(g.bits),
+            "num_policies": str(g.num_policies),
+            "mean_length": g.mean_length,
+            "executable": res.describe(),
         }
         if g.name in fd:
             entry["fd_plan_length"] = fd[g.name][1]
@@ -235,8 +285,12 @@ def _manifest(dom: Domain, opts: Options, digest: str, results: list[CheckResult
         "toolkit_version": __version__,
         "inputs": [f.name for f in dom.input_files()],
         "options": _options(opts),
-        "grounding": {"objects": len(dom.task.objects), "atoms": len(dom.task.atoms),
-                      "actions": len(dom.task.actions), "agents": list(dom.task.agents)},
+        "grounding": {
+            "objects": len(dom.task.objects),
+            "atoms": len(dom.task.atoms),
+            "actions": len(dom.task.actions),
+            "agents": list(dom.task.agents),
+        },
         "goals": goals,
         "mean_length": statistics.fmean(g.mean_length for g in dom.bank.goals),
         "checks": {
@@ -265,20 +319,33 @@ def _summary(table: CdpTable, dom: Domain, top: int, theta_given: bool) -> dict[
     everyone = list(range(len(dom.bank)))
     best = []
     for done, m in sorted(table.cdps().items(), key=lambda t: (-t[1], t[0]))[:top]:
-        best.append({
-            "done": dom.bank.vocab.names(done),
-            "M": round(m, 6),
-            "decisive": [{"step": d.step, "goals": list(d.goals)}
-                         for d in decisive_steps(dom.bank, done, everyone, limit=4)],
-        })
+        best.append(
+            {
+                "done": dom.bank.vocab.names(done),
+                "M": round(m, 6),
+                "decisive": [
+                    {"step": d.step, "goals": list(d.goals)}
+                    for d in decisive_steps(dom.bank, done, everyone, limit=4)
+                ],
+            }
+        )
     return {
-        "divergence": table.divergence, "theta": table.theta,
+        "divergence": table.divergence,
+        "theta": table.theta,
         "theta_rule": "given" if theta_given else "95th percentile of M(s,{})",
-        "state_space": "exact" if table.exact else f"sampled ({table.samples_per_goal} "
-                                                   "linearizations per goal, all prefixes)",
-        "states": len(vals), "num_cdps": len(table.cdps()),
-        "M": {"min": vals[0], "q1": q[0], "median": q[1], "q3": q[2], "max": vals[-1],
-              "mean": statistics.fmean(vals)},
+        "state_space": "exact"
+        if table.exact
+        else f"sampled ({table.samples_per_goal} linearizations per goal, all prefixes)",
+        "states": len(vals),
+        "num_cdps": len(table.cdps()),
+        "M": {
+            "min": vals[0],
+            "q1": q[0],
+            "median": q[1],
+            "q3": q[2],
+            "max": vals[-1],
+            "mean": statistics.fmean(vals),
+        },
         "histogram": {"edges": [round(e, 6) for e in hist_edges], "counts": hist},
         "top": best,
     }
@@ -290,8 +357,9 @@ def _table_json(table: CdpTable, dom: Domain) -> str:
     The generic encoder with indentation is pure Python and takes seconds on 100,000
     rows; this writes the same bytes (a test compares them).
     """
-    head = dumps({"divergence": table.divergence, "theta": table.theta,
-                  "exact": table.exact, "states": []})
+    head = dumps(
+        {"divergence": table.divergence, "theta": table.theta, "exact": table.exact, "states": []}
+    )
     steps = [json.dumps(s, ensure_ascii=False) for s in dom.bank.vocab.steps]
     rows = []
     for d, m in sorted(table.scores.items()):

@@ -1,7 +1,7 @@
 """The compile pipeline, one named stage a line, each timed through ``logging``.
 
-    parse -> ground -> load specs -> static checks -> policy banks
-          -> executability -> Fast Downward reachability -> CDP table -> artifacts
+parse -> ground -> load specs -> static checks -> policy banks
+      -> executability -> Fast Downward reachability -> CDP table -> artifacts
 """
 
 from __future__ import annotations
@@ -41,13 +41,21 @@ class Domain:
         return self.domain_dir.name
 
     def input_files(self) -> list[Path]:
-        return [Path(self.model.domain_path), Path(self.model.problem_path),
-                *spec_files(self.specs_path)]
+        return [
+            Path(self.model.domain_path),
+            Path(self.model.problem_path),
+            *spec_files(self.specs_path),
+        ]
 
 
-def load(domain_dir: Path | str, specs: Path | str | None = None,
-         problem: str | None = None, timer: Timer | None = None, *,
-         max_ground_actions: int = DEFAULT_MAX_GROUND_ACTIONS) -> Domain:
+def load(
+    domain_dir: Path | str,
+    specs: Path | str | None = None,
+    problem: str | None = None,
+    timer: Timer | None = None,
+    *,
+    max_ground_actions: int = DEFAULT_MAX_GROUND_ACTIONS,
+) -> Domain:
     """load specs -> parse -> ground -> static checks -> policy banks.
 
     The specs come first: they are cheap to read, so a missing or broken spec is

@@ -23,8 +23,9 @@ def _goal_problem(problem: Any, condition: Sequence[tuple[bool, str]]) -> Any:
     return q
 
 
-def fd_reachable(problem: Any, conditions: dict[str, Sequence[tuple[bool, str]]]
-                 ) -> dict[str, tuple[bool, int | None]]:
+def fd_reachable(
+    problem: Any, conditions: dict[str, Sequence[tuple[bool, str]]]
+) -> dict[str, tuple[bool, int | None]]:
     """{goal: (solved?, plan length)} for every non-empty condition, via Fast Downward.
 
     One goal at a time: unified-planning's expression manager is not thread-safe.
@@ -63,9 +64,9 @@ def _fd_key(model: Any, condition: Sequence[tuple[bool, str]]) -> str:
     return h.hexdigest()
 
 
-def fd_reachable_cached(model: Any, conditions: dict[str, Sequence[tuple[bool, str]]],
-                        cache: dict[str, Any]) -> tuple[dict[str, tuple[bool, int | None]],
-                                                        dict[str, Any]]:
+def fd_reachable_cached(
+    model: Any, conditions: dict[str, Sequence[tuple[bool, str]]], cache: dict[str, Any]
+) -> tuple[dict[str, tuple[bool, int | None]], dict[str, Any]]:
     """:func:`fd_reachable`, asking Fast Downward only about conditions not in ``cache``.
 
     ``cache`` maps a hash of (planner, domain text, problem text, condition) to the
@@ -73,8 +74,11 @@ def fd_reachable_cached(model: Any, conditions: dict[str, Sequence[tuple[bool, s
     as good as a new run. Returns the results and the cache of the goals seen now.
     """
     keys = {name: _fd_key(model, cond) for name, cond in conditions.items() if cond}
-    hits = {k: v for k, v in cache.items()
-            if isinstance(v, list) and len(v) == 2 and isinstance(v[0], bool)}
+    hits = {
+        k: v
+        for k, v in cache.items()
+        if isinstance(v, list) and len(v) == 2 and isinstance(v[0], bool)
+    }
     todo = {name: conditions[name] for name, k in keys.items() if k not in hits}
     fresh = fd_reachable(model.problem, todo) if todo else {}
     out: dict[str, tuple[bool, int | None]] = {}

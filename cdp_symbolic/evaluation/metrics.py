@@ -32,8 +32,15 @@ from collections.abc import Sequence
 from cdp_symbolic.scenarios.collab import Episode
 from cdp_symbolic.stats import mean_sd, mean_se  # noqa: F401 - their home is stats.py
 
-METRICS = ("first_correct", "last_incorrect", "extra_steps", "pct_correct",
-           "first_correct_top3", "last_incorrect_top3", "pct_correct_top3")
+METRICS = (
+    "first_correct",
+    "last_incorrect",
+    "extra_steps",
+    "pct_correct",
+    "first_correct_top3",
+    "last_incorrect_top3",
+    "pct_correct_top3",
+)
 
 
 def credits(episode: Episode, k: int = 1) -> list[float]:
@@ -110,8 +117,10 @@ def robot_wasted(episode: Episode) -> int:
 
 def episode_metrics(episode: Episode) -> dict[str, float]:
     return {
-        "first_correct": first_correct(episode), "last_incorrect": last_incorrect(episode),
-        "extra_steps": extra_steps(episode), "pct_correct": pct_correct(episode),
+        "first_correct": first_correct(episode),
+        "last_incorrect": last_incorrect(episode),
+        "extra_steps": extra_steps(episode),
+        "pct_correct": pct_correct(episode),
         "first_correct_top3": first_correct(episode, 3),
         "last_incorrect_top3": last_incorrect(episode, 3),
         "pct_correct_top3": pct_correct(episode, 3),

@@ -20,8 +20,13 @@ from cdp_symbolic.scenarios.collab import Switching
 __all__ = ["EvalOptions", "GScale", "HumanModel", "Informativeness", "Ties", "Width"]
 
 
-_ENUMS: dict[str, type[Enum]] = {"informativeness": Informativeness, "g_scale": GScale,
-                                 "ties": Ties, "width": Width, "human_model": HumanModel}
+_ENUMS: dict[str, type[Enum]] = {
+    "informativeness": Informativeness,
+    "g_scale": GScale,
+    "ties": Ties,
+    "width": Width,
+    "human_model": HumanModel,
+}
 
 
 _SWITCHING = ("hazard", "switch_prob", "switch_at", "max_switches")
@@ -85,8 +90,10 @@ class EvalOptions:
         for raw_key, value in d.items():
             key = str(raw_key).replace("-", "_")
             if key not in names:
-                raise CdpInputError(f"unknown option {raw_key!r}; known: {', '.join(names)}",
-                                    hint=suggest(key, names))
+                raise CdpInputError(
+                    f"unknown option {raw_key!r}; known: {', '.join(names)}",
+                    hint=suggest(key, names),
+                )
             kwargs[key] = _coerce(key, value)
         return cls(**kwargs)
 
@@ -105,7 +112,8 @@ class EvalOptions:
     def needs_ngram(self, base: TreeConfig) -> bool:
         tree = self.tree(base)
         return tree.human_model is HumanModel.NGRAM or (
-            tree.width is Width.NGRAM and tree.robot_top is not None)
+            tree.width is Width.NGRAM and tree.robot_top is not None
+        )
 
     def to_json(self) -> dict[str, Any]:
         """Plain values, the inverse of ``from_mapping``. The goal-switching fields appear
@@ -129,9 +137,10 @@ def _coerce(key: str, value: Any) -> Any:
             return value
         allowed = [e.value for e in enum]
         if str(value) not in allowed:
-            raise CdpInputError(f"option {key}: unknown value {value!r}; "
-                                f"choose from {', '.join(allowed)}",
-                                hint=suggest(str(value), allowed))
+            raise CdpInputError(
+                f"option {key}: unknown value {value!r}; choose from {', '.join(allowed)}",
+                hint=suggest(str(value), allowed),
+            )
         return enum(str(value))
     if value is None and key in ("lambda1", "lambda2", "hazard", "switch_at"):
         return None

@@ -27,11 +27,12 @@ def sign_test(diffs: Sequence[float]) -> float:
         return 1.0
     k = min(pos, neg)
     tail = sum(math.comb(n, i) for i in range(k + 1))
-    return min(1.0, 2.0 * tail / 2 ** n)
+    return min(1.0, 2.0 * tail / 2**n)
 
 
-def bootstrap_ci(diffs: np.ndarray, rng: np.random.Generator, resamples: int = BOOTSTRAP,
-                 level: float = 0.95) -> tuple[float, float]:
+def bootstrap_ci(
+    diffs: np.ndarray, rng: np.random.Generator, resamples: int = BOOTSTRAP, level: float = 0.95
+) -> tuple[float, float]:
     """Percentile bootstrap CI of the mean of ``diffs`` (resampling episodes)."""
     n = len(diffs)
     if n == 0:
@@ -45,8 +46,12 @@ def _quantiles(means: np.ndarray, level: float) -> tuple[float, float]:
     return float(lo), float(hi)
 
 
-def paired(per_episode: Mapping[str, Sequence[Mapping[str, Any]]], methods: Sequence[str],
-           metrics: Sequence[str], seed: int) -> dict[str, Any]:
+def paired(
+    per_episode: Mapping[str, Sequence[Mapping[str, Any]]],
+    methods: Sequence[str],
+    metrics: Sequence[str],
+    seed: int,
+) -> dict[str, Any]:
     """For each method after the first: per metric, the mean of (method - first) over
     the shared (goal, trial) episodes, its 95 % bootstrap CI and the sign-test p.
 
@@ -58,12 +63,18 @@ def paired(per_episode: Mapping[str, Sequence[Mapping[str, Any]]], methods: Sequ
         return {}
     base = methods[0]
     ref = {(e["goal"], e["trial"]): e for e in per_episode.get(base, ())}
-    out: dict[str, Any] = {"baseline": base, "ci": "95 % percentile bootstrap of the mean "
-                           f"difference ({BOOTSTRAP} resamples)", "test": "exact sign test",
-                           "methods": {}}
+    out: dict[str, Any] = {
+        "baseline": base,
+        "ci": f"95 % percentile bootstrap of the mean difference ({BOOTSTRAP} resamples)",
+        "test": "exact sign test",
+        "methods": {},
+    }
     for i, m in enumerate(methods[1:], start=1):
-        pairs = [(ref[(e["goal"], e["trial"])], e) for e in per_episode.get(m, ())
-                 if (e["goal"], e["trial"]) in ref]
+        pairs = [
+            (ref[(e["goal"], e["trial"])], e)
+            for e in per_episode.get(m, ())
+            if (e["goal"], e["trial"]) in ref
+        ]
         n = len(pairs)
         rng = np.random.default_rng(np.random.SeedSequence([seed, 0x5EED, i]))
         idx = rng.integers(0, n, size=(BOOTSTRAP, n)) if n else None
@@ -75,8 +86,12 @@ def paired(per_episode: Mapping[str, Sequence[Mapping[str, Any]]], methods: Sequ
                 mean = math.fsum(d.tolist()) / n
             else:
                 lo = hi = mean = 0.0
-            row[metric] = {"mean_diff": round(mean, 6), "ci95": [round(lo, 6), round(hi, 6)],
-                           "sign_p": float(f"{sign_test(d.tolist()):.3g}"),
-                           "below": int((d < 0).sum()), "above": int((d > 0).sum())}
+            row[metric] = {
+                "mean_diff": round(mean, 6),
+                "ci95": [round(lo, 6), round(hi, 6)],
+                "sign_p": float(f"{sign_test(d.tolist()):.3g}"),
+                "below": int((d < 0).sum()),
+                "above": int((d > 0).sum()),
+            }
         out["methods"][m] = row
     return out

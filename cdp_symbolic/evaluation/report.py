@@ -17,15 +17,19 @@ from cdp_symbolic.evaluation.paired import paired
 from cdp_symbolic.scenarios.collab import Episode
 
 LABELS = {
-    "first_correct": "first correct guess", "last_incorrect": "last incorrect guess",
-    "extra_steps": "extra steps", "pct_correct": "% correct guesses",
-    "first_correct_top3": "first correct (top-3)", "last_incorrect_top3": "last incorrect (top-3)",
+    "first_correct": "first correct guess",
+    "last_incorrect": "last incorrect guess",
+    "extra_steps": "extra steps",
+    "pct_correct": "% correct guesses",
+    "first_correct_top3": "first correct (top-3)",
+    "last_incorrect_top3": "last incorrect (top-3)",
     "pct_correct_top3": "% correct (top-3)",
 }
 
 
-def results(episodes: Sequence[Episode], methods: Sequence[str],
-            config: dict[str, Any]) -> dict[str, Any]:
+def results(
+    episodes: Sequence[Episode], methods: Sequence[str], config: dict[str, Any]
+) -> dict[str, Any]:
     """Mean and sd per method and metric, tie decisions, and the paired comparison of
     every method with the first one listed."""
     out: dict[str, Any] = {"methods": {}, "config": config}
@@ -39,12 +43,15 @@ def results(episodes: Sequence[Episode], methods: Sequence[str],
             out["methods"][m][k] = {"mean": round(v["mean"], 6), "sd": round(v["sd"], 6)}
         out["methods"][m]["episodes"] = len(eps)
         robot = sum(1 for e in eps for t in e.turns if "ties" in t.terms)
-        out["methods"][m]["tie_decisions"] = {"decisions": robot,
-                                              "tied": sum(e.tie_decisions for e in eps)}
+        out["methods"][m]["tie_decisions"] = {
+            "decisions": robot,
+            "tied": sum(e.tie_decisions for e in eps),
+        }
     if any(e.switches for e in episodes):  # only then: a study without switches keeps its bytes
         for m in methods:
             out["methods"][m]["switching"] = switching_summary(
-                [e for e in episodes if e.method == m])
+                [e for e in episodes if e.method == m]
+            )
     out["paired"] = paired(per, methods, METRICS, int(config.get("seed", 0)))
     lengths = {e.goal: e.goal_steps for e in episodes}
     out["mean_goal_length"] = round(sum(lengths.values()) / len(lengths), 6) if lengths else 0
@@ -58,27 +65,39 @@ def switching_summary(episodes: Sequence[Episode]) -> dict[str, Any]:
     delays = [d for _, d in det if d is not None]
     delay = mean_se(delays)
     wasted = mean_sd([robot_wasted(e) for e in episodes])
-    return {"switched": len(det),
-            "redetected": round(sum(h for h, _ in det) / len(det), 6) if det else 0.0,
-            "detection_delay": {"mean": round(delay["mean"], 6), "se": round(delay["se"], 6),
-                                "n": delay["n"]},
-            "robot_wasted": {"mean": round(wasted["mean"], 6), "sd": round(wasted["sd"], 6)}}
+    return {
+        "switched": len(det),
+        "redetected": round(sum(h for h, _ in det) / len(det), 6) if det else 0.0,
+        "detection_delay": {
+            "mean": round(delay["mean"], 6),
+            "se": round(delay["se"], 6),
+            "n": delay["n"],
+        },
+        "robot_wasted": {"mean": round(wasted["mean"], 6), "sd": round(wasted["sd"], 6)},
+    }
 
 
 def switching_markdown(res: dict[str, Any]) -> list[str]:
     rows = [(m, r["switching"]) for m, r in res["methods"].items() if "switching" in r]
     if not rows:
         return []
-    out = ["", "Goal switches (metrics above are against the final goal): detection delay = "
-           "human steps from the last switch until the MAP goal is the new goal (mean ± se "
-           "over redetected episodes; ties count their share).", "",
-           "| method | episodes with a switch | redetected | detection delay | "
-           "robot steps outside the final goal |", "|---|---:|---:|---:|---:|"]
+    out = [
+        "",
+        "Goal switches (metrics above are against the final goal): detection delay = "
+        "human steps from the last switch until the MAP goal is the new goal (mean ± se "
+        "over redetected episodes; ties count their share).",
+        "",
+        "| method | episodes with a switch | redetected | detection delay | "
+        "robot steps outside the final goal |",
+        "|---|---:|---:|---:|---:|",
+    ]
     for m, w in rows:
         d, r = w["detection_delay"], w["robot_wasted"]
-        out.append(f"| {m} | {w['switched']} | {100 * w['redetected']:.1f} % | "
-                   f"{d['mean']:.2f} ± {d['se']:.2f} (n={d['n']}) | "
-                   f"{r['mean']:.2f} ± {r['sd']:.2f} |")
+        out.append(
+            f"| {m} | {w['switched']} | {100 * w['redetected']:.1f} % | "
+            f"{d['mean']:.2f} ± {d['se']:.2f} (n={d['n']}) | "
+            f"{r['mean']:.2f} ± {r['sd']:.2f} |"
+        )
     return out
 
 
@@ -86,15 +105,19 @@ def markdown(res: dict[str, Any]) -> str:
     cols = list(METRICS)
     domain = res.get("config", {}).get("domain")
     lines = [f"## {domain}: collaborative results", ""] if domain else []
-    lines += ["| method | episodes | " + " | ".join(LABELS[c] for c in cols) + " |",
-              "|---|---:|" + "---:|" * len(cols)]
+    lines += [
+        "| method | episodes | " + " | ".join(LABELS[c] for c in cols) + " |",
+        "|---|---:|" + "---:|" * len(cols),
+    ]
     for m, r in res["methods"].items():
         cells = [f"{r[c]['mean']:.2f} ± {r[c]['sd']:.2f}" for c in cols]
         lines.append(f"| {m} | {r['episodes']} | " + " | ".join(cells) + " |")
     lines.append("")
-    lines.append(f"Mean ± sd (sample standard deviation) over goals × trials; mean "
-                 f"ground-truth length {res.get('mean_goal_length', 0):.2f} steps. "
-                 "A guess tied with the true goal counts its share (a random tie-break).")
+    lines.append(
+        f"Mean ± sd (sample standard deviation) over goals × trials; mean "
+        f"ground-truth length {res.get('mean_goal_length', 0):.2f} steps. "
+        "A guess tied with the true goal counts its share (a random tie-break)."
+    )
     lines += switching_markdown(res)
     lines += _config_lines(res)
     lines += _ties_lines(res)
@@ -107,12 +130,18 @@ def _config_lines(res: dict[str, Any]) -> list[str]:
     if not cfg:
         return []
     opts = cfg.get("options", {})
-    out = ["", f"Domain {cfg.get('domain', '?')}; belief model: "
-           f"{cfg.get('belief', 'exact Bayes filter')}; human noise ε = {cfg.get('epsilon', 0)};"
-           f" seed {cfg.get('seed', 0)}, {cfg.get('trials', '?')} trial(s) per goal."]
+    out = [
+        "",
+        f"Domain {cfg.get('domain', '?')}; belief model: "
+        f"{cfg.get('belief', 'exact Bayes filter')}; human noise ε = {cfg.get('epsilon', 0)};"
+        f" seed {cfg.get('seed', 0)}, {cfg.get('trials', '?')} trial(s) per goal.",
+    ]
     if opts:
-        out.append("Options: " + ", ".join(f"{k} = {'per method' if v is None else v}"
-                                           for k, v in opts.items()) + ".")
+        out.append(
+            "Options: "
+            + ", ".join(f"{k} = {'per method' if v is None else v}" for k, v in opts.items())
+            + "."
+        )
     trees = cfg.get("trees", {})
     if trees:
         out += ["", "| method | tree and tie rule |", "|---|---|"]
@@ -121,16 +150,25 @@ def _config_lines(res: dict[str, Any]) -> list[str]:
 
 
 def _ties_lines(res: dict[str, Any]) -> list[str]:
-    rows = [(m, r["tie_decisions"]) for m, r in res["methods"].items()
-            if r.get("tie_decisions", {}).get("decisions")]
+    rows = [
+        (m, r["tie_decisions"])
+        for m, r in res["methods"].items()
+        if r.get("tie_decisions", {}).get("decisions")
+    ]
     if not rows:
         return []
-    out = ["", "Robot decisions at which two or more first moves tied for the best cost "
-           "(so the tie rule decided):", "", "| method | decisions | tied | % |",
-           "|---|---:|---:|---:|"]
+    out = [
+        "",
+        "Robot decisions at which two or more first moves tied for the best cost "
+        "(so the tie rule decided):",
+        "",
+        "| method | decisions | tied | % |",
+        "|---|---:|---:|---:|",
+    ]
     for m, t in rows:
-        out.append(f"| {m} | {t['decisions']} | {t['tied']} | "
-                   f"{100 * t['tied'] / t['decisions']:.1f} |")
+        out.append(
+            f"| {m} | {t['decisions']} | {t['tied']} | {100 * t['tied'] / t['decisions']:.1f} |"
+        )
     return out
 
 
@@ -140,19 +178,27 @@ def paired_markdown(res: dict[str, Any]) -> list[str]:
     if not pr.get("methods"):
         return []
     cols = list(METRICS)
-    out = ["", f"Paired against {pr['baseline']} (same goal and trial, so the same human "
-           "draws): mean difference (method − baseline) [95 % bootstrap CI], sign-test p.",
-           "", "| method | episodes | " + " | ".join(LABELS[c] for c in cols) + " |",
-           "|---|---:|" + "---:|" * len(cols)]
+    out = [
+        "",
+        f"Paired against {pr['baseline']} (same goal and trial, so the same human "
+        "draws): mean difference (method − baseline) [95 % bootstrap CI], sign-test p.",
+        "",
+        "| method | episodes | " + " | ".join(LABELS[c] for c in cols) + " |",
+        "|---|---:|" + "---:|" * len(cols),
+    ]
     for m, r in pr["methods"].items():
-        cells = [f"{r[c]['mean_diff']:+.2f} [{r[c]['ci95'][0]:+.2f}, {r[c]['ci95'][1]:+.2f}] "
-                 f"p={r[c]['sign_p']:.3g}" for c in cols]
+        cells = [
+            f"{r[c]['mean_diff']:+.2f} [{r[c]['ci95'][0]:+.2f}, {r[c]['ci95'][1]:+.2f}] "
+            f"p={r[c]['sign_p']:.3g}"
+            for c in cols
+        ]
         out.append(f"| {m} | {r['episodes']} | " + " | ".join(cells) + " |")
     return out
 
 
-def bar_chart(res: dict[str, Any], methods: Sequence[str], metrics: Sequence[str],
-              title: str) -> bytes:
+def bar_chart(
+    res: dict[str, Any], methods: Sequence[str], metrics: Sequence[str], title: str
+) -> bytes:
     """One panel per metric, one bar per method, ± sd whiskers clipped at 0 (every
     metric is a count or a percentage): PNG bytes."""
     import io
@@ -169,8 +215,13 @@ def bar_chart(res: dict[str, Any], methods: Sequence[str], metrics: Sequence[str
         means = [res["methods"][m][metric]["mean"] for m in methods]
         sds = [res["methods"][m][metric]["sd"] for m in methods]
         lower = [min(s, mu) for s, mu in zip(sds, means, strict=True)]
-        ax.bar(range(len(methods)), means, yerr=[lower, sds], capsize=3,
-               color=[f"C{i}" for i in range(len(methods))])
+        ax.bar(
+            range(len(methods)),
+            means,
+            yerr=[lower, sds],
+            capsize=3,
+            color=[f"C{i}" for i in range(len(methods))],
+        )
         ax.set_xticks(range(len(methods)))
         ax.set_xticklabels(methods, rotation=40, ha="right", fontsize=7)
         ax.set_title(LABELS[metric], fontsize=9)

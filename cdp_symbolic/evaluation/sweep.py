@@ -25,12 +25,22 @@ from cdp_symbolic.errors import CdpError, CdpInputError
 from cdp_symbolic.evaluation.sweep_cell import CellJob, columns, describe, run_cell
 from cdp_symbolic.evaluation.sweep_study import Cell, Study
 
-__all__ = ["MAX_EPISODES", "CellJob", "SweepPlan", "columns", "describe", "plan_sweep",
-           "run_cell", "run_sweep"]
+__all__ = [
+    "MAX_EPISODES",
+    "CellJob",
+    "SweepPlan",
+    "columns",
+    "describe",
+    "plan_sweep",
+    "run_cell",
+    "run_sweep",
+]
 
 MAX_EPISODES = 250_000  # past this a study is refused unless --max-episodes says otherwise
 CACHE_MARKER = ".cdp-sweep-cache"
 _KEY_LEN = 64
+
+
 @dataclass(frozen=True, slots=True)
 class SweepPlan:
     """A study bound to its loaded domains, its cells, their keys and the cache."""
@@ -56,8 +66,13 @@ class SweepPlan:
 
 
 # sources that cannot change a row: the command line, output writing, tables and plots
-_PRESENTATION = ("cli.py", "artifacts.py", "commands/", "evaluation/report.py",
-                 "evaluation/sweep_output.py")
+_PRESENTATION = (
+    "cli.py",
+    "artifacts.py",
+    "commands/",
+    "evaluation/report.py",
+    "evaluation/sweep_output.py",
+)
 
 
 def toolkit_version() -> str:
@@ -85,8 +100,10 @@ def output_policy_for(plan: SweepPlan) -> Any:
     from cdp_symbolic.artifacts import current_policy
 
     policy = current_policy()
-    inputs = [plan.study.path, *(p for d in plan.domains.values()
-                                 for p in (d.domain_dir, d.specs_path))]
+    inputs = [
+        plan.study.path,
+        *(p for d in plan.domains.values() for p in (d.domain_dir, d.specs_path)),
+    ]
     return replace(policy, protected=(*policy.protected, *inputs))
 
 
@@ -111,50 +128,74 @@ def plan_sweep(study: Study, out: Path, max_episodes: int = MAX_EPISODES) -> Swe
         else:
             for name, where in ref.goals:
                 if name not in names:
-                    raise CdpInputError(f"domain {dom.name} has no goal {name!r}", path=where,
-                                        hint=suggest(name, list(names)))
+                    raise CdpInputError(
+                        f"domain {dom.name} has no goal {name!r}",
+                        path=where,
+                        hint=suggest(name, list(names)),
+                    )
             goals[dom.name] = tuple(dom.bank.index(n) for n, _ in ref.goals)
         domains[dom.name] = dom
     cells = study.cells(list(domains))
     jobs = [CellJob(i, c, goals[c.domain], study.trials, study.seed) for i, c in enumerate(cells)]
     total = sum(len(j.goals) * j.trials for j in jobs)
     if total > max_episodes:
-        raise CdpInputError(f"the study has {len(jobs)} cells and {total} episodes, more than "
-                            f"the limit of {max_episodes}", path=study.path,
-                            hint="shrink the grid, or raise --max-episodes")
+        raise CdpInputError(
+            f"the study has {len(jobs)} cells and {total} episodes, more than "
+            f"the limit of {max_episodes}",
+            path=study.path,
+            hint="shrink the grid, or raise --max-episodes",
+        )
     version = toolkit_version()
     hashes = {n: input_hash(d.input_files(), {}) for n, d in domains.items()}
     keys = []
     for j in jobs:
-        ident = {"cell": j.cell.factors(), "goals": [domains[j.cell.domain].bank.names[g]
-                                                     for g in j.goals],
-                 "trials": j.trials, "seed": j.seed, "toolkit": version,
-                 "domain_input": hashes[j.cell.domain]}
+        ident = {
+            "cell": j.cell.factors(),
+            "goals": [domains[j.cell.domain].bank.names[g] for g in j.goals],
+            "trials": j.trials,
+            "seed": j.seed,
+            "toolkit": version,
+            "domain_input": hashes[j.cell.domain],
+        }
         keys.append(hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest())
     cache = cache_dir_for(out)
-    plan = SweepPlan(study, domains, goals, jobs, keys, cache,
-                     frozenset(k for k in keys if _read_cached(cache, k) is not None))
+    plan = SweepPlan(
+        study,
+        domains,
+        goals,
+        jobs,
+        keys,
+        cache,
+        frozenset(k for k in keys if _read_cached(cache, k) is not None),
+    )
     check_output(out, output_policy_for(plan))  # before any cell runs or the cache is made
     return plan
 
 
 def _is_cache_file(p: Path) -> bool:
-    return p.suffix == ".json" and len(p.stem) == _KEY_LEN and \
-        all(c in "0123456789abcdef" for c in p.stem)
+    return (
+        p.suffix == ".json"
+        and len(p.stem) == _KEY_LEN
+        and all(c in "0123456789abcdef" for c in p.stem)
+    )
 
 
 def _open_cache(cache: Path) -> None:
     """Create the cache folder, or check that an existing one is ours."""
     if cache.exists():
         if not (cache / CACHE_MARKER).is_file():
-            raise CdpInputError(f"{cache} exists but was not made by cdp sweep; refusing to "
-                                f"write into it", param="out")
+            raise CdpInputError(
+                f"{cache} exists but was not made by cdp sweep; refusing to write into it",
+                param="out",
+            )
         for p in cache.glob(".tmp-*"):  # left by a killed run
             p.unlink(missing_ok=True)
         return
     cache.mkdir(parents=True)
-    (cache / CACHE_MARKER).write_text("cdp sweep: finished cells of an unfinished or resumable "
-                                      "sweep; safe to delete\n", encoding="utf-8")
+    (cache / CACHE_MARKER).write_text(
+        "cdp sweep: finished cells of an unfinished or resumable sweep; safe to delete\n",
+        encoding="utf-8",
+    )
 
 
 def _read_cached(cache: Path, key: str) -> list[dict[str, Any]] | None:
@@ -186,22 +227,29 @@ def _write_cached(cache: Path, key: str, cell: Cell, rows: list[dict[str, Any]])
 class SweepResult:
     rows: list[dict[str, Any]]
     computed: int  # cells run now
-    reused: int    # cells read from the cache
+    reused: int  # cells read from the cache
     files: dict[str, str | bytes]
     notes: tuple[str, ...] = ()
 
 
-def run_sweep(plan: SweepPlan, backend: str = "joblib", workers: int = 1,
-              address: str | None = None,
-              progress: Callable[[int, int], None] | None = None) -> SweepResult:
+def run_sweep(
+    plan: SweepPlan,
+    backend: str = "joblib",
+    workers: int = 1,
+    address: str | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> SweepResult:
     """Run every cell not in the cache, store each as it arrives, build the outputs."""
     from cdp_symbolic.evaluation.sweep_backends import run_cells
     from cdp_symbolic.evaluation.sweep_output import build_files
 
     _open_cache(plan.cache_dir)
     todo = plan.todo
-    payloads = {n: (d.task, d.bank) for n, d in plan.domains.items()
-                if any(j.cell.domain == n for j in todo)}
+    payloads = {
+        n: (d.task, d.bank)
+        for n, d in plan.domains.items()
+        if any(j.cell.domain == n for j in todo)
+    }
     done = 0
     for job, rows in run_cells(backend, todo, payloads, workers, address):
         _write_cached(plan.cache_dir, plan.keys[job.index], job.cell, rows)
@@ -212,8 +260,10 @@ def run_sweep(plan: SweepPlan, backend: str = "joblib", workers: int = 1,
     for job, key in zip(plan.jobs, plan.keys, strict=True):
         rows = _read_cached(plan.cache_dir, key)
         if rows is None:
-            raise CdpError(f"cell {job.index + 1} {describe(job.cell)} vanished from the cache "
-                           f"{plan.cache_dir} during the sweep")
+            raise CdpError(
+                f"cell {job.index + 1} {describe(job.cell)} vanished from the cache "
+                f"{plan.cache_dir} during the sweep"
+            )
         rows_out.extend(rows)
     keep = {f"{k}.json" for k in plan.keys}
     for p in plan.cache_dir.iterdir():  # entries of older studies or older code

@@ -22,8 +22,13 @@ BACKENDS = ("joblib", "ray")
 Payloads = dict[str, tuple[Any, Any]]  # domain name -> (GroundTask, PolicyBank)
 
 
-def run_cells(backend: str, jobs: Sequence[CellJob], payloads: Payloads, workers: int = 1,
-              address: str | None = None) -> Iterator[tuple[CellJob, list[dict[str, Any]]]]:
+def run_cells(
+    backend: str,
+    jobs: Sequence[CellJob],
+    payloads: Payloads,
+    workers: int = 1,
+    address: str | None = None,
+) -> Iterator[tuple[CellJob, list[dict[str, Any]]]]:
     if backend not in BACKENDS:
         raise CdpError(f"unknown backend {backend!r}; expected one of {', '.join(BACKENDS)}")
     if not jobs:
@@ -33,8 +38,9 @@ def run_cells(backend: str, jobs: Sequence[CellJob], payloads: Payloads, workers
     return _joblib(jobs, payloads, workers)
 
 
-def _joblib(jobs: Sequence[CellJob], payloads: Payloads,
-            workers: int) -> Iterator[tuple[CellJob, list[dict[str, Any]]]]:
+def _joblib(
+    jobs: Sequence[CellJob], payloads: Payloads, workers: int
+) -> Iterator[tuple[CellJob, list[dict[str, Any]]]]:
     if workers <= 1:
         for job in jobs:
             yield job, run_cell(*payloads[job.cell.domain], job)
@@ -46,8 +52,9 @@ def _joblib(jobs: Sequence[CellJob], payloads: Payloads,
     yield from zip(jobs, results, strict=True)
 
 
-def _ray(jobs: Sequence[CellJob], payloads: Payloads, workers: int,
-         address: str | None) -> Iterator[tuple[CellJob, list[dict[str, Any]]]]:
+def _ray(
+    jobs: Sequence[CellJob], payloads: Payloads, workers: int, address: str | None
+) -> Iterator[tuple[CellJob, list[dict[str, Any]]]]:
     try:
         import ray
     except ImportError as err:
@@ -55,8 +62,11 @@ def _ray(jobs: Sequence[CellJob], payloads: Payloads, workers: int,
     t0 = time.perf_counter()
     started = not ray.is_initialized()
     if started:
-        kw: dict[str, Any] = {"include_dashboard": False, "logging_level": logging.WARNING,
-                              "log_to_driver": False}
+        kw: dict[str, Any] = {
+            "include_dashboard": False,
+            "logging_level": logging.WARNING,
+            "log_to_driver": False,
+        }
         if address:
             ray.init(address=address, **kw)
         else:  # a local cluster of `workers` CPUs, with a modest object store

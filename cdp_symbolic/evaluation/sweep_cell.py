@@ -12,8 +12,16 @@ from typing import Any
 from cdp_symbolic.errors import CdpError
 from cdp_symbolic.evaluation.sweep_study import Cell, factor_names
 
-RUN_COLUMNS = ("goal", "trial", "seed", "goal_steps", "steps_taken", "turns", "robot_turns",
-               "tie_decisions")
+RUN_COLUMNS = (
+    "goal",
+    "trial",
+    "seed",
+    "goal_steps",
+    "steps_taken",
+    "turns",
+    "robot_turns",
+    "tie_decisions",
+)
 
 
 def columns() -> tuple[str, ...]:
@@ -47,10 +55,20 @@ def run_cell(task: Any, bank: Any, job: CellJob) -> list[dict[str, Any]]:
     base = job.cell.factors()
     rows = []
     for e in episodes:
-        rows.append({**base, "goal": e.goal, "trial": e.trial, "seed": job.seed,
-                     "goal_steps": e.goal_steps, "steps_taken": e.steps_taken,
-                     "turns": len(e.turns), "robot_turns": len(e.turns[1::2]),  # human first
-                     "tie_decisions": e.tie_decisions, **episode_metrics(e)})
+        rows.append(
+            {
+                **base,
+                "goal": e.goal,
+                "trial": e.trial,
+                "seed": job.seed,
+                "goal_steps": e.goal_steps,
+                "steps_taken": e.steps_taken,
+                "turns": len(e.turns),
+                "robot_turns": len(e.turns[1::2]),  # human first
+                "tie_decisions": e.tie_decisions,
+                **episode_metrics(e),
+            }
+        )
     return rows
 
 
@@ -61,5 +79,3 @@ def describe(cell: Cell) -> str:
     default = EvalOptions().to_json()
     diff = [f"{k}={v}" for k, v in cell.options.to_json().items() if v != default[k]]
     return f"{cell.domain}/{cell.method}" + (f"[{', '.join(diff)}]" if diff else "")
-
-

@@ -64,8 +64,9 @@ def to_parquet(cols: Sequence[str], rows: Sequence[dict[str, Any]]) -> bytes:
     return buf.getvalue()
 
 
-def build_files(plan: SweepPlan, rows: list[dict[str, Any]]) -> tuple[dict[str, str | bytes],
-                                                                        tuple[str, ...]]:
+def build_files(
+    plan: SweepPlan, rows: list[dict[str, Any]]
+) -> tuple[dict[str, str | bytes], tuple[str, ...]]:
 
     cols = columns()
     files: dict[str, str | bytes] = {"runs.csv": to_csv(cols, rows)}
@@ -99,38 +100,64 @@ def summary(plan: SweepPlan, rows: list[dict[str, Any]], plots: list[str]) -> st
     lines = [f"# Sweep: {s.path.name}", ""]
     if s.description:
         lines += [s.description.strip(), ""]
-    lines += [f"Seed {s.seed}, {s.trials} trial(s) per goal, {len(plan.jobs)} cells, "
-              f"{len(rows)} episodes. Every method and configuration faces the same human "
-              f"draws (episode seed = SeedSequence([seed, goal, trial])).", "",
-              f"Each cell: {CONVENTION}. Plot error bars: ± sd, cut at zero. All metrics "
-              f"and top-3 variants are in `runs.csv` / `runs.parquet`, one row per "
-              f"episode.", ""]
+    lines += [
+        f"Seed {s.seed}, {s.trials} trial(s) per goal, {len(plan.jobs)} cells, "
+        f"{len(rows)} episodes. Every method and configuration faces the same human "
+        f"draws (episode seed = SeedSequence([seed, goal, trial])).",
+        "",
+        f"Each cell: {CONVENTION}. Plot error bars: ± sd, cut at zero. All metrics "
+        f"and top-3 variants are in `runs.csv` / `runs.parquet`, one row per "
+        f"episode.",
+        "",
+    ]
     for dom in plan.domains:
         drows = [r for r in rows if r["domain"] == dom]
         if not drows:
             continue
         vary = _varying(drows)
-        fixed = [f"{f} = {_text(drows[0][f]) or '(method default)'}" for f in option_names()
-                 if f not in vary]
+        fixed = [
+            f"{f} = {_text(drows[0][f]) or '(method default)'}"
+            for f in option_names()
+            if f not in vary
+        ]
         bank = plan.domains[dom].bank
-        lines += [f"## {dom}", "",
-                  f"Goals ({len(plan.goals[dom])}): "
-                  f"{', '.join(bank.names[g] for g in plan.goals[dom])}.", ""]
+        lines += [
+            f"## {dom}",
+            "",
+            f"Goals ({len(plan.goals[dom])}): {', '.join(bank.names[g] for g in plan.goals[dom])}.",
+            "",
+        ]
         if fixed:
             lines += [f"Fixed: {'; '.join(fixed)}.", ""]
-        head = ["cell", *vary, "episodes", *(LABELS[m] for m in PANELS),
-                "ties decided (% of robot turns)"]
-        lines += ["| " + " | ".join(head) + " |",
-                  "|" + "---|" * (len(vary) + 1) + "---:|" * (2 + len(PANELS))]
+        head = [
+            "cell",
+            *vary,
+            "episodes",
+            *(LABELS[m] for m in PANELS),
+            "ties decided (% of robot turns)",
+        ]
+        lines += [
+            "| " + " | ".join(head) + " |",
+            "|" + "---|" * (len(vary) + 1) + "---:|" * (2 + len(PANELS)),
+        ]
         for k, (vals, rs) in enumerate(_cells(drows, factor_names()).items(), 1):
             row = dict(zip(factor_names(), vals, strict=True))
             stats = [mean_sd([float(r[m]) for r in rs]) for m in PANELS]
             turns = sum(r["robot_turns"] for r in rs)
             tied = 100.0 * sum(r["tie_decisions"] for r in rs) / turns if turns else 0.0
-            lines.append("| " + " | ".join([str(k), *(row[f] or "default" for f in vary),
-                                            str(len(rs)),
-                                            *(f"{st['mean']:.2f} ± {st['sd']:.2f}"
-                                              for st in stats), f"{tied:.1f}"]) + " |")
+            lines.append(
+                "| "
+                + " | ".join(
+                    [
+                        str(k),
+                        *(row[f] or "default" for f in vary),
+                        str(len(rs)),
+                        *(f"{st['mean']:.2f} ± {st['sd']:.2f}" for st in stats),
+                        f"{tied:.1f}",
+                    ]
+                )
+                + " |"
+            )
         lines.append("")
         for name in plots:
             if name.startswith(f"{_slug(dom)}-"):
@@ -148,22 +175,29 @@ def _plots(dom: str, rows: list[dict[str, Any]]) -> dict[str, bytes]:
     if not rows:
         return {}
     methods = list(dict.fromkeys(r["method"] for r in rows))
-    out = {f"{_slug(dom)}-methods.png": _chart(
-        f"{dom}: by method (averaged over every other factor)", methods, [""],
-        lambda lv, _m: [r for r in rows if r["method"] == lv])}
+    out = {
+        f"{_slug(dom)}-methods.png": _chart(
+            f"{dom}: by method (averaged over every other factor)",
+            methods,
+            [""],
+            lambda lv, _m: [r for r in rows if r["method"] == lv],
+        )
+    }
     for f in _varying(rows):
         if f == "method":
             continue
         levels = list(dict.fromkeys(_text(r[f]) for r in rows))
         out[f"{_slug(dom)}-{_slug(f)}.png"] = _chart(
-            f"{dom}: by {f}", levels, methods,
+            f"{dom}: by {f}",
+            levels,
+            methods,
             lambda lv, m, f=f: [r for r in rows if r["method"] == m and _text(r[f]) == lv],
-            xlabel=f)
+            xlabel=f,
+        )
     return out
 
 
-def _chart(title: str, levels: list[str], methods: list[str], pick: Any,
-           xlabel: str = "") -> bytes:
+def _chart(title: str, levels: list[str], methods: list[str], pick: Any, xlabel: str = "") -> bytes:
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(3.3 * len(PANELS), 3.6))
@@ -177,11 +211,22 @@ def _chart(title: str, levels: list[str], methods: list[str], pick: Any,
             low = [min(st["sd"], st["mean"]) for st in stats]  # no bar below zero
             xs = [k + (i - (len(methods) - 1) / 2) * width for k in range(len(levels))]
             colors = [f"C{k % 10}" for k in range(len(levels))] if m == "" else f"C{i % 10}"
-            ax.bar(xs, means, width, yerr=[low, [st["sd"] for st in stats]], capsize=2,
-                   color=colors, label=m)
+            ax.bar(
+                xs,
+                means,
+                width,
+                yerr=[low, [st["sd"] for st in stats]],
+                capsize=2,
+                color=colors,
+                label=m,
+            )
         ax.set_xticks(range(len(levels)))
-        ax.set_xticklabels(levels, fontsize=7, rotation=30 if len(levels) > 3 else 0,
-                           ha="right" if len(levels) > 3 else "center")
+        ax.set_xticklabels(
+            levels,
+            fontsize=7,
+            rotation=30 if len(levels) > 3 else 0,
+            ha="right" if len(levels) > 3 else "center",
+        )
         ax.set_title(LABELS[metric], fontsize=9)
         if xlabel:
             ax.set_xlabel(xlabel, fontsize=8)

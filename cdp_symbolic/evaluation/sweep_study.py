@@ -62,8 +62,10 @@ class Cell:
         """Every factor, each option included even at its default (a runs-table column
         each; ``EvalOptions.to_json`` leaves some defaults out)."""
         shown = self.options.to_json()
-        every = {f.name: shown.get(f.name, _plain(getattr(self.options, f.name)))
-                 for f in fields(EvalOptions)}
+        every = {
+            f.name: shown.get(f.name, _plain(getattr(self.options, f.name)))
+            for f in fields(EvalOptions)
+        }
         return {"domain": self.domain, "method": self.method, **every}
 
 
@@ -108,11 +110,17 @@ class _Reader:
         return f"{self.path}:{node.start_mark.line + 1}:{node.start_mark.column + 1}"
 
     def err(self, node: yaml.Node, msg: str, hint: str | None = None) -> CdpInputError:
-        return CdpInputError(msg, path=self.path, line=node.start_mark.line + 1,
-                             col=node.start_mark.column + 1, hint=hint)
+        return CdpInputError(
+            msg,
+            path=self.path,
+            line=node.start_mark.line + 1,
+            col=node.start_mark.column + 1,
+            hint=hint,
+        )
 
-    def mapping(self, node: yaml.Node, what: str,
-                known: tuple[str, ...]) -> dict[str, tuple[yaml.Node, yaml.Node]]:
+    def mapping(
+        self, node: yaml.Node, what: str, known: tuple[str, ...]
+    ) -> dict[str, tuple[yaml.Node, yaml.Node]]:
         if not isinstance(node, yaml.MappingNode):
             raise self.err(node, f"expected a mapping for {what}, found {_kind(node)}")
         out: dict[str, tuple[yaml.Node, yaml.Node]] = {}
@@ -121,8 +129,11 @@ class _Reader:
             if key in out:
                 raise self.err(k, f"duplicate key {key!r} in {what}")
             if key not in known:
-                raise self.err(k, f"unknown key {key!r} in {what}; expected one of "
-                                  f"{', '.join(known)}", hint=suggest(key, known))
+                raise self.err(
+                    k,
+                    f"unknown key {key!r} in {what}; expected one of {', '.join(known)}",
+                    hint=suggest(key, known),
+                )
             out[key] = (k, v)
         return out
 
@@ -168,8 +179,9 @@ def load_study(path: Path | str) -> Study:
         raise CdpInputError(f"cannot read the study file: {err}", path=path) from err
     doc = compose(text, path)  # bounded: aliases and nesting have limits, no recursion
     if doc is None:
-        raise CdpInputError("empty study file: expected a mapping with 'domains' and 'grid'",
-                            path=path)
+        raise CdpInputError(
+            "empty study file: expected a mapping with 'domains' and 'grid'", path=path
+        )
     r = _Reader(path)
     top = r.mapping(doc, "the study", TOP_KEYS)
     for key in ("domains", "grid", "trials", "seed"):
@@ -180,34 +192,50 @@ def load_study(path: Path | str) -> Study:
     configs = _grid(r, top["grid"][1])
     if "exclude" in top:
         configs = _exclude(r, top["exclude"][1], configs)
-    description = str(r.value(top["description"][1], "a description")) \
-        if "description" in top else ""
-    return Study(path, text, description, r.integer(top["seed"][1], "seed", 0),
-                 r.integer(top["trials"][1], "trials", 1), domains, tuple(configs),
-                 tuple(dict.fromkeys(r.notices)))
+    description = (
+        str(r.value(top["description"][1], "a description")) if "description" in top else ""
+    )
+    return Study(
+        path,
+        text,
+        description,
+        r.integer(top["seed"][1], "seed", 0),
+        r.integer(top["trials"][1], "trials", 1),
+        domains,
+        tuple(configs),
+        tuple(dict.fromkeys(r.notices)),
+    )
 
 
 def _goal_list(r: _Reader, node: yaml.Node) -> tuple[tuple[str, str], ...]:
     return tuple((str(v), r.where(n)) for n, v in r.values(node, "goals"))
 
 
-def _domains(r: _Reader, node: yaml.Node, base: Path,
-             goals: tuple[tuple[str, str], ...] | None) -> tuple[DomainRef, ...]:
+def _domains(
+    r: _Reader, node: yaml.Node, base: Path, goals: tuple[tuple[str, str], ...] | None
+) -> tuple[DomainRef, ...]:
     if not isinstance(node, yaml.SequenceNode) or not node.value:
         raise r.err(node, "expected 'domains' to be a non-empty list of domain folders")
     out = []
     for item in node.value:
         if isinstance(item, yaml.ScalarNode):
-            out.append(DomainRef(base / str(r.value(item, "a domain folder")), None, goals,
-                                 r.where(item)))
+            out.append(
+                DomainRef(base / str(r.value(item, "a domain folder")), None, goals, r.where(item))
+            )
             continue
         m = r.mapping(item, "a domain", DOMAIN_KEYS)
         if "path" not in m:
             raise r.err(item, "a domain mapping needs 'path'")
         specs = base / str(r.value(m["specs"][1], "a specs path")) if "specs" in m else None
         own = _goal_list(r, m["goals"][1]) if "goals" in m else goals
-        out.append(DomainRef(base / str(r.value(m["path"][1], "a domain folder")), specs, own,
-                             r.where(m["path"][1])))
+        out.append(
+            DomainRef(
+                base / str(r.value(m["path"][1], "a domain folder")),
+                specs,
+                own,
+                r.where(m["path"][1]),
+            )
+        )
     return tuple(out)
 
 
@@ -226,8 +254,11 @@ def _methods(r: _Reader, node: yaml.Node) -> list[str]:
         if name != str(v):
             r.notices.append(f"{r.where(n)}: note: method {v!r} is now called {name!r}")
         if name not in known:
-            raise r.err(n, f"unknown method {v!r}; expected one of {', '.join(known)} or "
-                           f"{ALL_METHODS!r}", hint=suggest(str(v), [*known, *aliases]))
+            raise r.err(
+                n,
+                f"unknown method {v!r}; expected one of {', '.join(known)} or {ALL_METHODS!r}",
+                hint=suggest(str(v), [*known, *aliases]),
+            )
         if name in out:
             raise r.err(n, f"method {v!r} is listed twice (as {name!r})")
         out.append(name)
@@ -278,8 +309,9 @@ def _grid(r: _Reader, node: yaml.Node) -> list[tuple[str, EvalOptions]]:
     return list(configs)
 
 
-def _exclude(r: _Reader, node: yaml.Node,
-             configs: list[tuple[str, EvalOptions]]) -> list[tuple[str, EvalOptions]]:
+def _exclude(
+    r: _Reader, node: yaml.Node, configs: list[tuple[str, EvalOptions]]
+) -> list[tuple[str, EvalOptions]]:
     if not isinstance(node, yaml.SequenceNode):
         raise r.err(node, f"expected 'exclude' to be a list of mappings, found {_kind(node)}")
     keep = list(configs)

@@ -38,8 +38,9 @@ def matching(lit: Literal, facts: list[tuple[str, ...]]) -> Iterator[dict[int, s
             yield values
 
 
-def estimate_ground_actions(schema: Schema, static_facts: dict[str, list[tuple[str, ...]]],
-                            static_preds: set[str]) -> int:
+def estimate_ground_actions(
+    schema: Schema, static_facts: dict[str, list[tuple[str, ...]]], static_preds: set[str]
+) -> int:
     """An upper bound on the schema's ground actions, without instantiating them.
 
     Each parameter keeps the typed objects its one-parameter static preconditions
@@ -54,9 +55,11 @@ def estimate_ground_actions(schema: Schema, static_facts: dict[str, list[tuple[s
     static = [lit for lit in schema.pre if lit[0] and lit[1] in static_preds]
     for lit in sorted(static, key=lambda lit: len({t[1] for t in lit[2] if t[0] == "p"})):
         params = tuple(sorted({t[1] for t in lit[2] if t[0] == "p"}))
-        rows = {tuple(v[j] for j in params)
-                for v in matching(lit, static_facts.get(lit[1], []))
-                if all(v[j] in cands[j] for j in params)}
+        rows = {
+            tuple(v[j] for j in params)
+            for v in matching(lit, static_facts.get(lit[1], []))
+            if all(v[j] in cands[j] for j in params)
+        }
         if len(params) == 1:
             cands[params[0]] &= {r[0] for r in rows}
         elif params:
@@ -65,8 +68,9 @@ def estimate_ground_actions(schema: Schema, static_facts: dict[str, list[tuple[s
             return 0  # a ground static precondition that is false
     covered: set[int] = set()
     total = 1
-    for size, params in sorted(groups, key=lambda g: g[0] / math.prod(len(cands[j]) or 1
-                                                                      for j in g[1])):
+    for size, params in sorted(
+        groups, key=lambda g: g[0] / math.prod(len(cands[j]) or 1 for j in g[1])
+    ):
         if covered.isdisjoint(params):
             total *= min(size, math.prod(len(cands[j]) for j in params))
             covered.update(params)
@@ -86,8 +90,9 @@ def check_size(estimates: dict[str, int], limit: int) -> None:
     )
 
 
-def check_mask_bytes(candidates: list[Any], alive: list[bool], index: dict[str, int],
-                      static_preds: set[str]) -> None:
+def check_mask_bytes(
+    candidates: list[Any], alive: list[bool], index: dict[str, int], static_preds: set[str]
+) -> None:
     """Refuse before building a task whose bitmasks alone would exceed MAX_MASK_BYTES.
 
     A mask is a Python int as wide as its highest atom index, so many actions over

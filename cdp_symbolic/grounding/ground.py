@@ -47,8 +47,9 @@ from cdp_symbolic.pddl.progress import heartbeat
 _Filter = tuple[tuple[int, ...], dict[tuple[str, ...], set[str]]]
 
 
-def _filters(schema: Schema, static_facts: dict[str, list[tuple[str, ...]]],
-             static_preds: set[str]) -> list[list[_Filter]]:
+def _filters(
+    schema: Schema, static_facts: dict[str, list[tuple[str, ...]]], static_preds: set[str]
+) -> list[list[_Filter]]:
     """Semi-join tables: which values each positive static precondition leaves a parameter."""
     out: list[list[_Filter]] = [[] for _ in schema.params]
     for lit in schema.pre:
@@ -64,8 +65,9 @@ def _filters(schema: Schema, static_facts: dict[str, list[tuple[str, ...]]],
     return out
 
 
-def _bindings(schema: Schema, static_true: set[str], static_preds: set[str],
-              filters: list[list[_Filter]]) -> Iterator[list[str]]:
+def _bindings(
+    schema: Schema, static_true: set[str], static_preds: set[str], filters: list[list[_Filter]]
+) -> Iterator[list[str]]:
     """Parameter bindings consistent with static preconditions and equality tests."""
     n = len(schema.params)
 
@@ -126,8 +128,10 @@ def _init_atoms(problem: Any) -> set[str]:
     """
     for fluent, default in problem.fluents_defaults.items():
         if default.is_bool_constant() and default.bool_constant_value():
-            raise UnsupportedError(f"fluent {fluent.name} defaults to true; only the closed"
-                                   " world (unlisted atoms are false) is supported")
+            raise UnsupportedError(
+                f"fluent {fluent.name} defaults to true; only the closed"
+                " world (unlisted atoms are false) is supported"
+            )
     true: set[str] = set()
     for fl_exp, value in problem.explicit_initial_values.items():
         if value.is_bool_constant() and value.bool_constant_value():
@@ -135,8 +139,9 @@ def _init_atoms(problem: Any) -> set[str]:
     return true
 
 
-def ground_problem(problem: Any,
-                   max_ground_actions: int = DEFAULT_MAX_GROUND_ACTIONS) -> GroundTask:
+def ground_problem(
+    problem: Any, max_ground_actions: int = DEFAULT_MAX_GROUND_ACTIONS
+) -> GroundTask:
     """Ground a unified-planning ``Problem`` (STRIPS + typing + negation + equality).
 
     Raises CdpInputError, before instantiating anything, when the estimated number of
@@ -149,21 +154,27 @@ def ground_problem(problem: Any,
     static_facts: dict[str, list[tuple[str, ...]]] = {}
     for fl_exp in problem.explicit_initial_values:
         name = fl_exp.fluent().name
-        if name in static_preds and format_step(
-                name, (a.object().name for a in fl_exp.args)) in init_true:
+        if (
+            name in static_preds
+            and format_step(name, (a.object().name for a in fl_exp.args)) in init_true
+        ):
             static_facts.setdefault(name, []).append(tuple(a.object().name for a in fl_exp.args))
     static_true = {a for a in init_true if a[1:].split(" ", 1)[0].rstrip(")") in static_preds}
     estimates = {s.name: estimate_ground_actions(s, static_facts, static_preds) for s in schemas}
     check_size(estimates, max_ground_actions)
 
     with heartbeat(f"grounding {problem.name}: at most {sum(estimates.values()):,} actions"):
-        return _instantiate(problem, schemas, init_true, static_true, static_preds,
-                            static_facts)
+        return _instantiate(problem, schemas, init_true, static_true, static_preds, static_facts)
 
 
-def _instantiate(problem: Any, schemas: list[Schema], init_true: set[str],
-                 static_true: set[str], static_preds: set[str],
-                 static_facts: dict[str, list[tuple[str, ...]]]) -> GroundTask:
+def _instantiate(
+    problem: Any,
+    schemas: list[Schema],
+    init_true: set[str],
+    static_true: set[str],
+    static_preds: set[str],
+    static_facts: dict[str, list[tuple[str, ...]]],
+) -> GroundTask:
     # instantiate, then relaxed reachability over positive dynamic preconditions
     candidates: list[tuple[Schema, list[str], list[str], list[str], list[str]]] = []
     for s in schemas:
@@ -197,11 +208,19 @@ def _instantiate(problem: Any, schemas: list[Schema], init_true: set[str],
         agent = b[s.agent_pos] if s.agent_pos is not None else None
         step_args = [x for k, x in enumerate(b) if k != s.agent_pos]
         dele = [ground_atom(p, a, b) for _, p, a in s.delete]
-        actions.append(GroundAction(
-            name=format_step(s.name, b), schema=s.name, args=tuple(b), agent=agent,
-            step=format_step(s.name, step_args), pre_pos=mask(pos), pre_neg=mask(neg),
-            add=mask(add), delete=mask(dele),
-        ))
+        actions.append(
+            GroundAction(
+                name=format_step(s.name, b),
+                schema=s.name,
+                args=tuple(b),
+                agent=agent,
+                step=format_step(s.name, step_args),
+                pre_pos=mask(pos),
+                pre_neg=mask(neg),
+                add=mask(add),
+                delete=mask(dele),
+            )
+        )
     actions.sort(key=lambda a: a.name)
     static_mask = mask(sorted(static_true))
     goal_pos = mask([a for (v, _, _), a in zip(goal_lits, goal_atoms, strict=True) if v])
@@ -212,24 +231,37 @@ def _instantiate(problem: Any, schemas: list[Schema], init_true: set[str],
     objects = tuple(sorted((o.name, o.type.name) for o in problem.all_objects))
     agents = tuple(sorted(ob.name for ob in problem.all_objects if is_agent_type(ob.type)))
     signatures = tuple(
-        Signature(a.name, tuple(p.name for p in a.parameters),
-                  tuple(p.type.name for p in a.parameters), s.agent_pos)
+        Signature(
+            a.name,
+            tuple(p.name for p in a.parameters),
+            tuple(p.type.name for p in a.parameters),
+            s.agent_pos,
+        )
         for a, s in zip(problem.actions, schemas, strict=True)
     )
-    type_parents = tuple(sorted(
-        (t.name, t.father.name if t.father is not None else None)
-        for t in problem.user_types
-    ))
+    type_parents = tuple(
+        sorted(
+            (t.name, t.father.name if t.father is not None else None) for t in problem.user_types
+        )
+    )
     return GroundTask.build(
-        signatures=signatures, type_parents=type_parents,
-        name=problem.name, atoms=atoms, actions=tuple(actions), init=mask(sorted(init_true)),
-        goal_pos=goal_pos, goal_neg=goal_neg, objects=objects, agents=agents,
+        signatures=signatures,
+        type_parents=type_parents,
+        name=problem.name,
+        atoms=atoms,
+        actions=tuple(actions),
+        init=mask(sorted(init_true)),
+        goal_pos=goal_pos,
+        goal_neg=goal_neg,
+        objects=objects,
+        agents=agents,
         static_mask=static_mask,
     )
 
 
-def _relaxed_fixpoint(init: set[str], candidates: list[tuple[list[str], list[str]]]
-                      ) -> tuple[set[str], list[bool]]:
+def _relaxed_fixpoint(
+    init: set[str], candidates: list[tuple[list[str], list[str]]]
+) -> tuple[set[str], list[bool]]:
     """Least fixpoint of "an action whose positive preconditions are all reached is alive
     and reaches its adds": each action waits on a count of missing atoms (linear time)."""
     reached = set(init)

@@ -49,8 +49,14 @@ def _term(node: Any, params: dict[str, int], where: str) -> Term:
     raise UnsupportedError(f"unsupported term {node} in {where}")
 
 
-def literals(node: Any, params: dict[str, int], where: str,
-              lits: list[Literal], eqs: list[EqTest], positive: bool = True) -> None:
+def literals(
+    node: Any,
+    params: dict[str, int],
+    where: str,
+    lits: list[Literal],
+    eqs: list[EqTest],
+    positive: bool = True,
+) -> None:
     """Flatten a conjunction of (negated) atoms and equalities."""
     if node.is_and() and positive:
         for arg in node.args:
@@ -77,8 +83,10 @@ def lift_schema(problem: Any, action: Any) -> Schema:
     agent_pos = [i for i, p in enumerate(action.parameters) if is_agent_type(p.type)]
     if len(agent_pos) > 1:
         names = ", ".join(action.parameters[i].name for i in agent_pos)
-        raise CdpInputError(f"action {action.name} has {len(agent_pos)} agent parameters "
-                            f"({names}); expected at most one")
+        raise CdpInputError(
+            f"action {action.name} has {len(agent_pos)} agent parameters "
+            f"({names}); expected at most one"
+        )
     pre: list[Literal] = []
     eqs: list[EqTest] = []
     for cond in action.preconditions:
@@ -90,15 +98,24 @@ def lift_schema(problem: Any, action: Any) -> Schema:
             raise UnsupportedError(f"conditional or forall effect in {where}")
         if not eff.value.is_bool_constant():
             raise UnsupportedError(f"non-boolean effect in {where}")
-        lit = (True, eff.fluent.fluent().name,
-               tuple(_term(a, params, where) for a in eff.fluent.args))
+        lit = (
+            True,
+            eff.fluent.fluent().name,
+            tuple(_term(a, params, where) for a in eff.fluent.args),
+        )
         (add if eff.value.bool_constant_value() else delete).append(lit)
     cands = tuple(
-        (p.name, tuple(sorted(o.name for o in problem.objects(p.type))))
-        for p in action.parameters
+        (p.name, tuple(sorted(o.name for o in problem.objects(p.type)))) for p in action.parameters
     )
-    return Schema(action.name, cands, agent_pos[0] if agent_pos else None,
-                   tuple(pre), tuple(eqs), tuple(add), tuple(delete))
+    return Schema(
+        action.name,
+        cands,
+        agent_pos[0] if agent_pos else None,
+        tuple(pre),
+        tuple(eqs),
+        tuple(add),
+        tuple(delete),
+    )
 
 
 def resolve(term: Term, binding: list[str]) -> str:

@@ -146,8 +146,11 @@ class GroundTask:
     def applicable(self, state: State) -> list[int]:
         """Indices of the actions applicable in ``state``, in ascending order."""
         masks = self._masks
-        out = [i for i in self._unkeyed if state & masks[i][0] == masks[i][0]
-               and not state & masks[i][1]]
+        out = [
+            i
+            for i in self._unkeyed
+            if state & masks[i][0] == masks[i][0] and not state & masks[i][1]
+        ]
         by_atom = self._by_atom
         dyn = state & ~self.static_mask
         while dyn:

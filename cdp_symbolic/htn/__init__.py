@@ -5,5 +5,16 @@ from cdp_symbolic.htn.model import Goal, GoalSet, Node, NodeKind, chain, choice,
 from cdp_symbolic.htn.validate import check_goals
 from cdp_symbolic.layout import find_specs
 
-__all__ = ["Goal", "GoalSet", "Node", "NodeKind", "chain", "check_goals", "choice", "clique",
-           "find_specs", "load_specs", "step"]
+__all__ = [
+    "Goal",
+    "GoalSet",
+    "Node",
+    "NodeKind",
+    "chain",
+    "check_goals",
+    "choice",
+    "clique",
+    "find_specs",
+    "load_specs",
+    "step",
+]

@@ -41,8 +41,7 @@ def wrap(root: Node, w: Wrap) -> Node:
 
 def find(root: Node, ident: str) -> Node | None:
     """The composite with id ``ident``, or None."""
-    return next((n for n in root.walk() if n.id == ident and n.kind is not NodeKind.STEP),
-                None)
+    return next((n for n in root.walk() if n.id == ident and n.kind is not NodeKind.STEP), None)
 
 
 def insert(root: Node, into: str, pos: int, nodes: tuple[Node, ...]) -> Node | None:
@@ -76,7 +75,7 @@ def remove(root: Node, stepname: str) -> Node | None:
     return out[id(root)]
 
 
-def _path_to(root: Node, hit) -> list[tuple[Node, int]] | None:  # noqa: ANN001
+def _path_to(root: Node, hit) -> list[tuple[Node, int]] | None:
     """[(node, index of the next node among its children), ...] down to the first hit."""
     todo: list[list[tuple[Node, int]]] = [[(root, -1)]]
     while todo:
@@ -91,26 +90,33 @@ def _path_to(root: Node, hit) -> list[tuple[Node, int]] | None:  # noqa: ANN001
 
 def _rebuild(path: list[tuple[Node, int]], new: Node) -> Node:
     for parent, i in reversed(path[:-1]):
-        new = replace(parent, children=parent.children[:i] + (new,) + parent.children[i + 1:])
+        new = replace(parent, children=parent.children[:i] + (new,) + parent.children[i + 1 :])
     return new
 
 
 def _depth_ok(ctx: Ctx, htn: Node, entry: yaml.Node, edit: str) -> Node:
     depth = htn.depth()
     if depth > MAX_DEPTH:
-        raise ctx.err(entry, f"network nested too deep: this {edit} makes it {depth} levels of "
-                             f"chain/clique/choice, expected at most {MAX_DEPTH}")
+        raise ctx.err(
+            entry,
+            f"network nested too deep: this {edit} makes it {depth} levels of "
+            f"chain/clique/choice, expected at most {MAX_DEPTH}",
+        )
     return htn
 
 
-def _keys(ctx: Ctx, y: yaml.Node, what: str, allowed: tuple[str, ...],
-          required: tuple[str, ...]) -> dict[str, tuple[yaml.Node, yaml.Node]]:
+def _keys(
+    ctx: Ctx, y: yaml.Node, what: str, allowed: tuple[str, ...], required: tuple[str, ...]
+) -> dict[str, tuple[yaml.Node, yaml.Node]]:
     a_what = f"an {what}" if what[0] in "aeiou" else f"a {what}"
     m = ctx.mapping(y, a_what)
     for key, (kn, _) in m.items():
         if key not in allowed:
-            raise ctx.err(kn, f"unknown {what} key {key!r}: expected one of "
-                              f"{', '.join(allowed)}", hint=suggest(key, allowed))
+            raise ctx.err(
+                kn,
+                f"unknown {what} key {key!r}: expected one of {', '.join(allowed)}",
+                hint=suggest(key, allowed),
+            )
     missing = [k for k in required if k not in m]
     if missing:
         need = " and ".join(repr(k) for k in required)
@@ -123,16 +129,22 @@ def read_wrap(ctx: Ctx, htn: Node, entry: yaml.Node) -> Node:
     kn = m["kind"][1]
     kind = ctx.scalar(kn, "chain, clique or choice")
     if kind not in COMPOSITE:
-        raise ctx.err(kn, f"wrap kind: expected chain, clique or choice, found {describe(kn)}",
-                      hint=suggest(kind, list(COMPOSITE)))
+        raise ctx.err(
+            kn,
+            f"wrap kind: expected chain, clique or choice, found {describe(kn)}",
+            hint=suggest(kind, list(COMPOSITE)),
+        )
     nodes = parse_nodes(ctx, m["nodes"][1])
     before = False
     if "at" in m:
         an = m["at"][1]
         at = ctx.scalar(an, "end or start")
         if not ctx.is_str(an) or at not in ("end", "start"):
-            raise ctx.err(an, f"wrap at: expected end or start, found {describe(an)}",
-                          hint=suggest(at, ["end", "start"]))
+            raise ctx.err(
+                an,
+                f"wrap at: expected end or start, found {describe(an)}",
+                hint=suggest(at, ["end", "start"]),
+            )
         before = at == "start"
     interleave = True
     if "interleave" in m:
@@ -144,8 +156,10 @@ def read_wrap(ctx: Ctx, htn: Node, entry: yaml.Node) -> Node:
         ident = ctx.scalar(m["id"][1], "an id")
         taken = next((n for t in (htn, *nodes) for n in t.walk() if n.id == ident), None)
         if taken is not None:
-            raise ctx.err(m["id"][1], f"wrap id {ident!r} is already used (at {taken.where}): "
-                                      "expected a new id")
+            raise ctx.err(
+                m["id"][1],
+                f"wrap id {ident!r} is already used (at {taken.where}): expected a new id",
+            )
     w = Wrap(COMPOSITE[kind], nodes, before, ident, interleave, ctx.loc(m["kind"][0]))
     return _depth_ok(ctx, wrap(htn, w), entry, "wrap")
 
@@ -157,8 +171,9 @@ def read_insert(ctx: Ctx, htn: Node, entry: yaml.Node, base_name: str) -> Node:
     target = find(htn, into)
     if target is None:
         ids = [n.id for n in htn.walk() if n.id]
-        raise ctx.err(into_node, f"base {base_name!r} has no node with id {into!r}",
-                      hint=suggest(into, ids))
+        raise ctx.err(
+            into_node, f"base {base_name!r} has no node with id {into!r}", hint=suggest(into, ids)
+        )
     size = len(target.children)
     pos = size
     if "at" in m:
@@ -169,8 +184,12 @@ def read_insert(ctx: Ctx, htn: Node, entry: yaml.Node, base_name: str) -> Node:
             pos = size if an.value == "end" else 0
         else:
             hint = suggest(str(an.value), ["end", "start"]) if ctx.is_str(an) else None
-            raise ctx.err(an, f"insert at: expected end, start or an index 0..{size} "
-                              f"({into!r} has {size} children), found {describe(an)}", hint=hint)
+            raise ctx.err(
+                an,
+                f"insert at: expected end, start or an index 0..{size} "
+                f"({into!r} has {size} children), found {describe(an)}",
+                hint=hint,
+            )
     nodes = parse_nodes(ctx, m["nodes"][1])
     if not nodes:
         raise ctx.err(m["nodes"][1], "empty nodes list: expected at least one node")
@@ -183,8 +202,11 @@ def read_remove(ctx: Ctx, htn: Node, rn: yaml.Node, base_name: str) -> Node:
     ctx.scalar(rn, "a step to remove, like (gather oats)")
     name = str(parse_node(ctx, rn).step)
     if name not in htn.steps():
-        raise ctx.err(rn, f"cannot remove {name}: base {base_name!r} has no such step",
-                      hint=suggest(name, list(htn.steps())))
+        raise ctx.err(
+            rn,
+            f"cannot remove {name}: base {base_name!r} has no such step",
+            hint=suggest(name, list(htn.steps())),
+        )
     pruned = remove(htn, name)
     if pruned is None:
         raise ctx.err(rn, "removing this step leaves the goal empty")

@@ -29,8 +29,18 @@ from cdp_symbolic.htn.network import parse_node
 from cdp_symbolic.htn.sexpr import SExprError, parse_condition
 from cdp_symbolic.htn.yamlread import Ctx, compose
 
-_GOAL_KEYS = {"name", "abstract", "extends", "condition", "htn", "wrap", "insert", "remove",
-              "add_condition", "description"}
+_GOAL_KEYS = {
+    "name",
+    "abstract",
+    "extends",
+    "condition",
+    "htn",
+    "wrap",
+    "insert",
+    "remove",
+    "add_condition",
+    "description",
+}
 
 
 def spec_files(path: Path | str) -> list[Path]:
@@ -65,8 +75,9 @@ class _Raw:
         bn = self.m["extends"][1]
         base_name = self.ctx.scalar(bn, "a base goal name")
         if base_name not in raws:
-            raise self.ctx.err(bn, f"unknown base goal {base_name!r}",
-                               hint=suggest(base_name, raws))
+            raise self.ctx.err(
+                bn, f"unknown base goal {base_name!r}", hint=suggest(base_name, raws)
+            )
         return raws[base_name]
 
 
@@ -84,8 +95,11 @@ def _build(raw: _Raw, done: dict[str, Goal]) -> Goal:
         base_name = ctx.scalar(m["extends"][1], "a base goal name")
         base = done[base_name]
         if "htn" in m:
-            raise ctx.err(m["htn"][0], "a goal with extends edits its base with "
-                                       "wrap/insert/remove; it cannot also give its own htn")
+            raise ctx.err(
+                m["htn"][0],
+                "a goal with extends edits its base with "
+                "wrap/insert/remove; it cannot also give its own htn",
+            )
         htn, cond, cond_where = base.htn, base.condition, base.condition_where
         for entry in ctx.seq(m["wrap"][1], "wrap") if "wrap" in m else []:
             htn = read_wrap(ctx, htn, entry)
@@ -137,21 +151,28 @@ def load_specs(path: Path | str) -> GoalSet:
         try:
             text = f.read_bytes().decode("utf-8")
         except UnicodeDecodeError as err:
-            raise CdpInputError(f"expected UTF-8 text, found byte {err.object[err.start]:#04x}",
-                                path=f) from err
+            raise CdpInputError(
+                f"expected UTF-8 text, found byte {err.object[err.start]:#04x}", path=f
+            ) from err
         doc = compose(text, f)
         if doc is None:
             raise CdpInputError("empty spec file: expected a mapping with a 'goals' list", path=f)
         top = ctx.mapping(doc, "the spec file")
         if "goals" not in top:
-            raise ctx.err(doc, "expected a top-level 'goals' list", hint=suggest("goals", top) and
-                          f"found keys {sorted(top)}")
+            raise ctx.err(
+                doc,
+                "expected a top-level 'goals' list",
+                hint=suggest("goals", top) and f"found keys {sorted(top)}",
+            )
         for g in ctx.seq(top["goals"][1], "goals"):
             raw = _Raw(ctx, g)
             if raw.name in raws:
                 prev = raws[raw.name]
-                raise ctx.err(raw.name_node, f"duplicate goal name {raw.name!r} (first defined at "
-                                             f"{prev.ctx.loc(prev.name_node)})")
+                raise ctx.err(
+                    raw.name_node,
+                    f"duplicate goal name {raw.name!r} (first defined at "
+                    f"{prev.ctx.loc(prev.name_node)})",
+                )
             raws[raw.name] = raw
     done = _build_all(raws)
     out = tuple(done[name] for name, r in raws.items() if not r.abstract)

@@ -71,15 +71,15 @@ def step(name: str) -> Node:
     return Node(NodeKind.STEP, step=name)
 
 
-def chain(*children: Node | str, id: str | None = None) -> Node:  # noqa: A002
+def chain(*children: Node | str, id: str | None = None) -> Node:
     return Node(NodeKind.CHAIN, children=_nodes(children), id=id)
 
 
-def clique(*children: Node | str, interleave: bool = True, id: str | None = None) -> Node:  # noqa: A002
+def clique(*children: Node | str, interleave: bool = True, id: str | None = None) -> Node:
     return Node(NodeKind.CLIQUE, children=_nodes(children), interleave=interleave, id=id)
 
 
-def choice(*children: Node | str, id: str | None = None) -> Node:  # noqa: A002
+def choice(*children: Node | str, id: str | None = None) -> Node:
     return Node(NodeKind.CHOICE, children=_nodes(children), id=id)
 
 

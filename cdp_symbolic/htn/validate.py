@@ -28,28 +28,46 @@ def check_step(task: GroundTask, node: Node, goal: str) -> None:
     trail = f"goal {goal!r}: step {text}"
     sig = task.signature(name)
     if sig is None:
-        raise _err(node, f"{trail}: unknown action {name!r}",
-                   suggest(name, [s.name for s in task.signatures]))
+        raise _err(
+            node,
+            f"{trail}: unknown action {name!r}",
+            suggest(name, [s.name for s in task.signatures]),
+        )
     types = sig.step_types
     if len(args) != len(types):
-        want = " ".join(f"?{p} - {t}" for i, (p, t) in enumerate(zip(sig.params, sig.types,
-                        strict=True)) if i != sig.agent_pos)
-        raise _err(node, f"{trail}: {name} takes {len(types)} argument(s) ({want}) besides the "
-                         f"agent, found {len(args)}")
+        want = " ".join(
+            f"?{p} - {t}"
+            for i, (p, t) in enumerate(zip(sig.params, sig.types, strict=True))
+            if i != sig.agent_pos
+        )
+        raise _err(
+            node,
+            f"{trail}: {name} takes {len(types)} argument(s) ({want}) besides the "
+            f"agent, found {len(args)}",
+        )
     for arg, typ in zip(args, types, strict=True):
         otype = task.object_type(arg)
         if otype is None:
-            cands = [f"({name} {' '.join(o if a == arg else a for a in args)})"
-                     for o, t in task.objects if task.is_subtype(t, typ)]
+            cands = [
+                f"({name} {' '.join(o if a == arg else a for a in args)})"
+                for o, t in task.objects
+                if task.is_subtype(t, typ)
+            ]
             hint = suggest(text, cands)
-            raise _err(node, f"{trail}: unknown object {arg!r}",
-                       hint or suggest(arg, [o for o, _ in task.objects]))
+            raise _err(
+                node,
+                f"{trail}: unknown object {arg!r}",
+                hint or suggest(arg, [o for o, _ in task.objects]),
+            )
         if not task.is_subtype(otype, typ):
             raise _err(node, f"{trail}: {arg!r} is {_a(otype)}, expected {_a(typ)}")
     if not task.agents_for(text):
-        raise _err(node, f"{trail}: no agent can perform this step (no ground action "
-                         "survives the static preconditions and reachability)",
-                   suggest(text, list(task.steps)))
+        raise _err(
+            node,
+            f"{trail}: no agent can perform this step (no ground action "
+            "survives the static preconditions and reachability)",
+            suggest(text, list(task.steps)),
+        )
 
 
 def check_goal(task: GroundTask, goal: Goal) -> None:
@@ -58,8 +76,11 @@ def check_goal(task: GroundTask, goal: Goal) -> None:
         if node.kind is NodeKind.STEP:
             if node.step in seen:
                 first = seen[str(node.step)].where
-                raise _err(node, f"goal {goal.name!r}: step {node.step} appears twice "
-                                 f"(first at line {first.line})")
+                raise _err(
+                    node,
+                    f"goal {goal.name!r}: step {node.step} appears twice "
+                    f"(first at line {first.line})",
+                )
             seen[str(node.step)] = node
             check_step(task, node, goal.name)
         elif not node.children:
@@ -70,8 +91,12 @@ def check_goal(task: GroundTask, goal: Goal) -> None:
         raise _err(goal, f"goal {goal.name!r}: node id {dup!r} is used twice")
     for _, atom in goal.condition:
         if task.atom_index(atom) is None:
-            raise _err(goal, f"goal {goal.name!r}: condition atom {atom} can never be true "
-                             "(unknown or unreachable)", suggest(atom, list(task.atoms)))
+            raise _err(
+                goal,
+                f"goal {goal.name!r}: condition atom {atom} can never be true "
+                "(unknown or unreachable)",
+                suggest(atom, list(task.atoms)),
+            )
 
 
 def check_goals(task: GroundTask, goals: GoalSet) -> None:

@@ -32,8 +32,9 @@ _STR = "tag:yaml.org,2002:str"
 
 
 def _located(path: Path, mark: yaml.Mark | None, msg: str) -> CdpInputError:
-    return CdpInputError(msg, path=path, line=mark.line + 1 if mark else None,
-                         col=mark.column + 1 if mark else None)
+    return CdpInputError(
+        msg, path=path, line=mark.line + 1 if mark else None, col=mark.column + 1 if mark else None
+    )
 
 
 class _Open:
@@ -74,34 +75,58 @@ def _compose(loader: yaml.SafeLoader, path: Path) -> yaml.Node | None:
         if isinstance(ev, yaml.AliasEvent):
             node = anchors.get(ev.anchor)
             if node is None:
-                raise _located(path, ev.start_mark, f"undefined alias *{ev.anchor}: expected "
-                               f"an anchor &{ev.anchor} earlier in this file")
+                raise _located(
+                    path,
+                    ev.start_mark,
+                    f"undefined alias *{ev.anchor}: expected "
+                    f"an anchor &{ev.anchor} earlier in this file",
+                )
             if id(node) not in sizes:
-                raise _located(path, ev.start_mark, f"alias *{ev.anchor} sits inside the node "
-                               "it names: a recursive alias has no finite expansion")
+                raise _located(
+                    path,
+                    ev.start_mark,
+                    f"alias *{ev.anchor} sits inside the node "
+                    "it names: a recursive alias has no finite expansion",
+                )
             size = sizes[id(node)]
             total += size
             if total > MAX_YAML_NODES:
-                raise _located(path, ev.start_mark, f"alias *{ev.anchor} stands for {size} "
-                               f"YAML nodes and expands the file past {MAX_YAML_NODES} nodes, "
-                               "the limit for one spec file")
+                raise _located(
+                    path,
+                    ev.start_mark,
+                    f"alias *{ev.anchor} stands for {size} "
+                    f"YAML nodes and expands the file past {MAX_YAML_NODES} nodes, "
+                    "the limit for one spec file",
+                )
         elif isinstance(ev, (yaml.ScalarEvent, yaml.CollectionStartEvent)):
             total += 1
             if total > MAX_YAML_NODES:
-                raise _located(path, ev.start_mark, f"the file has more than {MAX_YAML_NODES} "
-                               "YAML nodes, the limit for one spec file")
+                raise _located(
+                    path,
+                    ev.start_mark,
+                    f"the file has more than {MAX_YAML_NODES} "
+                    "YAML nodes, the limit for one spec file",
+                )
             node = _new_node(loader, ev)
             if ev.anchor is not None:
                 if ev.anchor in anchors:
                     first = anchors[ev.anchor].start_mark.line + 1
-                    raise _located(path, ev.start_mark, f"duplicate anchor &{ev.anchor} (first "
-                                   f"at line {first}): expected a new name")
+                    raise _located(
+                        path,
+                        ev.start_mark,
+                        f"duplicate anchor &{ev.anchor} (first "
+                        f"at line {first}): expected a new name",
+                    )
                 anchors[ev.anchor] = node
             if isinstance(node, yaml.CollectionNode):
                 if len(stack) >= MAX_YAML_DEPTH:
-                    raise _located(path, ev.start_mark, f"YAML nested deeper than "
-                                   f"{MAX_YAML_DEPTH} lists and mappings, the limit for spec "
-                                   f"files (a network may nest {MAX_DEPTH} chain/clique/choice)")
+                    raise _located(
+                        path,
+                        ev.start_mark,
+                        f"YAML nested deeper than "
+                        f"{MAX_YAML_DEPTH} lists and mappings, the limit for spec "
+                        f"files (a network may nest {MAX_DEPTH} chain/clique/choice)",
+                    )
                 stack.append(_Open(node))
                 continue
             size = sizes[id(node)] = 1
@@ -131,8 +156,11 @@ def _compose(loader: yaml.SafeLoader, path: Path) -> yaml.Node | None:
 
 def _new_node(loader: yaml.SafeLoader, ev: yaml.NodeEvent) -> yaml.Node:
     if isinstance(ev, yaml.ScalarEvent):
-        tag = ev.tag if ev.tag not in (None, "!") else loader.resolve(yaml.ScalarNode, ev.value,
-                                                                      ev.implicit)
+        tag = (
+            ev.tag
+            if ev.tag not in (None, "!")
+            else loader.resolve(yaml.ScalarNode, ev.value, ev.implicit)
+        )
         return yaml.ScalarNode(tag, ev.value, ev.start_mark, ev.end_mark, style=ev.style)
     cls = yaml.SequenceNode if isinstance(ev, yaml.SequenceStartEvent) else yaml.MappingNode
     tag = ev.tag if ev.tag not in (None, "!") else loader.resolve(cls, None, ev.implicit)
@@ -162,8 +190,13 @@ class Ctx:
 
     def err(self, node: yaml.Node | None, msg: str, hint: str | None = None) -> CdpInputError:
         mark = node.start_mark if node is not None else None
-        return CdpInputError(msg, path=self.path, line=mark.line + 1 if mark else None,
-                             col=mark.column + 1 if mark else None, hint=hint)
+        return CdpInputError(
+            msg,
+            path=self.path,
+            line=mark.line + 1 if mark else None,
+            col=mark.column + 1 if mark else None,
+            hint=hint,
+        )
 
     def loc(self, node: yaml.Node) -> Location:
         return Location(self.path, node.start_mark.line + 1, node.start_mark.column + 1)
@@ -192,8 +225,9 @@ class Ctx:
     def boolean(self, node: yaml.Node, key: str) -> bool:
         """A YAML boolean (``true``/``false``, unquoted); a quoted "true" is a string."""
         if not isinstance(node, yaml.ScalarNode) or node.tag != _BOOL:
-            raise self.err(node, f"{key}: expected a YAML boolean (true or false), "
-                                 f"found {describe(node)}")
+            raise self.err(
+                node, f"{key}: expected a YAML boolean (true or false), found {describe(node)}"
+            )
         return bool(SafeConstructor.bool_values[str(node.value).lower()])
 
     def is_str(self, node: yaml.Node) -> bool:

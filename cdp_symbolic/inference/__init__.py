@@ -5,6 +5,20 @@ from cdp_symbolic.inference.cdp import History, cdp_set, decisive_steps, informa
 from cdp_symbolic.inference.divergence import DIVERGENCES, default_theta
 from cdp_symbolic.inference.tracker import Tracker, Turn, parse_history
 
-__all__ = ["DIVERGENCES", "History", "Tracker", "Turn", "Update", "cdp_set", "decisive_steps",
-           "default_theta", "informativeness", "likelihoods", "parse_history", "score",
-           "uniform", "update", "update_exact"]
+__all__ = [
+    "DIVERGENCES",
+    "History",
+    "Tracker",
+    "Turn",
+    "Update",
+    "cdp_set",
+    "decisive_steps",
+    "default_theta",
+    "informativeness",
+    "likelihoods",
+    "parse_history",
+    "score",
+    "uniform",
+    "update",
+    "update_exact",
+]

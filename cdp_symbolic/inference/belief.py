@@ -50,8 +50,9 @@ def uniform(bank: GoalModels) -> np.ndarray:
     return np.full(len(bank), 1.0 / len(bank))
 
 
-def likelihoods(bank: GoalModels, bit: int, done: int, epsilon: float = 0.0,
-                n_applicable: int = 0) -> np.ndarray:
+def likelihoods(
+    bank: GoalModels, bit: int, done: int, epsilon: float = 0.0, n_applicable: int = 0
+) -> np.ndarray:
     """pi_g(s | D) for every goal (with the optional epsilon mixture)."""
     lik = bank.likelihood(bit, done)
     if epsilon > 0.0:
@@ -86,8 +87,16 @@ def bayes(prior: np.ndarray, lik: np.ndarray) -> np.ndarray | None:
     return post / z
 
 
-def update(bank: GoalModels, belief: np.ndarray, bit: int, done: int,
-           epsilon: float = 0.0, n_applicable: int = 0, *, hazard: float = 0.0) -> Update:
+def update(
+    bank: GoalModels,
+    belief: np.ndarray,
+    bit: int,
+    done: int,
+    epsilon: float = 0.0,
+    n_applicable: int = 0,
+    *,
+    hazard: float = 0.0,
+) -> Update:
     """One Bayes step after the human does step ``bit`` at done-set ``done``.
 
     ``hazard``: the probability that the human switched goal just before this step.
@@ -100,8 +109,9 @@ def update(bank: GoalModels, belief: np.ndarray, bit: int, done: int,
     return Update(post, lik, False)
 
 
-def update_exact(bank: PolicyBank, belief: list[Fraction], bit: int, done: int, *,
-                 hazard: Fraction = Fraction(0)) -> tuple[list[Fraction], bool]:
+def update_exact(
+    bank: PolicyBank, belief: list[Fraction], bit: int, done: int, *, hazard: Fraction = Fraction(0)
+) -> tuple[list[Fraction], bool]:
     """The same update in rational arithmetic (noise-free); ``hazard`` as in :func:`update`."""
     lik = [g.pi_exact(bit, done) for g in bank.goals]
     prior = switch_prior_exact(belief, Fraction(hazard))

@@ -27,8 +27,9 @@ class History(Enum):
     AGNOSTIC = "agnostic"
 
 
-def dist_matrix(bank: PolicyBank, done: DoneSet,
-                goals: Sequence[int]) -> tuple[np.ndarray, list[int]]:
+def dist_matrix(
+    bank: PolicyBank, done: DoneSet, goals: Sequence[int]
+) -> tuple[np.ndarray, list[int]]:
     """Rows: the goals' next-step distributions over the union of their supports.
 
     A goal with nothing left to do puts its mass on a virtual "finished" column
@@ -45,8 +46,9 @@ def dist_matrix(bank: PolicyBank, done: DoneSet,
     return full[:, cols], support
 
 
-def informativeness(mat: np.ndarray, divergence: str = "tv",
-                    weights: np.ndarray | None = None) -> float:
+def informativeness(
+    mat: np.ndarray, divergence: str = "tv", weights: np.ndarray | None = None
+) -> float:
     """Sum over row pairs i<j of D(row_i, row_j), optionally times w_i w_j.
 
     ``divergence`` is a key of :data:`DIVERGENCES`; a multiple of TV takes the closed form.
@@ -75,9 +77,14 @@ def participants(bank: PolicyBank, belief: np.ndarray | None, mode: History) -> 
     return [i for i in range(len(bank)) if belief[i] > 0]
 
 
-def score(bank: PolicyBank, done: DoneSet, belief: np.ndarray | None = None,
-          divergence: str = "tv", mode: History = History.CONDITIONED,
-          weighted: bool = False) -> float:
+def score(
+    bank: PolicyBank,
+    done: DoneSet,
+    belief: np.ndarray | None = None,
+    divergence: str = "tv",
+    mode: History = History.CONDITIONED,
+    weighted: bool = False,
+) -> float:
     """M(s, H) at done-set ``done`` with belief ``b(.|H)``."""
     goals = participants(bank, belief, mode)
     mat, _ = dist_matrix(bank, done, goals)
@@ -94,8 +101,9 @@ class Decisive:
     probs: tuple[float, ...]
 
 
-def decisive_steps(bank: PolicyBank, done: DoneSet, goals: Sequence[int],
-                   limit: int = 8) -> list[Decisive]:
+def decisive_steps(
+    bank: PolicyBank, done: DoneSet, goals: Sequence[int], limit: int = 8
+) -> list[Decisive]:
     """Next steps prescribed by some but not all of ``goals``, most balanced split first."""
     mat, support = dist_matrix(bank, done, goals)
     out = []
@@ -107,9 +115,14 @@ def decisive_steps(bank: PolicyBank, done: DoneSet, goals: Sequence[int],
         if 0 < len(who) < n:
             out.append((abs(len(who) - n / 2), bit, c, who))
     out.sort(key=lambda t: (t[0], t[1]))
-    return [Decisive(bank.vocab.steps[bit], tuple(bank.names[goals[i]] for i in who),
-                     tuple(float(mat[i, c]) for i in who))
-            for _, bit, c, who in out[:limit]]
+    return [
+        Decisive(
+            bank.vocab.steps[bit],
+            tuple(bank.names[goals[i]] for i in who),
+            tuple(float(mat[i, c]) for i in who),
+        )
+        for _, bit, c, who in out[:limit]
+    ]
 
 
 def cdp_set(scores: Mapping[K, float], theta: float) -> set[K]:

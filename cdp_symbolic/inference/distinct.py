@@ -56,8 +56,9 @@ class GoalIdentification:
 
     @property
     def ratio(self) -> Fraction:
-        return self.expected_id_steps / self.expected_length if self.expected_length else \
-            Fraction(0)
+        return (
+            self.expected_id_steps / self.expected_length if self.expected_length else Fraction(0)
+        )
 
 
 @dataclass(frozen=True, slots=True)
@@ -158,8 +159,9 @@ class _Counter:
                 for c in n.children:
                     if c.kind is NodeKind.STEP:
                         singles |= c.mask
-                self.cliques.append((singles, tuple(c.mask for c in n.children
-                                                    if c.kind is not NodeKind.STEP)))
+                self.cliques.append(
+                    (singles, tuple(c.mask for c in n.children if c.kind is not NodeKind.STEP))
+                )
             stack.extend(n.children)
 
     def __call__(self, done: int) -> int:
@@ -186,9 +188,12 @@ def _expected_length(g: GoalBank) -> Fraction:
     return Fraction(sum(ln * c for ln, c in lengths.items()), sum(lengths.values()))
 
 
-def distinctiveness(bank: PolicyBank, goals: Sequence[int] | None = None,
-                    max_states: int = MAX_STATES,
-                    progress: Progress | None = None) -> Distinctiveness:
+def distinctiveness(
+    bank: PolicyBank,
+    goals: Sequence[int] | None = None,
+    max_states: int = MAX_STATES,
+    progress: Progress | None = None,
+) -> Distinctiveness:
     """wcd, witnesses, E[T_id], P(T_id < |g|) and revealing steps over ``goals``.
 
     ``goals`` are indices into ``bank`` (default: all); the observer's candidates are
@@ -219,15 +224,23 @@ def distinctiveness(bank: PolicyBank, goals: Sequence[int] | None = None,
             raise StateLimitError(
                 f"the exact distinctiveness pass passes {max_states:,} (D, L) states at step "
                 f"{t + 1} of at most {horizon} (upper bound {bound:,} done-sets)",
-                param="max_states", hint="raise --max-states or narrow --goals") from None
+                param="max_states",
+                hint="raise --max-states or narrow --goals",
+            ) from None
         visited += len(level)
         parents.append(back)
         t += 1
     if progress is not None:
         progress("distinctiveness", horizon, horizon)
     witness = {pair: _path(parents, first_at[pair], steps) for pair in first_at}
-    return Distinctiveness(tuple(g.name for g in gb), tuple(tuple(r) for r in wcd), witness,
-                           tally.result(steps), visited, bound)
+    return Distinctiveness(
+        tuple(g.name for g in gb),
+        tuple(tuple(r) for r in wcd),
+        witness,
+        tally.result(steps),
+        visited,
+        bound,
+    )
 
 
 class StateLimitError(CdpInputError):
@@ -251,11 +264,17 @@ class _Tally:
         self.before = [0] * len(gb)
         self.reveal: list[dict[int, int]] = [{} for _ in gb]
 
-    def expand(self, level: dict[State, int], t: int,
-               room: int) -> tuple[dict[State, int], dict[State, tuple[State, int]]]:
+    def expand(
+        self, level: dict[State, int], t: int, room: int
+    ) -> tuple[dict[State, int], dict[State, tuple[State, int]]]:
         """The states of level t + 1 with their order counts, and each one's first parent."""
-        gb, counts, e_num, before, reveal = self.gb, self.counts, self.e_num, self.before, \
-            self.reveal
+        gb, counts, e_num, before, reveal = (
+            self.gb,
+            self.counts,
+            self.e_num,
+            self.before,
+            self.reveal,
+        )
         nxt: dict[State, int] = {}
         back: dict[State, tuple[State, int]] = {}
         union: dict[int, int] = {}  # done-set -> every goal alive there on this level
@@ -298,11 +317,15 @@ class _Tally:
         for a, g in enumerate(self.gb):
             total = g.num_policies
             masses = sorted(self.reveal[a].items(), key=lambda x: (-x[1], x[0]))
-            out.append(GoalIdentification(
-                name=g.name, expected_length=_expected_length(g),
-                expected_id_steps=Fraction(self.e_num[a], total),
-                p_identified_before_end=Fraction(self.before[a], total),
-                revealing={steps[s]: Fraction(m, total) for s, m in masses}))
+            out.append(
+                GoalIdentification(
+                    name=g.name,
+                    expected_length=_expected_length(g),
+                    expected_id_steps=Fraction(self.e_num[a], total),
+                    p_identified_before_end=Fraction(self.before[a], total),
+                    revealing={steps[s]: Fraction(m, total) for s, m in masses},
+                )
+            )
         return tuple(out)
 
 
@@ -320,8 +343,9 @@ def _step_table(gb: Sequence[GoalBank], done: int, alive: int) -> tuple[dict[int
     return dict(sorted(by_step.items())), complete
 
 
-def _record_pairs(level: dict[State, int], t: int, wcd: list[list[int]],
-                  first_at: dict[tuple[int, int], State]) -> None:
+def _record_pairs(
+    level: dict[State, int], t: int, wcd: list[list[int]], first_at: dict[tuple[int, int], State]
+) -> None:
     """Every pair that agrees on some prefix of length t has wcd >= t."""
     seen: set[int] = set()
     for state in level:
@@ -332,14 +356,15 @@ def _record_pairs(level: dict[State, int], t: int, wcd: list[list[int]],
         members = list(iter_bits(alive))
         for x, a in enumerate(members):
             row = wcd[a]
-            for b in members[x + 1:]:
+            for b in members[x + 1 :]:
                 if row[b] < t or (a, b) not in first_at:
                     row[b] = wcd[b][a] = t
                     first_at[(a, b)] = state
 
 
-def _path(parents: list[dict[State, tuple[State, int]]], state: State,
-          steps: Sequence[str]) -> tuple[str, ...]:
+def _path(
+    parents: list[dict[State, tuple[State, int]]], state: State, steps: Sequence[str]
+) -> tuple[str, ...]:
     """The first-found step order that reaches ``state`` (lexicographically least)."""
     out: list[str] = []
     t = state[0].bit_count()

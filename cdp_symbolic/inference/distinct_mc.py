@@ -73,8 +73,7 @@ class GoalEstimate:
 
     @property
     def ratio(self) -> float:
-        return self.expected_id_steps.mean / self.expected_length if self.expected_length \
-            else 0.0
+        return self.expected_id_steps.mean / self.expected_length if self.expected_length else 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -113,9 +112,12 @@ def _t_id(bank: PolicyBank, cand: np.ndarray, me: int, seq: Sequence[int]) -> in
     return None
 
 
-def sampled_distinctiveness(bank: PolicyBank, rng: np.random.Generator,
-                            goals: Sequence[int] | None = None,
-                            samples: int = SAMPLES) -> SampledDistinctiveness:
+def sampled_distinctiveness(
+    bank: PolicyBank,
+    rng: np.random.Generator,
+    goals: Sequence[int] | None = None,
+    samples: int = SAMPLES,
+) -> SampledDistinctiveness:
     """Estimates of every quantity of ``distinct.distinctiveness`` from ``samples``
     uniform linearizations per goal of ``goals`` (default: all)."""
     if samples < 1:
@@ -141,24 +143,32 @@ def sampled_distinctiveness(bank: PolicyBank, rng: np.random.Generator,
             if t > 0:
                 reveal[seq[t - 1]] = reveal.get(seq[t - 1], 0) + 1
         order = sorted(reveal.items(), key=lambda x: (-x[1], steps[x[0]]))
-        ident.append(GoalEstimate(
-            g.name, float(_expected_length(g)), mean_interval(times), wilson(before, samples),
-            {steps[s]: wilson(c, samples) for s, c in order}))
+        ident.append(
+            GoalEstimate(
+                g.name,
+                float(_expected_length(g)),
+                mean_interval(times),
+                wilson(before, samples),
+                {steps[s]: wilson(c, samples) for s, c in order},
+            )
+        )
     wcd, witness = _sampled_wcd(bank, idx, drawn)
-    return SampledDistinctiveness(tuple(bank.names[i] for i in idx), wcd, witness,
-                                  tuple(ident), samples)
+    return SampledDistinctiveness(
+        tuple(bank.names[i] for i in idx), wcd, witness, tuple(ident), samples
+    )
 
 
-def _sampled_wcd(bank: PolicyBank, idx: Sequence[int], drawn: list[list[tuple[int, ...]]]
-                 ) -> tuple[tuple[tuple[int, ...], ...], dict[tuple[int, int], tuple[str, ...]]]:
+def _sampled_wcd(
+    bank: PolicyBank, idx: Sequence[int], drawn: list[list[tuple[int, ...]]]
+) -> tuple[tuple[tuple[int, ...], ...], dict[tuple[int, int], tuple[str, ...]]]:
     """Longest common prefixes among the sampled sequences, level by level: only the
     prefixes shared by two goals or more go on to the next level."""
     k = len(idx)
     steps = bank.vocab.steps
-    wcd = [[bank.goals[idx[a]].max_length if a == b else 0 for b in range(k)]
-           for a in range(k)]
+    wcd = [[bank.goals[idx[a]].max_length if a == b else 0 for b in range(k)] for a in range(k)]
     witness: dict[tuple[int, int], tuple[str, ...]] = {
-        (a, b): () for a in range(k) for b in range(a + 1, k)}
+        (a, b): () for a in range(k) for b in range(a + 1, k)
+    }
     live = [(a, s) for a in range(k) for s in sorted(set(drawn[a]))]
     t = 0
     while live:
@@ -171,7 +181,7 @@ def _sampled_wcd(bank: PolicyBank, idx: Sequence[int], drawn: list[list[tuple[in
         for p in sorted(shared, key=lambda p: [steps[b] for b in p], reverse=True):
             members = [a for a in range(k) if shared[p] >> a & 1]
             for x, a in enumerate(members):  # lexicographically least prefix wins: last
-                for b in members[x + 1:]:
+                for b in members[x + 1 :]:
                     wcd[a][b] = wcd[b][a] = t
                     witness[(a, b)] = tuple(steps[s] for s in p)
         live = [(a, s) for a, s in live if len(s) >= t and s[:t] in shared]

@@ -87,14 +87,17 @@ class Divergence:
     tv_multiple: float | None = None
 
 
-DIVERGENCES: dict[str, Divergence] = {d.name: d for d in (
-    Divergence("tv", tv_matrix, 1.0, tv_multiple=1.0),
-    Divergence("l1", l1_matrix, 2.0, tv_multiple=2.0),
-    Divergence("js", js_matrix, 1.0),
-    Divergence("hellinger", hellinger_matrix, 1.0),
-    Divergence("count", count_matrix, 1.0, count_form=True),
-    Divergence("disjoint", disjoint_matrix, 1.0, count_form=True),
-)}
+DIVERGENCES: dict[str, Divergence] = {
+    d.name: d
+    for d in (
+        Divergence("tv", tv_matrix, 1.0, tv_multiple=1.0),
+        Divergence("l1", l1_matrix, 2.0, tv_multiple=2.0),
+        Divergence("js", js_matrix, 1.0),
+        Divergence("hellinger", hellinger_matrix, 1.0),
+        Divergence("count", count_matrix, 1.0, count_form=True),
+        Divergence("disjoint", disjoint_matrix, 1.0, count_form=True),
+    )
+}
 
 
 def divergence(name: str, p: np.ndarray, q: np.ndarray) -> float:

@@ -23,7 +23,8 @@ class NGramModel:
     n: int = 3
     backoff: bool = True
     counts: dict[tuple[str, ...], Counter[str]] = field(
-        default_factory=lambda: defaultdict(Counter))
+        default_factory=lambda: defaultdict(Counter)
+    )
 
     def fit(self, sequences: Iterable[Sequence[str]]) -> NGramModel:
         """Count every (context of k <= n previous steps, next step) pair.
@@ -36,16 +37,20 @@ class NGramModel:
             padded = [BOS] * self.n + list(seq)
             for t, step in enumerate(seq, start=self.n):
                 for k in range(self.n + 1) if self.backoff else (self.n,):
-                    self.counts[tuple(padded[t - k:t])][step] += 1
+                    self.counts[tuple(padded[t - k : t])][step] += 1
         return self
 
-    def next_steps(self, history: Sequence[str], exclude: Iterable[str] = (),
-                   fallback: Callable[[], Dist] | None = None) -> tuple[Dist, int]:
+    def next_steps(
+        self,
+        history: Sequence[str],
+        exclude: Iterable[str] = (),
+        fallback: Callable[[], Dist] | None = None,
+    ) -> tuple[Dist, int]:
         """(distribution, context length used); length -1 means the fallback answered."""
         banned = set(exclude) | set(history)
         padded = [BOS] * self.n + list(history)
         for k in range(self.n, -1, -1) if self.backoff else (self.n,):
-            c = self.counts.get(tuple(padded[len(padded) - k:]) if k else ())
+            c = self.counts.get(tuple(padded[len(padded) - k :]) if k else ())
             kept = {s: v for s, v in (c or {}).items() if s not in banned}
             total = sum(kept.values())
             if total:
@@ -54,16 +59,25 @@ class NGramModel:
             return fallback(), -1
         return {}, -1
 
-    def top(self, history: Sequence[str], b: int, exclude: Iterable[str] = (),
-            fallback: Callable[[], Dist] | None = None) -> list[str]:
+    def top(
+        self,
+        history: Sequence[str],
+        b: int,
+        exclude: Iterable[str] = (),
+        fallback: Callable[[], Dist] | None = None,
+    ) -> list[str]:
         """The ``b`` most likely next steps (ties broken by name)."""
         dist, _ = self.next_steps(history, exclude, fallback)
         return [s for s, _ in sorted(dist.items(), key=lambda t: (-t[1], t[0]))[:b]]
 
     def to_json(self) -> dict:
-        return {"n": self.n, "backoff": self.backoff,
-                "counts": [[list(ctx), dict(sorted(c.items()))]
-                           for ctx, c in sorted(self.counts.items())]}
+        return {
+            "n": self.n,
+            "backoff": self.backoff,
+            "counts": [
+                [list(ctx), dict(sorted(c.items()))] for ctx, c in sorted(self.counts.items())
+            ],
+        }
 
     @classmethod
     def from_json(cls, data: dict) -> NGramModel:

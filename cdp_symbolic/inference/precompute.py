@@ -58,8 +58,11 @@ def _fast(g: object) -> Fast | None:
 def vectorisable(bank: PolicyBank, divergence: str) -> bool:
     """Whether :func:`agnostic_scores` applies: a multiple of TV, every goal a fast table."""
     d = DIVERGENCES.get(divergence)
-    return (d is not None and d.tv_multiple is not None
-            and all(_fast(g) is not None for g in bank.goals))
+    return (
+        d is not None
+        and d.tv_multiple is not None
+        and all(_fast(g) is not None for g in bank.goals)
+    )
 
 
 @dataclass(frozen=True, slots=True)
@@ -91,8 +94,9 @@ class Rows:
 
     def column(self, k: int, rows: slice = slice(None)) -> np.ndarray:
         """Column k (goal step ``cols[k]``) as 0/1 uint8 for the given rows."""
-        return ((self.words[rows, k // _WORD] >> np.uint64(k % _WORD)) & np.uint64(1)
-                ).astype(np.uint8)
+        return ((self.words[rows, k // _WORD] >> np.uint64(k % _WORD)) & np.uint64(1)).astype(
+            np.uint8
+        )
 
     def matrix(self, rows: slice = slice(None)) -> np.ndarray:
         """The done-sets as a 0/1 matrix (rows, len(cols))."""
@@ -102,11 +106,14 @@ class Rows:
         """The done-sets as the bank's ``int`` masks, ascending."""
         out = np.zeros((len(self), _nwords(self.vocab_size)), np.uint64)
         for k, b in enumerate(self.cols):
-            out[:, b // _WORD] |= (((self.words[:, k // _WORD] >> np.uint64(k % _WORD))
-                                    & np.uint64(1)) << np.uint64(b % _WORD))
+            out[:, b // _WORD] |= (
+                (self.words[:, k // _WORD] >> np.uint64(k % _WORD)) & np.uint64(1)
+            ) << np.uint64(b % _WORD)
         parts = [out[:, w].tolist() for w in range(out.shape[1])]
-        return [sum(int(x) << (_WORD * w) for w, x in enumerate(row))
-                for row in zip(*parts, strict=True)]
+        return [
+            sum(int(x) << (_WORD * w) for w, x in enumerate(row))
+            for row in zip(*parts, strict=True)
+        ]
 
 
 def _nwords(n: int) -> int:
@@ -140,8 +147,10 @@ def _local_ideals(g: object, fast: Fast, cap: int) -> np.ndarray | None:
     out = [layer]
     total = 1
     for _ in bits:
-        nxt = [layer[((layer >> i) & 1 == 0) & (layer & pred == pred)] | (1 << i)
-               for i, pred in enumerate(preds)]
+        nxt = [
+            layer[((layer >> i) & 1 == 0) & (layer & pred == pred)] | (1 << i)
+            for i, pred in enumerate(preds)
+        ]
         layer = np.unique(np.concatenate(nxt))
         total += len(layer)
         if total > cap:
@@ -245,13 +254,20 @@ def _plan(bank: PolicyBank, cols: tuple[int, ...]) -> _Plan:
         for b in iter_bits(m):
             masks[where[b], j] = 1.0
     n_u = len(entries)
-    columns = tuple(np.array([u + n_u * w for w, u in o], np.intp)
-                    for o in (*owners, finished) if o)
+    columns = tuple(
+        np.array([u + n_u * w for w, u in o], np.intp) for o in (*owners, finished) if o
+    )
     arr = [tuple(np.array(x, np.intp) for x in zip(*level, strict=True)) for level in depth]
     keys = list(entries)
-    return _Plan(masks, masks.sum(axis=0).astype(np.float64),
-                 np.array([k[0] for k in keys], np.intp), np.array([k[1] for k in keys], np.intp),
-                 tuple(arr), np.array(list(wholes), np.intp), columns)  # type: ignore[arg-type]
+    return _Plan(
+        masks,
+        masks.sum(axis=0).astype(np.float64),
+        np.array([k[0] for k in keys], np.intp),
+        np.array([k[1] for k in keys], np.intp),
+        tuple(arr),
+        np.array(list(wholes), np.intp),
+        columns,
+    )  # type: ignore[arg-type]
 
 
 def _entry_values(plan: _Plan, done: np.ndarray) -> np.ndarray:
@@ -278,14 +294,18 @@ def _tv_of_block(plan: _Plan, values: np.ndarray, n: int) -> np.ndarray:
     """
     ranks = np.zeros((values.shape[1], n))
     for ent in plan.columns:
-        ranks[:, n - len(ent):] += np.sort(values[ent].T, axis=1)
+        ranks[:, n - len(ent) :] += np.sort(values[ent].T, axis=1)
     weights = np.arange(n - 1, -1, -1, dtype=float)
     mins = np.matmul(ranks[:, None, :], weights[:, None])[:, 0, 0]  # one dot per row
     return np.maximum(0.0, n * (n - 1) / 2 - mins)
 
 
-def agnostic_scores(bank: PolicyBank, rows: Rows, divergence: str,
-                    progress: Callable[[int, int], None] | None = None) -> np.ndarray:
+def agnostic_scores(
+    bank: PolicyBank,
+    rows: Rows,
+    divergence: str,
+    progress: Callable[[int, int], None] | None = None,
+) -> np.ndarray:
     """M(s, {}) with every goal taking part, for every row (needs :func:`vectorisable`)."""
     plan = _plan(bank, rows.cols)
     n = len(bank.goals)
@@ -323,9 +343,15 @@ def sampled_done_sets(bank: PolicyBank, rng: np.random.Generator, samples: int) 
     return out
 
 
-def precompute(bank: PolicyBank, divergence: str, theta: float | None, limit: int,
-               rng: np.random.Generator, samples: int,
-               progress: Callable[[int, int], None] | None = None) -> CdpTable:
+def precompute(
+    bank: PolicyBank,
+    divergence: str,
+    theta: float | None,
+    limit: int,
+    rng: np.random.Generator,
+    samples: int,
+    progress: Callable[[int, int], None] | None = None,
+) -> CdpTable:
     """Score M(s, {}) (every goal takes part) over the reachable or sampled done-sets.
 
     ``theta=None`` picks the 95th percentile of the scores: the top 5 % of states are

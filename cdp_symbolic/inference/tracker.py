@@ -47,8 +47,11 @@ def parse_history(text: str) -> list[Turn]:
     while pos < len(text):
         m = _TURN.match(text, pos)
         if not m:
-            raise CdpInputError(f"expected 'agent:(step ...)' at character {pos + 1} of the "
-                                f"history, found {text[pos:pos + 30]!r}", path="--history")
+            raise CdpInputError(
+                f"expected 'agent:(step ...)' at character {pos + 1} of the "
+                f"history, found {text[pos : pos + 30]!r}",
+                path="--history",
+            )
         try:
             name, args = parse_step(m.group(2))
         except SExprError as err:
@@ -83,14 +86,26 @@ class Tracker:
             self.belief = uniform(self.bank)
 
     def copy(self) -> Tracker:
-        return Tracker(self.task, self.bank, self.human, self.epsilon, self.state, self.done,
-                       self.belief.copy(), list(self.history), self.inconsistent,
-                       self.predictor, self.hazard)
+        return Tracker(
+            self.task,
+            self.bank,
+            self.human,
+            self.epsilon,
+            self.state,
+            self.done,
+            self.belief.copy(),
+            list(self.history),
+            self.inconsistent,
+            self.predictor,
+            self.hazard,
+        )
 
     def human_steps(self) -> list[int]:
         """Action indices the human can do now (applicable, step not yet done)."""
-        return [m.action for m in open_moves(self.task, self.bank.vocab, self.state, self.done,
-                                             self.human)]
+        return [
+            m.action
+            for m in open_moves(self.task, self.bank.vocab, self.state, self.done, self.human)
+        ]
 
     def apply(self, agent: str, step: str) -> Update | None:
         """Do one turn; returns the belief update for a human step, None for others."""
@@ -98,19 +113,22 @@ class Tracker:
         where = f"history step {k} ({agent}:{step})"
         a = self.task.step_action(agent, step)
         if a is None:
-            raise CdpInputError(f"{where}: no such ground action for agent {agent!r}",
-                                path="--history")
+            raise CdpInputError(
+                f"{where}: no such ground action for agent {agent!r}", path="--history"
+            )
         bit = self.bank.vocab.index.get(step)
         if bit is not None and (self.done >> bit) & 1:
             raise CdpInputError(f"{where}: the step was already done", path="--history")
         if not self.task.actions[a].applicable(self.state):
-            raise CdpInputError(f"{where}: not applicable in the PDDL state reached so far",
-                                path="--history")
+            raise CdpInputError(
+                f"{where}: not applicable in the PDDL state reached so far", path="--history"
+            )
         result = None
         if agent == self.human and bit is not None:
             n_app = len(self.human_steps()) if self.epsilon > 0 else 0
-            result = update(self.bank, self.belief, bit, self.done, self.epsilon, n_app,
-                            hazard=self.hazard)
+            result = update(
+                self.bank, self.belief, bit, self.done, self.epsilon, n_app, hazard=self.hazard
+            )
             self.belief = result.belief
             self.inconsistent += result.inconsistent
         self.state = self.task.successor(self.state, a)
@@ -121,8 +139,8 @@ class Tracker:
             # bel(H^{0:t-1}) is over the human's actions only (paper, Sec. 4): the
             # robot's own steps are no evidence of the human's goal
             self.belief = _normalised(
-                self.predictor([t.step for t in self.history if t.agent == self.human]),
-                self.belief)
+                self.predictor([t.step for t in self.history if t.agent == self.human]), self.belief
+            )
         return result
 
     def replay(self, turns: list[Turn]) -> Tracker:

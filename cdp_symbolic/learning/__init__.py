@@ -23,6 +23,18 @@ from cdp_symbolic.learning.predictor import (
 )
 from cdp_symbolic.learning.sequences import SequenceSet, encode
 
-__all__ = ["PREDICTORS", "Format", "PosteriorEngine", "Predictor", "SequenceSet",
-           "build_dataset", "domain_hash", "encode", "evaluate", "load_predictor",
-           "predictor_class", "read_card", "read_split"]
+__all__ = [
+    "PREDICTORS",
+    "Format",
+    "PosteriorEngine",
+    "Predictor",
+    "SequenceSet",
+    "build_dataset",
+    "domain_hash",
+    "encode",
+    "evaluate",
+    "load_predictor",
+    "predictor_class",
+    "read_card",
+    "read_split",
+]

@@ -24,8 +24,15 @@ class BayesPredictor(Predictor):
 
     kind = "bayes"
 
-    def __init__(self, goals: tuple[str, ...], vocab: tuple[str, ...], domain_hash: str,
-                 config: dict[str, Any] | None = None, *, bank: PolicyBank) -> None:
+    def __init__(
+        self,
+        goals: tuple[str, ...],
+        vocab: tuple[str, ...],
+        domain_hash: str,
+        config: dict[str, Any] | None = None,
+        *,
+        bank: PolicyBank,
+    ) -> None:
         super().__init__(goals, vocab, domain_hash, config)
         self.engine = PosteriorEngine(bank)
 
@@ -46,5 +53,10 @@ class BayesPredictor(Predictor):
 
     @classmethod
     def from_files(cls, meta: dict[str, Any], folder: Path, bank: Any) -> BayesPredictor:
-        return cls(tuple(meta["goals"]), tuple(meta["vocab"]), meta["domain_hash"],
-                   meta.get("config"), bank=bank)
+        return cls(
+            tuple(meta["goals"]),
+            tuple(meta["vocab"]),
+            meta["domain_hash"],
+            meta.get("config"),
+            bank=bank,
+        )

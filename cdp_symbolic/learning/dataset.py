@@ -53,8 +53,8 @@ SCHEMA = {
     "goal": "string: the name of the goal the sequence was sampled from",
     "steps": "list of strings: the steps, in order (s-expressions, agent removed)",
     "posteriors": f"list of length len(steps) of lists of length len(goals): row k is the "
-                  f"exact Bayes belief b(g | steps[:k+1]) under a uniform prior, goals in "
-                  f"the card's order, rounded to {DIGITS} significant digits",
+    f"exact Bayes belief b(g | steps[:k+1]) under a uniform prior, goals in "
+    f"the card's order, rounded to {DIGITS} significant digits",
 }
 
 SWITCH_SCHEMA = {
@@ -62,11 +62,11 @@ SWITCH_SCHEMA = {
     "steps": SCHEMA["steps"],
     "start_goal": "string: the goal the sampled human started with",
     "switches": "list of [step_index, new_goal]: the human took up new_goal just before "
-                "steps[step_index] (0-based); at most the card's max_switches",
+    "steps[step_index] (0-based); at most the card's max_switches",
     "posteriors": f"list of length len(steps) of lists of length len(goals): row k is the "
-                  f"exact goal-switching belief (SPEC §11, hazard = the card's "
-                  f"switches.hazard) after steps[:k+1], uniform prior, goals in the card's "
-                  f"order, rounded to {DIGITS} significant digits",
+    f"exact goal-switching belief (SPEC §11, hazard = the card's "
+    f"switches.hazard) after steps[:k+1], uniform prior, goals in the card's "
+    f"order, rounded to {DIGITS} significant digits",
 }
 
 Progress = Callable[[str, int, int], None]
@@ -89,8 +89,8 @@ class GoalPart:
     steps_train: int
     steps_val: int
     distinct: int = 0
-    switched: int = 0   # sequences with at least one switch
-    switches: int = 0   # switches in all
+    switched: int = 0  # sequences with at least one switch
+    switches: int = 0  # switches in all
 
 
 _MULT = np.uint64(0x9E3779B97F4A7C15)
@@ -115,16 +115,25 @@ def sequence_hash(seqs: np.ndarray, lens: np.ndarray) -> np.ndarray:
 
 def val_mask(hashes: np.ndarray, val_fraction: float) -> np.ndarray:
     """True for the sequences of the val split: a pure function of the sequence."""
-    return (hashes >> np.uint64(11)).astype(np.float64) * 2.0 ** -53 < val_fraction
+    return (hashes >> np.uint64(11)).astype(np.float64) * 2.0**-53 < val_fraction
 
 
-def build_goal_part(bank: PolicyBank, gi: int, per_goal: int, seed: int, val_fraction: float,
-                    tmp: Path, fmt: Format, switch_prob: float = 0.0,
-                    max_switches: int = 1) -> GoalPart:
+def build_goal_part(
+    bank: PolicyBank,
+    gi: int,
+    per_goal: int,
+    seed: int,
+    val_fraction: float,
+    tmp: Path,
+    fmt: Format,
+    switch_prob: float = 0.0,
+    max_switches: int = 1,
+) -> GoalPart:
     """Sample goal ``gi``, compute posteriors, write its train/val part files."""
     if switch_prob > 0.0:
-        return _switching_part(bank, gi, per_goal, seed, val_fraction, tmp, switch_prob,
-                               max_switches)
+        return _switching_part(
+            bank, gi, per_goal, seed, val_fraction, tmp, switch_prob, max_switches
+        )
     sample_ss, _ = np.random.SeedSequence([seed, gi]).spawn(2)
     rng = np.random.default_rng(sample_ss)
     seen: set[int] = set()
@@ -151,8 +160,16 @@ def build_goal_part(bank: PolicyBank, gi: int, per_goal: int, seed: int, val_fra
     return GoalPart(gi, paths[0], paths[1], *counts, distinct=len(seen))
 
 
-def _switching_part(bank: PolicyBank, gi: int, per_goal: int, seed: int, val_fraction: float,
-                    tmp: Path, p: float, max_switches: int) -> GoalPart:
+def _switching_part(
+    bank: PolicyBank,
+    gi: int,
+    per_goal: int,
+    seed: int,
+    val_fraction: float,
+    tmp: Path,
+    p: float,
+    max_switches: int,
+) -> GoalPart:
     """:func:`build_goal_part` for a human who starts on ``gi`` and may switch goal."""
     sample_ss, _ = np.random.SeedSequence([seed, gi]).spawn(2)
     rng = np.random.default_rng(sample_ss)
@@ -165,8 +182,7 @@ def _switching_part(bank: PolicyBank, gi: int, per_goal: int, seed: int, val_fra
     try:
         for start in range(0, per_goal, CHUNK):
             size = min(CHUNK, per_goal - start)
-            seqs, lens, switches = switching_batch(bank, gi, rng, size, engine.pad, p,
-                                                   max_switches)
+            seqs, lens, switches = switching_batch(bank, gi, rng, size, engine.pad, p, max_switches)
             post = engine.switching_posteriors(seqs, lens, p)
             hashes = sequence_hash(seqs, lens)
             seen.update(hashes.tolist())
@@ -174,15 +190,17 @@ def _switching_part(bank: PolicyBank, gi: int, per_goal: int, seed: int, val_fra
             total += sum(len(sw) for sw in switches)
             is_val = val_mask(hashes, val_fraction)
             for k, rows in enumerate((np.flatnonzero(~is_val), np.flatnonzero(is_val))):
-                writers[k].write(gi, seqs[rows], lens[rows], post[rows],
-                                 [switches[r] for r in rows.tolist()])
+                writers[k].write(
+                    gi, seqs[rows], lens[rows], post[rows], [switches[r] for r in rows.tolist()]
+                )
                 counts[k] += len(rows)
                 counts[2 + k] += int(lens[rows].sum())
     finally:
         for w in writers:
             w.close()
-    return GoalPart(gi, paths[0], paths[1], *counts, distinct=len(seen), switched=switched,
-                    switches=total)
+    return GoalPart(
+        gi, paths[0], paths[1], *counts, distinct=len(seen), switched=switched, switches=total
+    )
 
 
 class _SwitchWriter:
@@ -192,12 +210,18 @@ class _SwitchWriter:
     _CUT = b', "posteriors": [['
 
     def __init__(self, path: Path, bank: PolicyBank) -> None:
-        self.fh = open(path, "wb")  # noqa: SIM115 - closed by close()
+        self.fh = open(path, "wb")
         self.renderer = JsonlRenderer(bank.vocab.steps, bank.names)
         self.names = bank.names
 
-    def write(self, start: int, seqs: np.ndarray, lens: np.ndarray, post: np.ndarray,
-              switches: list[list[tuple[int, int]]]) -> None:
+    def write(
+        self,
+        start: int,
+        seqs: np.ndarray,
+        lens: np.ndarray,
+        post: np.ndarray,
+        switches: list[list[tuple[int, int]]],
+    ) -> None:
         final = np.array([sw[-1][1] if sw else start for sw in switches], dtype=np.intp)
         lines: list[bytes] = [b""] * len(seqs)
         for g in np.unique(final).tolist():
@@ -206,9 +230,12 @@ class _SwitchWriter:
             for r, line in zip(rows.tolist(), text.split(b"\n")[:-1], strict=True):
                 lines[r] = line
         for r, line in enumerate(lines):
-            extra = (', "start_goal": ' + json.dumps(self.names[start], ensure_ascii=False)
-                     + ', "switches": ' + json.dumps([[k, self.names[g]] for k, g in switches[r]],
-                                                    ensure_ascii=False)).encode()
+            extra = (
+                ', "start_goal": '
+                + json.dumps(self.names[start], ensure_ascii=False)
+                + ', "switches": '
+                + json.dumps([[k, self.names[g]] for k, g in switches[r]], ensure_ascii=False)
+            ).encode()
             self.fh.write(line.replace(self._CUT, extra + self._CUT, 1) + b"\n")
 
     def close(self) -> None:
@@ -217,7 +244,7 @@ class _SwitchWriter:
 
 class _JsonlWriter:
     def __init__(self, path: Path, bank: PolicyBank) -> None:
-        self.fh = open(path, "wb")  # noqa: SIM115 - closed by close()
+        self.fh = open(path, "wb")
         self.renderer = JsonlRenderer(bank.vocab.steps, bank.names)
         self.goal_index = {n: i for i, n in enumerate(bank.names)}
 
@@ -228,7 +255,7 @@ class _JsonlWriter:
         self.fh.close()
 
 
-def _writer(path: Path, fmt: Format, bank: PolicyBank):  # noqa: ANN202
+def _writer(path: Path, fmt: Format, bank: PolicyBank):
     if fmt is Format.PARQUET:
         from cdp_symbolic.learning.io import ParquetWriter
 
@@ -236,7 +263,7 @@ def _writer(path: Path, fmt: Format, bank: PolicyBank):  # noqa: ANN202
     return _JsonlWriter(path, bank)
 
 
-def mp_context():  # noqa: ANN202
+def mp_context():
     """fork where there is one (no re-import of ``__main__``, fast start), else spawn."""
     import multiprocessing
 
@@ -248,10 +275,21 @@ def _run_goal(args: tuple) -> GoalPart:
     return build_goal_part(*args)
 
 
-def build_dataset(bank: PolicyBank, out: Path, *, per_goal: int, seed: int, domain: str,
-                  domain_hash: str, fmt: Format = Format.JSONL, workers: int = 1,
-                  val_fraction: float = 0.2, progress: Progress | None = None,
-                  switch_prob: float = 0.0, max_switches: int = 1) -> dict:
+def build_dataset(
+    bank: PolicyBank,
+    out: Path,
+    *,
+    per_goal: int,
+    seed: int,
+    domain: str,
+    domain_hash: str,
+    fmt: Format = Format.JSONL,
+    workers: int = 1,
+    val_fraction: float = 0.2,
+    progress: Progress | None = None,
+    switch_prob: float = 0.0,
+    max_switches: int = 1,
+) -> dict:
     """Write ``out/{train,val}.<fmt>`` and ``out/dataset.json``; return the card.
 
     ``switch_prob`` > 0: a human who may change goal (at most ``max_switches`` times);
@@ -263,11 +301,15 @@ def build_dataset(bank: PolicyBank, out: Path, *, per_goal: int, seed: int, doma
         raise CdpInputError(f"expected --workers >= 1, found {workers}", param="workers")
     switching = switch_prob > 0.0
     if switching and fmt is Format.PARQUET:
-        raise CdpInputError("--switch-prob writes JSONL only (the Parquet schema has no "
-                            "switches); use --format jsonl", param="format")
+        raise CdpInputError(
+            "--switch-prob writes JSONL only (the Parquet schema has no "
+            "switches); use --format jsonl",
+            param="format",
+        )
     if switching and max_switches < 1:
-        raise CdpInputError(f"expected --max-switches >= 1, found {max_switches}",
-                            param="max_switches")
+        raise CdpInputError(
+            f"expected --max-switches >= 1, found {max_switches}", param="max_switches"
+        )
     if fmt is Format.PARQUET:
         from cdp_symbolic.learning.io import require_pyarrow
 
@@ -279,8 +321,7 @@ def build_dataset(bank: PolicyBank, out: Path, *, per_goal: int, seed: int, doma
         parts_dir.mkdir()
         # the bank (~100 kB pickled) travels with each job: no per-process globals
         extra = (switch_prob, max_switches) if switching else ()
-        jobs = [(bank, gi, per_goal, seed, val_fraction, parts_dir, fmt, *extra)
-                for gi in range(n)]
+        jobs = [(bank, gi, per_goal, seed, val_fraction, parts_dir, fmt, *extra) for gi in range(n)]
         parts: list[GoalPart] = []
         if workers == 1 or n == 1:
             for gi, job in enumerate(jobs):
@@ -296,31 +337,42 @@ def build_dataset(bank: PolicyBank, out: Path, *, per_goal: int, seed: int, doma
         files = {}
         for split in ("train", "val"):
             name = f"{split}.{fmt.value}"
-            concatenate([p.train_path if split == "train" else p.val_path for p in parts],
-                         tmp / name, fmt)
+            concatenate(
+                [p.train_path if split == "train" else p.val_path for p in parts], tmp / name, fmt
+            )
             files[split] = name
         shutil.rmtree(parts_dir)
         card = {
-            "format": FORMAT_ID, "file_format": fmt.value, "domain": domain,
-            "domain_hash": domain_hash, "seed": seed, "per_goal": per_goal,
-            "val_fraction": val_fraction, "split": "by sequence hash (a sequence is never "
-                                                   "in both splits)", "files": files,
+            "format": FORMAT_ID,
+            "file_format": fmt.value,
+            "domain": domain,
+            "domain_hash": domain_hash,
+            "seed": seed,
+            "per_goal": per_goal,
+            "val_fraction": val_fraction,
+            "split": "by sequence hash (a sequence is never in both splits)",
+            "files": files,
             "counts": part_counts(bank, parts, per_goal),
             "mean_length": sum(p.steps_train + p.steps_val for p in parts) / (n * per_goal),
-            "goals": list(bank.names), "vocab": list(bank.vocab.steps), "schema": SCHEMA,
-            "posterior_digits": DIGITS, "workers": workers,
+            "goals": list(bank.names),
+            "vocab": list(bank.vocab.steps),
+            "schema": SCHEMA,
+            "posterior_digits": DIGITS,
+            "workers": workers,
             "seconds": round(time.perf_counter() - t0, 3),
         }
         if switching:
             card["schema"] = SWITCH_SCHEMA
             card["switches"] = {
-                "switch_prob": switch_prob, "max_switches": max_switches,
-                "hazard": switch_prob, "per_goal_counts_by": "start_goal",
+                "switch_prob": switch_prob,
+                "max_switches": max_switches,
+                "hazard": switch_prob,
+                "per_goal_counts_by": "start_goal",
                 "sequences_with_a_switch": sum(p.switched for p in parts),
                 "total": sum(p.switches for p in parts),
                 "posteriors": "exact under the switching filter (any number of switches, "
-                              "to any other goal); an approximation of this simulator's "
-                              "posterior (docs/switching.md)",
+                "to any other goal); an approximation of this simulator's "
+                "posterior (docs/switching.md)",
             }
         (tmp / CARD).write_text(dumps(card), encoding="utf-8")
     return card
@@ -329,13 +381,19 @@ def build_dataset(bank: PolicyBank, out: Path, *, per_goal: int, seed: int, doma
 def part_counts(bank: PolicyBank, parts: list[GoalPart], per_goal: int) -> dict:
     """The card's ``counts``: sequences and prefixes per split, distinct and duplicates."""
     return {
-        "train": sum(p.n_train for p in parts), "val": sum(p.n_val for p in parts),
+        "train": sum(p.n_train for p in parts),
+        "val": sum(p.n_val for p in parts),
         "train_prefixes": sum(p.steps_train for p in parts),
         "val_prefixes": sum(p.steps_val for p in parts),
-        "per_goal": {bank.names[p.goal]: {"train": p.n_train, "val": p.n_val,
-                                          "distinct": p.distinct,
-                                          "duplicates": per_goal - p.distinct}
-                     for p in parts},
+        "per_goal": {
+            bank.names[p.goal]: {
+                "train": p.n_train,
+                "val": p.n_val,
+                "distinct": p.distinct,
+                "duplicates": per_goal - p.distinct,
+            }
+            for p in parts
+        },
         "distinct": sum(p.distinct for p in parts),
         "duplicates": sum(per_goal - p.distinct for p in parts),
     }

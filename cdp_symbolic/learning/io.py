@@ -40,13 +40,21 @@ def read_card(data_dir: Path | str) -> dict:
 def check_domain(found: str, expected: str, path: Path | str, what: str) -> None:
     """Refuse a dataset or model made for another domain (different input files)."""
     if found != expected:
-        raise CdpInputError(f"{what} was made for another domain (domain hash {found[:12]}..., "
-                            f"this domain has {expected[:12]}...); rebuild it for this domain",
-                            path=path)
+        raise CdpInputError(
+            f"{what} was made for another domain (domain hash {found[:12]}..., "
+            f"this domain has {expected[:12]}...); rebuild it for this domain",
+            path=path,
+        )
 
 
-def read_split(data_dir: Path | str, split: str, *, posteriors: bool = True,
-               rows: np.ndarray | None = None, dtype: type = np.float32) -> SequenceSet:
+def read_split(
+    data_dir: Path | str,
+    split: str,
+    *,
+    posteriors: bool = True,
+    rows: np.ndarray | None = None,
+    dtype: type = np.float32,
+) -> SequenceSet:
     """The ``split`` ("train" or "val") as a SequenceSet; ``rows``: only these records."""
     card = read_card(data_dir)
     name = card["files"].get(split)
@@ -68,26 +76,34 @@ def read_split(data_dir: Path | str, split: str, *, posteriors: bool = True,
             goal_ids.append(goal_index[goal])
             tokens.append([step_index[s] for s in steps])
         except KeyError as err:
-            raise CdpInputError(f"{err.args[0]!r} is not in the card's goals or vocab",
-                                path=path, line=line) from err
+            raise CdpInputError(
+                f"{err.args[0]!r} is not in the card's goals or vocab", path=path, line=line
+            ) from err
         if posteriors:
             p = np.asarray(post, dtype=dtype)
             if p.ndim == 1 and len(steps) and p.size == len(steps) * len(goals):
                 p = p.reshape(len(steps), len(goals))
             if p.shape != (len(steps), len(goals)):
-                raise CdpInputError(f"posteriors have shape {p.shape}, expected "
-                                    f"({len(steps)}, {len(goals)})", path=path, line=line)
+                raise CdpInputError(
+                    f"posteriors have shape {p.shape}, expected ({len(steps)}, {len(goals)})",
+                    path=path,
+                    line=line,
+                )
             posts.append(p)
     lens = np.fromiter((len(t) for t in tokens), np.int64, len(tokens))
     offsets = np.concatenate([[0], np.cumsum(lens)]).astype(np.int64)
     flat = np.fromiter((s for t in tokens for s in t), np.int32, int(offsets[-1]))
-    post_arr = (np.concatenate(posts) if posts else np.empty((0, len(goals)), dtype)) \
-        if posteriors else None
+    post_arr = (
+        (np.concatenate(posts) if posts else np.empty((0, len(goals)), dtype))
+        if posteriors
+        else None
+    )
     return SequenceSet(goals, vocab, flat, offsets, np.array(goal_ids, dtype=np.int32), post_arr)
 
 
-def _jsonl_records(path: Path, posteriors: bool,
-                   keep: set[int] | None) -> Iterator[tuple[int, str, list, object]]:
+def _jsonl_records(
+    path: Path, posteriors: bool, keep: set[int] | None
+) -> Iterator[tuple[int, str, list, object]]:
     """(line, goal, steps, flat posteriors) per record, the numbers parsed in blocks."""
     block: list[tuple[int, str, list, str]] = []
     with open(path, encoding="utf-8") as fh:
@@ -107,7 +123,7 @@ def _split_record(text: str, line: int, path: Path, posteriors: bool) -> tuple:
         if cut > 0:  # our own layout: the head as JSON, the numbers later, in bulk
             head = json.loads(text[:cut] + "}")
             end = text.rfind("]]")
-            body = text[cut + len(_POST_KEY):end] if posteriors and end > cut else None
+            body = text[cut + len(_POST_KEY) : end] if posteriors and end > cut else None
         else:
             head = json.loads(text)
             body = head.get("posteriors") if posteriors else None
@@ -115,13 +131,13 @@ def _split_record(text: str, line: int, path: Path, posteriors: bool) -> tuple:
     except (json.JSONDecodeError, KeyError, TypeError, AttributeError) as err:
         raise CdpInputError(f"bad record: {err}", path=path, line=line) from err
     if not isinstance(steps, list) or (posteriors and body is None):
-        raise CdpInputError("bad record: expected goal, steps and posteriors", path=path,
-                            line=line)
+        raise CdpInputError("bad record: expected goal, steps and posteriors", path=path, line=line)
     return line, goal, steps, body
 
 
-def _parse_block(block: list[tuple], path: Path,
-                 posteriors: bool) -> Iterator[tuple[int, str, list, object]]:
+def _parse_block(
+    block: list[tuple], path: Path, posteriors: bool
+) -> Iterator[tuple[int, str, list, object]]:
     if not posteriors or not block:
         yield from block
         return
@@ -133,7 +149,7 @@ def _parse_block(block: list[tuple], path: Path,
             n = body.count(",") + 1 if body else 0
             if flat is None or pos + n > len(flat):
                 raise CdpInputError("bad record: malformed posteriors", path=path, line=line)
-            yield line, goal, steps, flat[pos:pos + n]
+            yield line, goal, steps, flat[pos : pos + n]
             pos += n
         else:
             yield line, goal, steps, body
@@ -151,15 +167,17 @@ def _parse_numbers(text: str) -> np.ndarray:
     out = np.zeros(len(starts))
     idx = np.flatnonzero(~zero)
     try:
-        out[idx] = [float(raw[s:e]) for s, e in zip(starts[idx].tolist(), ends[idx].tolist(),
-                                                     strict=True)]
+        out[idx] = [
+            float(raw[s:e]) for s, e in zip(starts[idx].tolist(), ends[idx].tolist(), strict=True)
+        ]
     except ValueError as err:
         raise CdpInputError(f"bad number in posteriors: {err}") from err
     return out
 
 
-def _parquet_records(path: Path, posteriors: bool,
-                     keep: set[int] | None) -> Iterator[tuple[int, str, list, object]]:
+def _parquet_records(
+    path: Path, posteriors: bool, keep: set[int] | None
+) -> Iterator[tuple[int, str, list, object]]:
     pq = require_pyarrow()
     k = 0
     for batch in pq.ParquetFile(path).iter_batches(batch_size=4096):
@@ -170,13 +188,15 @@ def _parquet_records(path: Path, posteriors: bool,
             k += 1
 
 
-def require_pyarrow():  # noqa: ANN201
+def require_pyarrow():
     """pyarrow.parquet, or a clear input error when pyarrow is not installed."""
     try:
         import pyarrow.parquet as pq
     except ImportError as err:
-        raise CdpInputError("--format parquet needs pyarrow (pip install pyarrow); "
-                            "use --format jsonl", param="format") from err
+        raise CdpInputError(
+            "--format parquet needs pyarrow (pip install pyarrow); use --format jsonl",
+            param="format",
+        ) from err
     return pq
 
 
@@ -188,16 +208,24 @@ class ParquetWriter:
 
         pq = require_pyarrow()
         self.pa, self.vocab = pa, vocab
-        self.schema = pa.schema([("goal", pa.string()), ("steps", pa.list_(pa.string())),
-                                 ("posteriors", pa.list_(pa.list_(pa.float64())))])
+        self.schema = pa.schema(
+            [
+                ("goal", pa.string()),
+                ("steps", pa.list_(pa.string())),
+                ("posteriors", pa.list_(pa.list_(pa.float64()))),
+            ]
+        )
         self.writer = pq.ParquetWriter(path, self.schema)
 
     def write(self, goal: str, seqs: np.ndarray, lens: np.ndarray, post: np.ndarray) -> None:
-        steps = [[self.vocab[b] for b in row[:n]] for row, n in zip(seqs.tolist(), lens.tolist(),
-                                                                    strict=True)]
+        steps = [
+            [self.vocab[b] for b in row[:n]]
+            for row, n in zip(seqs.tolist(), lens.tolist(), strict=True)
+        ]
         rows = [p[:n].tolist() for p, n in zip(post, lens.tolist(), strict=True)]
-        table = self.pa.table({"goal": [goal] * len(steps), "steps": steps, "posteriors": rows},
-                              schema=self.schema)
+        table = self.pa.table(
+            {"goal": [goal] * len(steps), "steps": steps, "posteriors": rows}, schema=self.schema
+        )
         self.writer.write_table(table)
 
     def close(self) -> None:
@@ -219,8 +247,9 @@ def concat_parquet(paths: list[Path], dest: Path) -> None:
             writer.close()
 
 
-def subsample_rows(card: dict, split: str, limit: int | None, seed: int,
-                   option: str) -> np.ndarray | None:
+def subsample_rows(
+    card: dict, split: str, limit: int | None, seed: int, option: str
+) -> np.ndarray | None:
     """Sorted row indices of at most ``limit`` sequences of ``split``, drawn by ``seed``
     (None: every row). ``option`` names the CLI flag in the error for ``limit < 1``."""
     if limit is None:

@@ -51,16 +51,16 @@ JOINT_ROBOTS = ("cdp", "recursive-bayes", "passive")
 JOINT_SCHEMA = {
     "goal": "string: the simulated human's goal (the episode completes it)",
     "steps": "list of strings: the human's steps only, in order (s-expressions, agent "
-             "removed): what a predictor in the loop sees",
+    "removed): what a predictor in the loop sees",
     "robot": "string: the robot method of this episode (the card's joint.robots, cycled)",
     "episode": "int: k, the episode's index within its goal; its randomness is "
-               "SeedSequence([seed, goal index, k])",
+    "SeedSequence([seed, goal index, k])",
     "turns": "list of [agent, step or null]: the whole joint episode, human first, one "
-             "turn each; null is a robot pass",
+    "turn each; null is a robot pass",
     "posteriors": f"list of length len(steps) of lists of length len(goals): row k is the "
-                  f"exact belief of the joint filter just after steps[k] (robot steps "
-                  f"change the done-set, they are not evidence), uniform prior, goals in "
-                  f"the card's order, rounded to {DIGITS} significant digits",
+    f"exact belief of the joint filter just after steps[k] (robot steps "
+    f"change the done-set, they are not evidence), uniform prior, goals in "
+    f"the card's order, rounded to {DIGITS} significant digits",
 }
 
 
@@ -74,15 +74,18 @@ def check_robots(robots: tuple[str, ...]) -> tuple[str, ...]:
     out = []
     for name in robots:
         if name not in METHODS and name not in ALIASES:
-            raise CdpInputError(f"unknown robot method {name!r}; expected one of "
-                                f"{sorted(METHODS)}", param="robots",
-                                hint=suggest(name, list(METHODS)))
+            raise CdpInputError(
+                f"unknown robot method {name!r}; expected one of {sorted(METHODS)}",
+                param="robots",
+                hint=suggest(name, list(METHODS)),
+            )
         out.append(resolve(name)[0])
     return tuple(out)
 
 
-def replay_posteriors(task: GroundTask, bank: PolicyBank,
-                      turns: list[tuple[str, str | None]]) -> tuple[list[str], np.ndarray]:
+def replay_posteriors(
+    task: GroundTask, bank: PolicyBank, turns: list[tuple[str, str | None]]
+) -> tuple[list[str], np.ndarray]:
     """The human's steps of a joint episode and the exact joint-filter belief after each
     (a fresh :class:`Tracker`, as the runner builds it: uniform prior, epsilon 0)."""
     tr = Tracker(task, bank)
@@ -98,8 +101,16 @@ def replay_posteriors(task: GroundTask, bank: PolicyBank,
     return steps, np.array(rows).reshape(len(rows), len(bank))
 
 
-def build_joint_part(task: GroundTask, bank: PolicyBank, gi: int, per_goal: int, seed: int,
-                     val_fraction: float, tmp: Path, robots: tuple[str, ...]) -> GoalPart:
+def build_joint_part(
+    task: GroundTask,
+    bank: PolicyBank,
+    gi: int,
+    per_goal: int,
+    seed: int,
+    val_fraction: float,
+    tmp: Path,
+    robots: tuple[str, ...],
+) -> GoalPart:
     """Play goal ``gi``'s ``per_goal`` episodes, write its train/val part files."""
     from cdp_symbolic.evaluation.runner import Job, run_here
 
@@ -107,11 +118,13 @@ def build_joint_part(task: GroundTask, bank: PolicyBank, gi: int, per_goal: int,
     renderer = JsonlRenderer(bank.vocab.steps, bank.names)
     counts = [0, 0, 0, 0]
     seen: set[int] = set()
-    fhs = [open(p, "wb") for p in paths]  # noqa: SIM115 - closed below
+    fhs = [open(p, "wb") for p in paths]
     try:
         for start in range(0, per_goal, CHUNK):
-            jobs = [Job(robots[k % len(robots)], gi, k)
-                    for k in range(start, min(per_goal, start + CHUNK))]
+            jobs = [
+                Job(robots[k % len(robots)], gi, k)
+                for k in range(start, min(per_goal, start + CHUNK))
+            ]
             episodes = run_here(task, bank, jobs, seed)
             turns = [[(t.agent, t.step) for t in ep.turns] for ep in episodes]
             replays = [replay_posteriors(task, bank, tt) for tt in turns]
@@ -120,16 +133,19 @@ def build_joint_part(task: GroundTask, bank: PolicyBank, gi: int, per_goal: int,
             lens = np.array([len(s) for s, _ in replays], dtype=np.int64)
             post = np.zeros((len(jobs), width, len(bank)))
             for r, (steps, rows) in enumerate(replays):
-                seqs[r, :len(steps)] = [bank.vocab.index[s] for s in steps]
-                post[r, :len(steps)] = rows
+                seqs[r, : len(steps)] = [bank.vocab.index[s] for s in steps]
+                post[r, : len(steps)] = rows
             lines = renderer.render(gi, seqs, lens, post).split(b"\n")[:-1]
             hashes = sequence_hash(seqs, lens)
             seen.update(hashes.tolist())
             is_val = val_mask(hashes, val_fraction)
             for r, line in enumerate(lines):
                 k = int(is_val[r])
-                extra = {"robot": jobs[r].method, "episode": jobs[r].trial,
-                         "turns": [list(t) for t in turns[r]]}
+                extra = {
+                    "robot": jobs[r].method,
+                    "episode": jobs[r].trial,
+                    "turns": [list(t) for t in turns[r]],
+                }
                 fhs[k].write(_with_extra(line, extra) + b"\n")
                 counts[k] += 1
                 counts[2 + k] += int(lens[r])
@@ -153,11 +169,20 @@ def _run_part(args: tuple) -> GoalPart:
     return build_joint_part(*args)
 
 
-def build_joint_dataset(task: GroundTask, bank: PolicyBank, out: Path, *, per_goal: int,
-                        seed: int, domain: str, domain_hash: str,
-                        robots: tuple[str, ...] = JOINT_ROBOTS, workers: int = 1,
-                        val_fraction: float = 0.2,
-                        progress: Progress | None = None) -> dict:
+def build_joint_dataset(
+    task: GroundTask,
+    bank: PolicyBank,
+    out: Path,
+    *,
+    per_goal: int,
+    seed: int,
+    domain: str,
+    domain_hash: str,
+    robots: tuple[str, ...] = JOINT_ROBOTS,
+    workers: int = 1,
+    val_fraction: float = 0.2,
+    progress: Progress | None = None,
+) -> dict:
     """Write ``out/{train,val}.jsonl`` and ``out/dataset.json`` from joint episodes;
     return the card (its ``joint`` entry states the robot mix)."""
     robots = check_robots(tuple(robots))
@@ -166,8 +191,9 @@ def build_joint_dataset(task: GroundTask, bank: PolicyBank, out: Path, *, per_go
     with staged_dir(Path(out)) as tmp:
         parts_dir = tmp / ".parts"
         parts_dir.mkdir()
-        jobs = [(task, bank, gi, per_goal, seed, val_fraction, parts_dir, robots)
-                for gi in range(n)]
+        jobs = [
+            (task, bank, gi, per_goal, seed, val_fraction, parts_dir, robots) for gi in range(n)
+        ]
         parts: list[GoalPart] = []
         if workers == 1 or n == 1:
             for gi, job in enumerate(jobs):
@@ -184,24 +210,34 @@ def build_joint_dataset(task: GroundTask, bank: PolicyBank, out: Path, *, per_go
         concatenate([p.train_path for p in parts], tmp / files["train"], Format.JSONL)
         concatenate([p.val_path for p in parts], tmp / files["val"], Format.JSONL)
         shutil.rmtree(parts_dir)
-        per_robot = {r: sum(1 for k in range(per_goal) if robots[k % len(robots)] == r) * n
-                     for r in dict.fromkeys(robots)}
+        per_robot = {
+            r: sum(1 for k in range(per_goal) if robots[k % len(robots)] == r) * n
+            for r in dict.fromkeys(robots)
+        }
         card = {
-            "format": FORMAT_ID, "file_format": "jsonl", "domain": domain,
-            "domain_hash": domain_hash, "seed": seed, "per_goal": per_goal,
-            "val_fraction": val_fraction, "split": "by sequence hash of the human's steps "
-                                                   "(a sequence is never in both splits)",
+            "format": FORMAT_ID,
+            "file_format": "jsonl",
+            "domain": domain,
+            "domain_hash": domain_hash,
+            "seed": seed,
+            "per_goal": per_goal,
+            "val_fraction": val_fraction,
+            "split": "by sequence hash of the human's steps (a sequence is never in both splits)",
             "files": files,
             "counts": part_counts(bank, parts, per_goal),
             "mean_length": sum(p.steps_train + p.steps_val for p in parts) / (n * per_goal),
-            "goals": list(bank.names), "vocab": list(bank.vocab.steps), "schema": JOINT_SCHEMA,
-            "posterior_digits": DIGITS, "workers": workers,
+            "goals": list(bank.names),
+            "vocab": list(bank.vocab.steps),
+            "schema": JOINT_SCHEMA,
+            "posterior_digits": DIGITS,
+            "workers": workers,
             "joint": {
-                "robots": list(robots), "assignment": "episode k plays robots[k % len(robots)]",
+                "robots": list(robots),
+                "assignment": "episode k plays robots[k % len(robots)]",
                 "episodes_per_robot": per_robot,
                 "human": "follows its goal's CC-HTN exactly (epsilon 0), moves first",
                 "posteriors": "exact joint filter (Tracker, uniform prior): robot steps "
-                              "change the done-set, not the belief",
+                "change the done-set, not the belief",
                 "options": "cdp eval defaults (EvalOptions())",
             },
             "seconds": round(time.perf_counter() - t0, 3),

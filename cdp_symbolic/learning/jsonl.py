@@ -29,13 +29,12 @@ class JsonlRenderer:
         self.step0 = self.head0 + len(heads)
         self.table = [p.encode() for p in self._FIXED + heads + steps]
 
-    def render(self, goal: int, seqs: np.ndarray, lengths: np.ndarray,
-               post: np.ndarray) -> bytes:
+    def render(self, goal: int, seqs: np.ndarray, lengths: np.ndarray, post: np.ndarray) -> bytes:
         """The JSONL bytes of ``len(seqs)`` records of goal index ``goal``."""
         b, t, g = post.shape
         if b == 0:
             return b""
-        live = np.arange(t) < lengths[:, None]                         # (B, T)
+        live = np.arange(t) < lengths[:, None]  # (B, T)
         last = np.arange(t) == (lengths - 1)[:, None]
         # A cell piece is a probability and what follows it: "," inside a row, "], ["
         # after a row's last cell, nothing after the last row. Each distinct nonzero
@@ -53,10 +52,16 @@ class JsonlRenderer:
         rows = np.where(live[..., None], base + 3 * value + kind, self.EMPTY).reshape(b, -1)
         steps = np.where(live, seqs + self.step0, self.EMPTY)
         step_sep = np.where(live & ~last, self.COMMA_SP, self.EMPTY)
-        ids = np.concatenate([np.full((b, 1), self.head0 + goal),
-                              np.stack([steps, step_sep], axis=2).reshape(b, -1),
-                              np.full((b, 1), self.MID), rows,
-                              np.full((b, 1), self.END)], axis=1).ravel()
+        ids = np.concatenate(
+            [
+                np.full((b, 1), self.head0 + goal),
+                np.stack([steps, step_sep], axis=2).reshape(b, -1),
+                np.full((b, 1), self.MID),
+                rows,
+                np.full((b, 1), self.END),
+            ],
+            axis=1,
+        ).ravel()
         return _gather(table, ids)
 
 

@@ -27,7 +27,7 @@ def topk_credit(proba: np.ndarray, truth: np.ndarray, k: int) -> np.ndarray:
     p_true = proba[np.arange(len(truth)), truth][:, None]
     tol = TIE * np.maximum(p_true, EPS)
     higher = (proba > p_true + tol).sum(axis=1)
-    ties = (np.abs(proba - p_true) <= tol).sum(axis=1)          # includes the true goal
+    ties = (np.abs(proba - p_true) <= tol).sum(axis=1)  # includes the true goal
     return np.clip((k - higher) / ties, 0.0, 1.0)
 
 
@@ -38,8 +38,7 @@ def nll(proba: np.ndarray, truth: np.ndarray) -> np.ndarray:
 def kl(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """(N,) KL(p || q) in nats, 0 log 0 = 0, q clipped at EPS."""
     with np.errstate(divide="ignore", invalid="ignore"):
-        terms = np.where(p > 0, p * (np.log(np.maximum(p, EPS)) - np.log(np.maximum(q, EPS))),
-                         0.0)
+        terms = np.where(p > 0, p * (np.log(np.maximum(p, EPS)) - np.log(np.maximum(q, EPS))), 0.0)
     return terms.sum(axis=1)
 
 
@@ -59,8 +58,9 @@ def ece(proba: np.ndarray, truth: np.ndarray, bins: int = 15) -> float:
     return float(total / len(truth))
 
 
-def evaluate(proba: np.ndarray, truth: np.ndarray, bayes: np.ndarray,
-             length: np.ndarray) -> dict[str, Any]:
+def evaluate(
+    proba: np.ndarray, truth: np.ndarray, bayes: np.ndarray, length: np.ndarray
+) -> dict[str, Any]:
     """Every figure of ``cdp eval-predictor`` for one predictor on a set of prefixes.
 
     ``proba`` and ``bayes`` are (N, G): the predictor's and the exact belief after each
@@ -72,17 +72,26 @@ def evaluate(proba: np.ndarray, truth: np.ndarray, bayes: np.ndarray,
     by_len = []
     for k in lengths.tolist():
         m = length == k
-        by_len.append({"prefix_length": int(k), "prefixes": int(m.sum()),
-                       "accuracy_top1": float(top1[m].mean()),
-                       "bayes_accuracy_top1": float(b1[m].mean()),
-                       "accuracy_top3": float(top3[m].mean()),
-                       "bayes_accuracy_top3": float(b3[m].mean())})
+        by_len.append(
+            {
+                "prefix_length": int(k),
+                "prefixes": int(m.sum()),
+                "accuracy_top1": float(top1[m].mean()),
+                "bayes_accuracy_top1": float(b1[m].mean()),
+                "accuracy_top3": float(top3[m].mean()),
+                "bayes_accuracy_top3": float(b3[m].mean()),
+            }
+        )
     return {
         "prefixes": int(len(truth)),
-        "accuracy_top1": _mean(top1), "accuracy_top3": _mean(top3),
-        "nll": _mean(nll(proba, truth)), "ece": ece(proba, truth),
-        "bayes_accuracy_top1": _mean(b1), "bayes_accuracy_top3": _mean(b3),
-        "bayes_nll": _mean(nll(bayes, truth)), "bayes_ece": ece(bayes, truth),
+        "accuracy_top1": _mean(top1),
+        "accuracy_top3": _mean(top3),
+        "nll": _mean(nll(proba, truth)),
+        "ece": ece(proba, truth),
+        "bayes_accuracy_top1": _mean(b1),
+        "bayes_accuracy_top3": _mean(b3),
+        "bayes_nll": _mean(nll(bayes, truth)),
+        "bayes_ece": ece(bayes, truth),
         "kl_to_bayes": _mean(kl(bayes, proba)),
         "agreement_with_bayes_top1": _mean(proba.argmax(axis=1) == bayes.argmax(axis=1)),
         "by_prefix_length": by_len,

@@ -42,17 +42,23 @@ class NGramPredictor(Predictor):
 
     kind = "ngram"
 
-    def __init__(self, goals: tuple[str, ...], vocab: tuple[str, ...], domain_hash: str,
-                 config: dict[str, Any] | None = None) -> None:
+    def __init__(
+        self,
+        goals: tuple[str, ...],
+        vocab: tuple[str, ...],
+        domain_hash: str,
+        config: dict[str, Any] | None = None,
+    ) -> None:
         config = merge_config({"n": 1, "alpha": 1.0}, config)
         super().__init__(goals, vocab, domain_hash, config)
         self.n, self.alpha = int(config["n"]), float(config["alpha"])
         self.base = len(vocab) + 1
         if self.n < 0 or self.alpha <= 0:
             raise CdpInputError("expected n >= 0 and alpha > 0", path="--ngram-n")
-        if len(goals) * float(self.base) ** (self.n + 1) >= 2.0 ** 62:
-            raise CdpInputError(f"n = {self.n} is too large for {len(vocab)} steps",
-                                path="--ngram-n")
+        if len(goals) * float(self.base) ** (self.n + 1) >= 2.0**62:
+            raise CdpInputError(
+                f"n = {self.n} is too large for {len(vocab)} steps", path="--ngram-n"
+            )
         self.tables: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
 
     def fit(self, train: SequenceSet, val: SequenceSet | None = None) -> dict[str, Any]:
@@ -63,8 +69,11 @@ class NGramPredictor(Predictor):
         for ctx in _context_keys(train, self.n, self.base):
             full = ctx * self.base + train.tokens
             self.tables.append((*_count(full, goal, g), *_count(ctx, goal, g)))
-        self.training = {"sequences": len(train), "prefixes": train.num_prefixes,
-                         "seconds": round(time.perf_counter() - t0, 3)}
+        self.training = {
+            "sequences": len(train),
+            "prefixes": train.num_prefixes,
+            "seconds": round(time.perf_counter() - t0, 3),
+        }
         return self.training
 
     def _log_step(self, keys: list[np.ndarray], tokens: np.ndarray) -> np.ndarray:
@@ -97,9 +106,13 @@ class NGramPredictor(Predictor):
         return out
 
     def weights(self) -> dict[str, bytes]:
-        arrays = {f"{name}{k}": a for k, tab in enumerate(self.tables)
-                  for name, a in zip(("full_keys", "full_counts", "ctx_keys", "ctx_counts"),
-                                     tab, strict=True)}
+        arrays = {
+            f"{name}{k}": a
+            for k, tab in enumerate(self.tables)
+            for name, a in zip(
+                ("full_keys", "full_counts", "ctx_keys", "ctx_counts"), tab, strict=True
+            )
+        }
         buf = io.BytesIO()
         np.savez_compressed(buf, **arrays)
         return {"weights.npz": buf.getvalue()}
@@ -108,9 +121,13 @@ class NGramPredictor(Predictor):
     def from_files(cls, meta: dict[str, Any], folder: Path, bank: Any) -> NGramPredictor:
         m = cls(tuple(meta["goals"]), tuple(meta["vocab"]), meta["domain_hash"], meta["config"])
         with np.load(folder / "weights.npz", allow_pickle=False) as z:
-            m.tables = [tuple(z[f"{name}{k}"] for name in ("full_keys", "full_counts",
-                                                            "ctx_keys", "ctx_counts"))
-                        for k in range(m.n + 1)]
+            m.tables = [
+                tuple(
+                    z[f"{name}{k}"]
+                    for name in ("full_keys", "full_counts", "ctx_keys", "ctx_counts")
+                )
+                for k in range(m.n + 1)
+            ]
         m.training = meta.get("training", {})
         return m
 

@@ -19,14 +19,30 @@ def plot_accuracy(by_length: list[dict[str, Any]], path: Path | str, title: str)
     ax = fig.subplots()
     # the ceiling drawn wide and pale underneath, so a predictor on it stays visible
     bayes = {"color": "0.75", "lw": 5, "zorder": 1}
-    ax.plot(ks, [r["bayes_accuracy_top1"] for r in by_length], "-", label="exact Bayes, top-1",
-            **bayes)
-    ax.plot(ks, [r["bayes_accuracy_top3"] for r in by_length], "--", label="exact Bayes, top-3",
-            **bayes)
-    ax.plot(ks, [r["accuracy_top1"] for r in by_length], "C0o-", ms=3, lw=1.2, zorder=2,
-            label="predictor, top-1")
-    ax.plot(ks, [r["accuracy_top3"] for r in by_length], "C1s--", ms=3, lw=1.2, zorder=2,
-            label="predictor, top-3")
+    ax.plot(
+        ks, [r["bayes_accuracy_top1"] for r in by_length], "-", label="exact Bayes, top-1", **bayes
+    )
+    ax.plot(
+        ks, [r["bayes_accuracy_top3"] for r in by_length], "--", label="exact Bayes, top-3", **bayes
+    )
+    ax.plot(
+        ks,
+        [r["accuracy_top1"] for r in by_length],
+        "C0o-",
+        ms=3,
+        lw=1.2,
+        zorder=2,
+        label="predictor, top-1",
+    )
+    ax.plot(
+        ks,
+        [r["accuracy_top3"] for r in by_length],
+        "C1s--",
+        ms=3,
+        lw=1.2,
+        zorder=2,
+        label="predictor, top-3",
+    )
     ax.set_xlabel("prefix length (observed human steps)")
     ax.set_ylabel("goal accuracy on val prefixes")
     ax.set_ylim(0, 1.02)

@@ -35,11 +35,11 @@ class GoalTable:
     """The fast-path formula of one goal as lookup tables over step index (pad = V)."""
 
     member: np.ndarray  # (V+1,) bool: the step belongs to g
-    hits: np.ndarray    # (V+1, C) int8 or int32: the step lies in column c
-    size: np.ndarray    # (C,) column sizes
-    pred: np.ndarray    # (V+1,) the column of the step's predecessor mask
-    num: np.ndarray     # (V+1, K) child columns, padded with the constant-1 column
-    den: np.ndarray     # (V+1, K) clique columns, padded likewise
+    hits: np.ndarray  # (V+1, C) int8 or int32: the step lies in column c
+    size: np.ndarray  # (C,) column sizes
+    pred: np.ndarray  # (V+1,) the column of the step's predecessor mask
+    num: np.ndarray  # (V+1, K) child columns, padded with the constant-1 column
+    den: np.ndarray  # (V+1, K) clique columns, padded likewise
 
 
 def goal_table(goal: GoalBank, vocab_size: int) -> GoalTable | None:
@@ -49,8 +49,10 @@ def goal_table(goal: GoalBank, vocab_size: int) -> GoalTable | None:
         return None
     # column 0: the empty mask (size 0, so "all done"); column 1: constant 1.
     columns: dict[int, int] = {0: 0}
+
     def col(mask: int) -> int:
         return columns.setdefault(mask, len(columns) + 1)
+
     depth = max((len(r) for _, r in fast.values()), default=0)
     v1 = vocab_size + 1
     member = np.zeros(v1, dtype=bool)
@@ -80,8 +82,8 @@ def goal_table(goal: GoalBank, vocab_size: int) -> GoalTable | None:
 
 def _fast_likelihood(t: GoalTable, seqs: np.ndarray, fresh: np.ndarray) -> np.ndarray:
     """(T, B) pi_g(s_t | s_<t) on the fast path (padding gives 0; the caller masks it)."""
-    st = np.ascontiguousarray(seqs.T)                  # time-major: cumsum adds whole rows
-    h = t.hits[st]                                     # (T, B, C)
+    st = np.ascontiguousarray(seqs.T)  # time-major: cumsum adds whole rows
+    h = t.hits[st]  # (T, B, C)
     rem = np.empty_like(h)
     if len(h):
         rem[0] = t.size
@@ -96,8 +98,9 @@ def _fast_likelihood(t: GoalTable, seqs: np.ndarray, fresh: np.ndarray) -> np.nd
     return np.where(ok, ratio, 0.0)
 
 
-def _slow_likelihood(goal: GoalBank, seqs: np.ndarray, lengths: np.ndarray,
-                     memo: dict[tuple[int, int], float]) -> np.ndarray:
+def _slow_likelihood(
+    goal: GoalBank, seqs: np.ndarray, lengths: np.ndarray, memo: dict[tuple[int, int], float]
+) -> np.ndarray:
     out = np.zeros(seqs.shape[::-1], dtype=float)
     for i, row in enumerate(seqs.tolist()):
         done = 0
@@ -133,8 +136,7 @@ class PosteriorEngine:
         self.tables = [goal_table(g, self.pad) for g in bank.goals]
         self._memo: list[dict[tuple[int, int], float]] = [{} for _ in bank.goals]
 
-    def likelihoods(self, seqs: np.ndarray, lengths: np.ndarray,
-                    prune: bool = False) -> np.ndarray:
+    def likelihoods(self, seqs: np.ndarray, lengths: np.ndarray, prune: bool = False) -> np.ndarray:
         """(G, T, B) pi_g(s_t | s_<t), goal- and time-major; 1 at padding.
 
         ``prune`` computes each goal for each sequence only up to its first step outside
@@ -155,14 +157,21 @@ class PosteriorEngine:
                 if table is not None:
                     lik = _fast_likelihood(table, sub, fresh[rows, :upto])
                 else:
-                    lik = _slow_likelihood(goal, sub, np.minimum(lengths[rows], upto),
-                                           self._memo[gi])
+                    lik = _slow_likelihood(
+                        goal, sub, np.minimum(lengths[rows], upto), self._memo[gi]
+                    )
                 out[gi][:upto, rows] = lik
         out[:, ~valid.T] = 1.0
         return out
 
-    def _groups(self, goal: GoalBank, table: GoalTable | None, seqs: np.ndarray,
-                valid: np.ndarray, prune: bool) -> list[tuple[np.ndarray | slice, int]]:
+    def _groups(
+        self,
+        goal: GoalBank,
+        table: GoalTable | None,
+        seqs: np.ndarray,
+        valid: np.ndarray,
+        prune: bool,
+    ) -> list[tuple[np.ndarray | slice, int]]:
         """Rows grouped by how far in time to compute them (unpruned: all rows, all steps)."""
         b, t = seqs.shape
         if not prune or not t:
@@ -174,8 +183,7 @@ class PosteriorEngine:
         upto[upto == 1] = 0  # the first step is outside g: nothing to compute
         return [(np.flatnonzero(upto == e), int(e)) for e in np.unique(upto[upto > 0])]
 
-    def posteriors(self, seqs: np.ndarray, lengths: np.ndarray,
-                   prune: bool = True) -> np.ndarray:
+    def posteriors(self, seqs: np.ndarray, lengths: np.ndarray, prune: bool = True) -> np.ndarray:
         """(B, T, G) the exact belief after each prefix (rows past a length repeat the last)."""
         seqs = np.asarray(seqs)
         lengths = np.asarray(lengths)
@@ -185,9 +193,9 @@ class PosteriorEngine:
             post[rows] = _filter(self.likelihoods(seqs[rows], lengths[rows], False))[0]
         return post
 
-
-    def switching_posteriors(self, seqs: np.ndarray, lengths: np.ndarray,
-                             hazard: float) -> np.ndarray:
+    def switching_posteriors(
+        self, seqs: np.ndarray, lengths: np.ndarray, hazard: float
+    ) -> np.ndarray:
         """(B, T, G) the switching filter's belief after each prefix (hazard h, SPEC §11).
 
         Before each step ``b⁻ = (1 - h) b + h (sum(b) - b) / (G - 1)``, then
@@ -197,15 +205,18 @@ class PosteriorEngine:
         """
         seqs = np.asarray(seqs)
         lengths = np.asarray(lengths)
-        lik = self.likelihoods(seqs, lengths, prune=False)     # (G, T, B)
+        lik = self.likelihoods(seqs, lengths, prune=False)  # (G, T, B)
         g, t, b = lik.shape
         post = np.empty((b, t, g))
         belief = np.full((b, g), 1.0 / g) if g else np.empty((b, 0))
-        valid = np.arange(t) < lengths[:, None]                # (B, T)
+        valid = np.arange(t) < lengths[:, None]  # (B, T)
         for k in range(t):
-            prior = belief if g < 2 else \
-                (1.0 - hazard) * belief + hazard * ((belief.sum(axis=1, keepdims=True)
-                                                     - belief) / (g - 1))
+            prior = (
+                belief
+                if g < 2
+                else (1.0 - hazard) * belief
+                + hazard * ((belief.sum(axis=1, keepdims=True) - belief) / (g - 1))
+            )
             cand = prior * lik[:, k].T
             z = cand.sum(axis=1)
             ok = z > 0.0
@@ -235,7 +246,7 @@ def _filter(lik: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     with np.errstate(under="ignore"):
         for k in range(1, t):
             np.multiply(prod[:, k - 1], lik[:, k], out=prod[:, k])
-    z = prod.sum(axis=0)                                # (T, B)
+    z = prod.sum(axis=0)  # (T, B)
     redo = (z < 1e-250).any(axis=0) if t else np.zeros(b, dtype=bool)
     z[:, redo] = 1.0
     post = np.ascontiguousarray((prod / z).transpose(2, 1, 0))

@@ -42,8 +42,13 @@ class Predictor(ABC):
 
     kind: ClassVar[str]
 
-    def __init__(self, goals: tuple[str, ...], vocab: tuple[str, ...], domain_hash: str,
-                 config: dict[str, Any] | None = None) -> None:
+    def __init__(
+        self,
+        goals: tuple[str, ...],
+        vocab: tuple[str, ...],
+        domain_hash: str,
+        config: dict[str, Any] | None = None,
+    ) -> None:
         self.goals = tuple(goals)
         self.vocab = tuple(vocab)
         self.domain_hash = domain_hash
@@ -82,9 +87,16 @@ class Predictor(ABC):
         return {}
 
     def save(self, path: Path | str) -> None:
-        meta = {"format": MODEL_FORMAT, "kind": self.kind, "domain_hash": self.domain_hash,
-                "goals": list(self.goals), "vocab": list(self.vocab), "config": self.config,
-                "training": self.training, "state": self.state()}
+        meta = {
+            "format": MODEL_FORMAT,
+            "kind": self.kind,
+            "domain_hash": self.domain_hash,
+            "goals": list(self.goals),
+            "vocab": list(self.vocab),
+            "config": self.config,
+            "training": self.training,
+            "state": self.state(),
+        }
         write_dir_atomic(Path(path), {MODEL_FILE: dumps(meta), **self.weights()})
 
     @classmethod
@@ -100,8 +112,9 @@ def merge_config(defaults: dict[str, Any], config: dict[str, Any] | None) -> dic
 
 def predictor_class(kind: str) -> type[Predictor]:
     if kind not in PREDICTORS:
-        raise CdpInputError(f"unknown predictor {kind!r}", path="--model",
-                            hint=suggest(kind, list(PREDICTORS)))
+        raise CdpInputError(
+            f"unknown predictor {kind!r}", path="--model", hint=suggest(kind, list(PREDICTORS))
+        )
     module, name = PREDICTORS[kind].split(":")
     return getattr(importlib.import_module(module), name)
 
@@ -117,8 +130,9 @@ def read_model_meta(path: Path | str) -> dict[str, Any]:
     try:
         meta = json.loads(meta_path.read_text(encoding="utf-8"))
     except FileNotFoundError as err:
-        raise CdpInputError("not a model folder (no model.json); train one with `cdp train`",
-                            path=folder) from err
+        raise CdpInputError(
+            "not a model folder (no model.json); train one with `cdp train`", path=folder
+        ) from err
     except (OSError, json.JSONDecodeError) as err:
         raise CdpInputError(f"unreadable model: {err}", path=meta_path) from err
     if not isinstance(meta, dict) or meta.get("format") != MODEL_FORMAT:
@@ -136,15 +150,19 @@ def load_predictor(path: Path | str, dom: Any) -> Predictor:
 
     expected = domain_hash(dom)
     if str(path) == "bayes":
-        return predictor_class("bayes")(dom.bank.names, dom.bank.vocab.steps, expected,
-                                        bank=dom.bank)
+        return predictor_class("bayes")(
+            dom.bank.names, dom.bank.vocab.steps, expected, bank=dom.bank
+        )
     meta = read_model_meta(path)
     meta_path = Path(path) / MODEL_FILE
     check_domain(str(meta.get("domain_hash")), expected, meta_path, "the model")
-    if tuple(meta.get("goals", ())) != dom.bank.names or \
-            tuple(meta.get("vocab", ())) != dom.bank.vocab.steps:
-        raise CdpInputError("the model's goals or vocabulary differ from the domain's",
-                            path=meta_path)
+    if (
+        tuple(meta.get("goals", ())) != dom.bank.names
+        or tuple(meta.get("vocab", ())) != dom.bank.vocab.steps
+    ):
+        raise CdpInputError(
+            "the model's goals or vocabulary differ from the domain's", path=meta_path
+        )
     cls = predictor_class(str(meta.get("kind")))
     try:
         return cls.from_files(meta, Path(path), dom.bank)

@@ -54,8 +54,9 @@ def _batch(n: CNode, rng: np.random.Generator, size: int) -> np.ndarray:
     return out
 
 
-def sample_batch(goal: GoalBank, rng: np.random.Generator, size: int,
-                 pad: int) -> tuple[np.ndarray, np.ndarray]:
+def sample_batch(
+    goal: GoalBank, rng: np.random.Generator, size: int, pad: int
+) -> tuple[np.ndarray, np.ndarray]:
     """``size`` uniform linearizations of ``goal``: (steps padded with ``pad``, lengths)."""
     if size <= 0:
         return np.empty((0, 0), dtype=np.int32), np.empty(0, dtype=np.int32)
@@ -66,7 +67,7 @@ def sample_batch(goal: GoalBank, rng: np.random.Generator, size: int,
     lengths = np.array([len(r) for r in rows], dtype=np.int32)
     seqs = np.full((size, int(lengths.max())), pad, dtype=np.int32)
     for i, r in enumerate(rows):
-        seqs[i, :len(r)] = r
+        seqs[i, : len(r)] = r
     return seqs, lengths
 
 
@@ -82,8 +83,9 @@ def _next_step(goal: GoalBank, done: int, rng: np.random.Generator) -> int:
     return en[-1]
 
 
-def sample_switching(bank: PolicyBank, start: int, rng: np.random.Generator, p: float,
-                     max_switches: int) -> tuple[list[int], list[tuple[int, int]]]:
+def sample_switching(
+    bank: PolicyBank, start: int, rng: np.random.Generator, p: float, max_switches: int
+) -> tuple[list[int], list[tuple[int, int]]]:
     """One sequence of a human who starts on goal ``start`` and may switch goal.
 
     Returns (step bits, switches); a switch ``(k, g)`` means goal g was taken up just
@@ -106,9 +108,15 @@ def sample_switching(bank: PolicyBank, start: int, rng: np.random.Generator, p: 
     return steps, switches
 
 
-def switching_batch(bank: PolicyBank, start: int, rng: np.random.Generator, size: int,
-                    pad: int, p: float, max_switches: int
-                    ) -> tuple[np.ndarray, np.ndarray, list[list[tuple[int, int]]]]:
+def switching_batch(
+    bank: PolicyBank,
+    start: int,
+    rng: np.random.Generator,
+    size: int,
+    pad: int,
+    p: float,
+    max_switches: int,
+) -> tuple[np.ndarray, np.ndarray, list[list[tuple[int, int]]]]:
     """``size`` :func:`sample_switching` sequences: (steps padded with ``pad``, lengths,
     switches per sequence)."""
     rows, switches = [], []
@@ -119,5 +127,5 @@ def switching_batch(bank: PolicyBank, start: int, rng: np.random.Generator, size
     lengths = np.array([len(r) for r in rows], dtype=np.int32)
     seqs = np.full((size, int(lengths.max()) if size else 0), pad, dtype=np.int32)
     for i, r in enumerate(rows):
-        seqs[i, :len(r)] = r
+        seqs[i, : len(r)] = r
     return seqs, lengths, switches

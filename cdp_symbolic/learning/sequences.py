@@ -23,9 +23,9 @@ class SequenceSet:
 
     goals: tuple[str, ...]
     vocab: tuple[str, ...]
-    tokens: np.ndarray                  # (total,) int32 step indices
-    offsets: np.ndarray                 # (n + 1,) int64
-    goal: np.ndarray                    # (n,) int32 goal indices
+    tokens: np.ndarray  # (total,) int32 step indices
+    offsets: np.ndarray  # (n + 1,) int64
+    goal: np.ndarray  # (n,) int32 goal indices
     posteriors: np.ndarray | None = None  # (total, G) exact belief after each prefix
 
     def __len__(self) -> int:
@@ -60,7 +60,7 @@ class SequenceSet:
         return np.arange(self.num_prefixes) - np.repeat(self.offsets[:-1], self.lengths) + 1
 
     def steps(self, i: int) -> list[str]:
-        return [self.vocab[t] for t in self.tokens[self.offsets[i]:self.offsets[i + 1]]]
+        return [self.vocab[t] for t in self.tokens[self.offsets[i] : self.offsets[i + 1]]]
 
     def subset(self, rows: np.ndarray) -> SequenceSet:
         """The sequences ``rows`` (in that order)."""
@@ -69,12 +69,12 @@ class SequenceSet:
         offsets = np.concatenate([[0], np.cumsum(lens)]).astype(np.int64)
         idx = np.repeat(self.offsets[rows] - offsets[:-1], lens) + np.arange(offsets[-1])
         post = self.posteriors[idx] if self.posteriors is not None else None
-        return SequenceSet(self.goals, self.vocab, self.tokens[idx], offsets, self.goal[rows],
-                           post)
+        return SequenceSet(self.goals, self.vocab, self.tokens[idx], offsets, self.goal[rows], post)
 
 
-def encode(sequences: Sequence[Sequence[str]], vocab: tuple[str, ...],
-           goals: tuple[str, ...] = ()) -> SequenceSet:
+def encode(
+    sequences: Sequence[Sequence[str]], vocab: tuple[str, ...], goals: tuple[str, ...] = ()
+) -> SequenceSet:
     """Step-name sequences -> a SequenceSet (goal -1); unknown steps are an input error."""
     index = {s: i for i, s in enumerate(vocab)}
     lens = [len(s) for s in sequences]
@@ -86,8 +86,9 @@ def encode(sequences: Sequence[Sequence[str]], vocab: tuple[str, ...],
             if got is None:
                 from cdp_symbolic.errors import suggest
 
-                raise CdpInputError(f"unknown step {step!r}", path="<sequence>",
-                                    hint=suggest(str(step), vocab))
+                raise CdpInputError(
+                    f"unknown step {step!r}", path="<sequence>", hint=suggest(str(step), vocab)
+                )
             tokens[k] = got
             k += 1
     offsets = np.concatenate([[0], np.cumsum(lens)]).astype(np.int64)

@@ -28,7 +28,7 @@ def features(seqs: SequenceSet, rows: np.ndarray, max_len: int) -> sparse.csr_ma
     rows = np.asarray(rows, dtype=np.int64)
     seq_of = np.searchsorted(seqs.offsets, rows, side="right") - 1
     start = seqs.offsets[seq_of]
-    k = rows - start + 1                                   # prefix lengths
+    k = rows - start + 1  # prefix lengths
     bag_cols = seqs.tokens[np.repeat(start, k) + _ranges(k)]
     last_cols = v + seqs.tokens[rows]
     len_cols = 2 * v + np.minimum(k, max_len)
@@ -54,12 +54,26 @@ class SklearnPredictor(Predictor):
 
     kind = "sklearn"
 
-    def __init__(self, goals: tuple[str, ...], vocab: tuple[str, ...], domain_hash: str,
-                 config: dict[str, Any] | None = None) -> None:
-        config = merge_config({"C": 10.0, "max_prefixes": 300_000, "max_iter": 300, "tol": 1e-4,
-                               "seed": 0, "max_len": 64}, config)
+    def __init__(
+        self,
+        goals: tuple[str, ...],
+        vocab: tuple[str, ...],
+        domain_hash: str,
+        config: dict[str, Any] | None = None,
+    ) -> None:
+        config = merge_config(
+            {
+                "C": 10.0,
+                "max_prefixes": 300_000,
+                "max_iter": 300,
+                "tol": 1e-4,
+                "seed": 0,
+                "max_len": 64,
+            },
+            config,
+        )
         super().__init__(goals, vocab, domain_hash, config)
-        self.coef: np.ndarray | None = None       # (G, F)
+        self.coef: np.ndarray | None = None  # (G, F)
         self.intercept: np.ndarray | None = None  # (G,)
 
     def fit(self, train: SequenceSet, val: SequenceSet | None = None) -> dict[str, Any]:
@@ -74,8 +88,9 @@ class SklearnPredictor(Predictor):
         rows = np.sort(rng.choice(n, size=min(n, int(cfg["max_prefixes"])), replace=False))
         x = features(train, rows, int(cfg["max_len"]))
         y = train.prefix_goal()[rows]
-        clf = LogisticRegression(C=float(cfg["C"]), max_iter=int(cfg["max_iter"]),
-                                 tol=float(cfg["tol"]))
+        clf = LogisticRegression(
+            C=float(cfg["C"]), max_iter=int(cfg["max_iter"]), tol=float(cfg["tol"])
+        )
         # one BLAS thread: L-BFGS on ~10^4 parameters is several times slower with two
         with threadpool_limits(1), warnings.catch_warnings():
             warnings.simplefilter("ignore", ConvergenceWarning)
@@ -83,13 +98,20 @@ class SklearnPredictor(Predictor):
         g = len(self.goals)
         self.coef = np.zeros((g, x.shape[1]))
         self.intercept = np.full(g, -1e9)  # goals absent from the sample: probability ~0
-        self.coef[clf.classes_] = clf.coef_ if len(clf.classes_) > 2 else \
-            np.vstack([-clf.coef_[0] / 2, clf.coef_[0] / 2])
-        self.intercept[clf.classes_] = clf.intercept_ if len(clf.classes_) > 2 else \
-            np.array([-clf.intercept_[0] / 2, clf.intercept_[0] / 2])
-        self.training = {"prefixes": len(rows), "iterations": int(np.max(clf.n_iter_)),
-                         "converged": bool(np.max(clf.n_iter_) < int(cfg["max_iter"])),
-                         "seconds": round(time.perf_counter() - t0, 3)}
+        self.coef[clf.classes_] = (
+            clf.coef_ if len(clf.classes_) > 2 else np.vstack([-clf.coef_[0] / 2, clf.coef_[0] / 2])
+        )
+        self.intercept[clf.classes_] = (
+            clf.intercept_
+            if len(clf.classes_) > 2
+            else np.array([-clf.intercept_[0] / 2, clf.intercept_[0] / 2])
+        )
+        self.training = {
+            "prefixes": len(rows),
+            "iterations": int(np.max(clf.n_iter_)),
+            "converged": bool(np.max(clf.n_iter_) < int(cfg["max_iter"])),
+            "seconds": round(time.perf_counter() - t0, 3),
+        }
         return self.training
 
     def prefix_proba(self, seqs: SequenceSet) -> np.ndarray:

@@ -31,9 +31,20 @@ from cdp_symbolic.learning.sequences import SequenceSet
 log = logging.getLogger("cdp_symbolic.learning")
 
 DEFAULTS: dict[str, Any] = {
-    "d_model": 128, "layers": 4, "heads": 8, "ff": 256, "dropout": 0.0,
-    "epochs": 1.0, "batch_size": 256, "lr": 1e-3, "weight_decay": 0.01, "warmup": 100,
-    "labels": "soft", "max_steps": None, "time_limit": None, "seed": 0,
+    "d_model": 128,
+    "layers": 4,
+    "heads": 8,
+    "ff": 256,
+    "dropout": 0.0,
+    "epochs": 1.0,
+    "batch_size": 256,
+    "lr": 1e-3,
+    "weight_decay": 0.01,
+    "warmup": 100,
+    "labels": "soft",
+    "max_steps": None,
+    "time_limit": None,
+    "seed": 0,
     "calibration_sequences": 20_000,
 }
 
@@ -41,13 +52,23 @@ DEFAULTS: dict[str, Any] = {
 class GoalTransformer(nn.Module):
     """Step embeddings + learned positions -> causal encoder -> goal logits per position."""
 
-    def __init__(self, vocab_size: int, n_goals: int, max_len: int, d_model: int, heads: int,
-                 layers: int, ff: int, dropout: float) -> None:
+    def __init__(
+        self,
+        vocab_size: int,
+        n_goals: int,
+        max_len: int,
+        d_model: int,
+        heads: int,
+        layers: int,
+        ff: int,
+        dropout: float,
+    ) -> None:
         super().__init__()
         self.tok = nn.Embedding(vocab_size + 1, d_model, padding_idx=0)  # 0 = padding
         self.pos = nn.Embedding(max_len, d_model)
-        layer = nn.TransformerEncoderLayer(d_model, heads, ff, dropout, batch_first=True,
-                                           norm_first=True)
+        layer = nn.TransformerEncoderLayer(
+            d_model, heads, ff, dropout, batch_first=True, norm_first=True
+        )
         self.encoder = nn.TransformerEncoder(layer, layers, enable_nested_tensor=False)
         self.norm = nn.LayerNorm(d_model)
         self.head = nn.Linear(d_model, n_goals)
@@ -73,8 +94,9 @@ def _batch(seqs: SequenceSet, rows: np.ndarray, soft: bool) -> tuple[torch.Tenso
         target[live] = seqs.posteriors[idx[live]]
         tgt = torch.from_numpy(target)
     else:
-        tgt = torch.from_numpy(np.repeat(seqs.goal[rows][:, None], tokens.shape[1], 1)
-                               .astype(np.int64))
+        tgt = torch.from_numpy(
+            np.repeat(seqs.goal[rows][:, None], tokens.shape[1], 1).astype(np.int64)
+        )
     return torch.from_numpy(tokens), torch.from_numpy(live), tgt
 
 
@@ -85,9 +107,9 @@ def _epoch_batches(lengths: np.ndarray, bs: int, rng: np.random.Generator) -> li
     batches = []
     window = 32 * bs
     for lo in range(0, len(order), window):
-        w = order[lo:lo + window]
+        w = order[lo : lo + window]
         w = w[np.argsort(lengths[w], kind="stable")]
-        batches += [np.sort(w[i:i + bs]) for i in range(0, len(w), bs)]
+        batches += [np.sort(w[i : i + bs]) for i in range(0, len(w), bs)]
     return [batches[i] for i in rng.permutation(len(batches))]
 
 
@@ -96,8 +118,13 @@ class TransformerPredictor(Predictor):
 
     kind = "transformer"
 
-    def __init__(self, goals: tuple[str, ...], vocab: tuple[str, ...], domain_hash: str,
-                 config: dict[str, Any] | None = None) -> None:
+    def __init__(
+        self,
+        goals: tuple[str, ...],
+        vocab: tuple[str, ...],
+        domain_hash: str,
+        config: dict[str, Any] | None = None,
+    ) -> None:
         config = merge_config(DEFAULTS, config)
         config.setdefault("max_len", len(vocab) + 1)  # distinct steps bound a human sequence
         super().__init__(goals, vocab, domain_hash, config)
@@ -107,9 +134,16 @@ class TransformerPredictor(Predictor):
         if c["d_model"] % c["heads"]:
             raise CdpInputError("--d-model must be a multiple of --heads", param="heads")
         torch.manual_seed(int(c["seed"]))
-        self.net = GoalTransformer(len(vocab), len(goals), int(c["max_len"]), int(c["d_model"]),
-                                   int(c["heads"]), int(c["layers"]), int(c["ff"]),
-                                   float(c["dropout"]))
+        self.net = GoalTransformer(
+            len(vocab),
+            len(goals),
+            int(c["max_len"]),
+            int(c["d_model"]),
+            int(c["heads"]),
+            int(c["layers"]),
+            int(c["ff"]),
+            float(c["dropout"]),
+        )
         self.temperature = 1.0
 
     def fit(self, train: SequenceSet, val: SequenceSet | None = None) -> dict[str, Any]:
@@ -122,11 +156,16 @@ class TransformerPredictor(Predictor):
         total = int(math.ceil(float(c["epochs"]) * per_epoch))
         if c["max_steps"] is not None:
             total = min(total, int(c["max_steps"]))
-        opt = torch.optim.AdamW(self.net.parameters(), lr=float(c["lr"]),
-                                weight_decay=float(c["weight_decay"]))
+        opt = torch.optim.AdamW(
+            self.net.parameters(), lr=float(c["lr"]), weight_decay=float(c["weight_decay"])
+        )
         warm = max(1, min(int(c["warmup"]), total // 10 + 1))
-        sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda s: min(1.0, (s + 1) / warm) * 0.5
-                                                  * (1 + math.cos(math.pi * min(1.0, s / total))))
+        sched = torch.optim.lr_scheduler.LambdaLR(
+            opt,
+            lambda s: (
+                min(1.0, (s + 1) / warm) * 0.5 * (1 + math.cos(math.pi * min(1.0, s / total)))
+            ),
+        )
         limit = c["time_limit"]
         t0 = time.perf_counter()
         self.net.train()
@@ -150,8 +189,13 @@ class TransformerPredictor(Predictor):
             losses.append(loss.item())
             step += 1
             if step % 100 == 0:
-                log.info("step %d/%d loss %.4f %.1f s", step, total, np.mean(losses[-100:]),
-                         time.perf_counter() - t0)
+                log.info(
+                    "step %d/%d loss %.4f %.1f s",
+                    step,
+                    total,
+                    np.mean(losses[-100:]),
+                    time.perf_counter() - t0,
+                )
             if limit is not None and time.perf_counter() - t0 > float(limit):
                 break
         seconds = time.perf_counter() - t0
@@ -159,12 +203,16 @@ class TransformerPredictor(Predictor):
         if val is not None and len(val):
             self.temperature = self._fit_temperature(val, int(c["calibration_sequences"]), rng)
         self.training = {
-            "steps": step, "planned_steps": total, "epochs": round(seen / max(len(train), 1), 4),
-            "sequences_seen": seen, "train_sequences": len(train),
+            "steps": step,
+            "planned_steps": total,
+            "epochs": round(seen / max(len(train), 1), 4),
+            "sequences_seen": seen,
+            "train_sequences": len(train),
             "seconds": round(seconds, 2),
             "seconds_per_epoch": round(seconds / max(step, 1) * per_epoch, 1),
             "final_loss": float(np.mean(losses[-50:])) if losses else None,
-            "temperature": self.temperature, "stopped_by_time_limit": step < total,
+            "temperature": self.temperature,
+            "stopped_by_time_limit": step < total,
             "torch_threads": torch.get_num_threads(),
             "parameters": sum(p.numel() for p in self.net.parameters()),
         }
@@ -173,13 +221,15 @@ class TransformerPredictor(Predictor):
     def _logits(self, seqs: SequenceSet, batch: int = 512) -> np.ndarray:
         """(num_prefixes, G) raw logits, in prefix-row order."""
         if int(seqs.lengths.max(initial=0)) > int(self.config["max_len"]):
-            raise CdpInputError(f"a sequence is longer than the model's {self.config['max_len']}"
-                                f" positions", path="<sequence>")
+            raise CdpInputError(
+                f"a sequence is longer than the model's {self.config['max_len']} positions",
+                path="<sequence>",
+            )
         out = np.empty((seqs.num_prefixes, len(self.goals)), dtype=np.float32)
         order = np.argsort(seqs.lengths, kind="stable")  # similar lengths pad less
         with torch.inference_mode():
             for lo in range(0, len(order), batch):
-                rows = order[lo:lo + batch]
+                rows = order[lo : lo + batch]
                 rows = rows[seqs.lengths[rows] > 0]
                 if not len(rows):
                     continue
@@ -239,8 +289,9 @@ class TransformerPredictor(Predictor):
             state = torch.load(folder / "weights.pt", map_location="cpu", weights_only=True)
             m.net.load_state_dict(state)
         except (RuntimeError, EOFError, pickle.UnpicklingError) as err:
-            raise CdpInputError(f"cannot load the transformer weights: {err}",
-                                path=folder / "weights.pt") from err
+            raise CdpInputError(
+                f"cannot load the transformer weights: {err}", path=folder / "weights.pt"
+            ) from err
         m.net.eval()
         m.temperature = float(meta.get("state", {}).get("temperature", 1.0))
         m.training = meta.get("training", {})

@@ -28,8 +28,12 @@ def size_text(n_bytes: int) -> str:
 
 
 @contextmanager
-def heartbeat(what: str, after: float = QUIET_SECONDS, every: float = EVERY_SECONDS,
-              logger: logging.Logger | None = None) -> Iterator[None]:
+def heartbeat(
+    what: str,
+    after: float = QUIET_SECONDS,
+    every: float = EVERY_SECONDS,
+    logger: logging.Logger | None = None,
+) -> Iterator[None]:
     """Log ``what ...`` if the block runs longer than ``after`` seconds, then every
     ``every`` seconds, then ``what ... done in N s``."""
     log = logger or logging.getLogger(PROGRESS_LOGGER)

@@ -73,8 +73,9 @@ def problem_files(domain_dir: Path | str) -> list[Path]:
     return found
 
 
-def load_domain(domain_dir: Path | str, problem: str | None = None, *,
-                max_bytes: int = MAX_PDDL_BYTES) -> PddlModel:
+def load_domain(
+    domain_dir: Path | str, problem: str | None = None, *, max_bytes: int = MAX_PDDL_BYTES
+) -> PddlModel:
     """Read ``domain_dir/domain.pddl`` with the problem named ``problem`` (file name or
     stem among :func:`problem_files`; default: the first); see :func:`read_pddl`."""
     folder = Path(domain_dir)
@@ -92,8 +93,9 @@ def load_domain(domain_dir: Path | str, problem: str | None = None, *,
     return read_pddl(folder / DOMAIN_FILE, chosen, max_bytes=max_bytes)
 
 
-def read_pddl(domain_path: Path | str, problem_path: Path | str, *,
-              max_bytes: int = MAX_PDDL_BYTES) -> PddlModel:
+def read_pddl(
+    domain_path: Path | str, problem_path: Path | str, *, max_bytes: int = MAX_PDDL_BYTES
+) -> PddlModel:
     """Check and parse one domain file and one problem file (see the module docstring).
 
     Either file larger than ``max_bytes`` is refused (CdpInputError) unread.
@@ -181,7 +183,7 @@ def _located(err: Exception, domain: Source, problem: Source) -> CdpInputError:
         _up_parse(domain.text, None)
     except ParseBaseException:
         src = domain
-    except Exception:  # noqa: BLE001 - the domain alone is broken beyond the grammar
+    except Exception:
         if not isinstance(err, ParseBaseException):
             src = domain
     message = str(getattr(err, "msg", None) or err).strip().splitlines()

@@ -24,15 +24,15 @@ class Informativeness(Enum):
     """Sign of Eq. 11's second term (SPEC §10)."""
 
     SIMILARITY = "similarity"  # minimise l2 (1 - cos(bel(H), bel(F))) (default)
-    CHANGE = "change"          # minimise l2 cos(bel(H), bel(F)): reward a changed belief
+    CHANGE = "change"  # minimise l2 cos(bel(H), bel(F)): reward a changed belief
 
 
 class GScale(Enum):
     """Scale of G(F) in Eq. 11 (SPEC §10)."""
 
     PROBABILITY = "probability"  # sum_g b(g|H) P_g(F) (default)
-    PER_STEP = "per-step"        # its geometric mean over the |F| steps of F
-    GOALS = "goals"              # sum_g b(g|H) [P_g(F) > 0]: belief mass compatible with F
+    PER_STEP = "per-step"  # its geometric mean over the |F| steps of F
+    GOALS = "goals"  # sum_g b(g|H) [P_g(F) > 0]: belief mass compatible with F
 
 
 @dataclass(frozen=True, slots=True)

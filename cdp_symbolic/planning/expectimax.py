@@ -33,7 +33,7 @@ class LeafTerm(Enum):
     """The informativeness term scored at a leaf."""
 
     ENTROPY = "entropy"  # H(b_leaf) in bits: expected posterior entropy
-    CDP = "cdp"          # -M(s_leaf, H_leaf), history-conditioned, total variation
+    CDP = "cdp"  # -M(s_leaf, H_leaf), history-conditioned, total variation
 
 
 @dataclass(frozen=True, slots=True)
@@ -114,8 +114,7 @@ class Expectimax:
         key = (done, (belief > 0).tobytes())
         got = self._info.get(key)
         if got is None:
-            got = -score(self.ex.bank, done, belief, self.config.divergence,
-                         History.CONDITIONED)
+            got = -score(self.ex.bank, done, belief, self.config.divergence, History.CONDITIONED)
             self._info[key] = got
         return got
 
@@ -132,8 +131,9 @@ class Expectimax:
         return self.info(done, belief)
 
     # -- the recursion ----------------------------------------------------------
-    def value(self, state: int, done: int, belief: np.ndarray, ply: int,
-              path: tuple[Move, ...] = ()) -> Value:
+    def value(
+        self, state: int, done: int, belief: np.ndarray, ply: int, path: tuple[Move, ...] = ()
+    ) -> Value:
         """The expectimax value of a node: split off the ended mass, then recurse."""
         key = (state, done, belief.tobytes(), ply)
         if self.ex.config.width is Width.NGRAM:  # the n-gram width reads the path
@@ -158,8 +158,9 @@ class Expectimax:
         self.table[key] = got
         return got
 
-    def _running(self, state: int, done: int, belief: np.ndarray, ply: int,
-                 path: tuple[Move, ...]) -> Value:
+    def _running(
+        self, state: int, done: int, belief: np.ndarray, ply: int, path: tuple[Move, ...]
+    ) -> Value:
         """The value while the episode runs: a leaf, a robot min or a chance node."""
         if ply >= self.ex.config.depth:
             return Value(0.0, self.info(done, belief))
@@ -167,8 +168,10 @@ class Expectimax:
             moves = self.robot_moves(state, done, belief, path)
             if not moves:  # the robot passes
                 return self.value(state, done, belief, ply + 1, path)
-            return min((self.robot_child(state, done, belief, ply, path, m) for m in moves),
-                       key=lambda v: v.total(self.config.lam))
+            return min(
+                (self.robot_child(state, done, belief, ply, path, m) for m in moves),
+                key=lambda v: v.total(self.config.lam),
+            )
         replies, probs, left = self.replies(state, done, belief)
         if not replies:  # no human reply is possible: a leaf, as in the paper's tree
             return Value(0.0, self.info(done, belief))
@@ -177,24 +180,36 @@ class Expectimax:
         covered = float(probs.sum())
         for m, p in zip(replies, probs, strict=True):
             post = belief if last else self.posterior(state, done, belief, m.bit)
-            v = self.value(self.ex.task.successor(state, m.action), done | (1 << m.bit), post,
-                           ply + 1, path + (m,))
+            v = self.value(
+                self.ex.task.successor(state, m.action),
+                done | (1 << m.bit),
+                post,
+                ply + 1,
+                path + (m,),
+            )
             waste += p * v.waste
             info += p * v.info
             pruned += p * v.pruned
         # the expanded replies' conditional expectation; the left-out mass is reported
         return Value(waste / covered, info / covered, left + pruned)
 
-    def robot_child(self, state: int, done: int, belief: np.ndarray, ply: int,
-                    path: tuple[Move, ...], m: Move) -> Value:
+    def robot_child(
+        self, state: int, done: int, belief: np.ndarray, ply: int, path: tuple[Move, ...], m: Move
+    ) -> Value:
         """A robot move's value: its expected waste plus the value after it (robot steps
         change D but are no evidence: the belief is unchanged)."""
-        v = self.value(self.ex.task.successor(state, m.action), done | (1 << m.bit), belief,
-                       ply + 1, path + (m,))
+        v = self.value(
+            self.ex.task.successor(state, m.action),
+            done | (1 << m.bit),
+            belief,
+            ply + 1,
+            path + (m,),
+        )
         return Value(self.waste(m.bit, belief) + v.waste, v.info, v.pruned)
 
-    def robot_moves(self, state: int, done: int, belief: np.ndarray,
-                    path: tuple[Move, ...]) -> list[Move]:
+    def robot_moves(
+        self, state: int, done: int, belief: np.ndarray, path: tuple[Move, ...]
+    ) -> list[Move]:
         """The tree's robot width rule (top-B by the belief mixture, n-gram, or full)."""
         # lik unread
         return self.ex.robot_moves(Node(state, done, belief, belief, path), self.history)
@@ -203,11 +218,13 @@ class Expectimax:
         """The filter's update after the human does ``bit`` (with its epsilon and the
         expander's switching hazard)."""
         n_app = len(self.ex.moves(state, done, self.ex.human)) if self.epsilon > 0 else 0
-        return update(_Models(self.ex), belief, bit, done, self.epsilon, n_app,
-                      hazard=self.ex.hazard).belief
+        return update(
+            _Models(self.ex), belief, bit, done, self.epsilon, n_app, hazard=self.ex.hazard
+        ).belief
 
-    def replies(self, state: int, done: int,
-                belief: np.ndarray) -> tuple[list[Move], np.ndarray, float]:
+    def replies(
+        self, state: int, done: int, belief: np.ndarray
+    ) -> tuple[list[Move], np.ndarray, float]:
         """The human's applicable replies with P(s | H, D), most likely first (then by
         name), cut once ``coverage`` of the mass is covered; and the mass left out."""
         moves = self.ex.moves(state, done, self.ex.human)
@@ -220,8 +237,9 @@ class Expectimax:
         p = p / z if z > 0 else np.full(len(moves), 1.0 / len(moves))
         if self.epsilon > 0:
             p = (1.0 - self.epsilon) * p + self.epsilon / len(moves)
-        order = sorted((i for i in range(len(moves)) if p[i] > 0),
-                       key=lambda i: (-p[i], moves[i].step))
+        order = sorted(
+            (i for i in range(len(moves)) if p[i] > 0), key=lambda i: (-p[i], moves[i].step)
+        )
         keep, cum, budget = [], 0.0, 1.0 - self.config.coverage
         for i in order:
             if keep and 1.0 - cum <= budget:
@@ -231,12 +249,13 @@ class Expectimax:
         return [moves[i] for i in keep], p[keep], max(0.0, 1.0 - cum)
 
     # -- the root ---------------------------------------------------------------
-    def first_moves(self, state: int, done: int,
-                    belief: np.ndarray) -> list[tuple[Move, Value]]:
+    def first_moves(self, state: int, done: int, belief: np.ndarray) -> list[tuple[Move, Value]]:
         """Each robot first move with its value. The robot acts only while the true goal
         is unfinished, so the root's belief is conditioned on that when it can be."""
         keep = belief * self.ex.unfinished(done)
         if keep.sum() > 0:
             belief = keep / keep.sum()
-        return [(m, self.robot_child(state, done, belief, 0, (), m))
-                for m in self.robot_moves(state, done, belief, ())]
+        return [
+            (m, self.robot_child(state, done, belief, 0, (), m))
+            for m in self.robot_moves(state, done, belief, ())
+        ]

@@ -42,9 +42,13 @@ class Plan:
     ties: int = 1  # first moves tied at the best cost (1: the cost alone decided)
 
 
-def search(expander: Expander, root: Root, cost: CostFn,
-           rng: np.random.Generator | None = None,
-           tie_rng: np.random.Generator | None = None) -> Plan:
+def search(
+    expander: Expander,
+    root: Root,
+    cost: CostFn,
+    rng: np.random.Generator | None = None,
+    tie_rng: np.random.Generator | None = None,
+) -> Plan:
     """Expand to ``config.depth`` plies (robot, human, robot, ...) and pick the best.
 
     A node whose path finishes a goal it is compatible with also yields a done-leaf
@@ -96,8 +100,11 @@ def search(expander: Expander, root: Root, cost: CostFn,
         if got is not None:
             return got
         robot_turn = ply % 2 == 0
-        moves = (expander.robot_moves(node, hist) if robot_turn
-                 else expander.human_moves(node, rng, hist))
+        moves = (
+            expander.robot_moves(node, hist)
+            if robot_turn
+            else expander.human_moves(node, rng, hist)
+        )
         if ply + 1 == depth or (not moves and not robot_turn):
             got = len(moves) if moves else (1 if node.path else 0)
         elif not moves:
@@ -122,8 +129,11 @@ def search(expander: Expander, root: Root, cost: CostFn,
             continue
         end = expander.done_leaf(node, ply) if fresh else None
         robot_turn = ply % 2 == 0
-        moves = (expander.robot_moves(node, hist) if robot_turn
-                 else expander.human_moves(node, rng, hist))
+        moves = (
+            expander.robot_moves(node, hist)
+            if robot_turn
+            else expander.human_moves(node, rng, hist)
+        )
         if ply + 1 == depth:  # the children are leaves: score them in order, at once
             if moves:
                 if end is not None:
@@ -151,8 +161,12 @@ def search(expander: Expander, root: Root, cost: CostFn,
     j, _, node, terms = best
     first = _root_move(node, expander.robot)
     tied = sorted(s for s, v in by_first.items() if v - j <= 1e-12 * max(1.0, abs(j)))
-    if (first is not None and len(tied) > 1 and expander.config.ties is Ties.RANDOM
-            and tie_rng is not None):
+    if (
+        first is not None
+        and len(tied) > 1
+        and expander.config.ties is Ties.RANDOM
+        and tie_rng is not None
+    ):
         pick = tied[int(tie_rng.integers(len(tied)))]
         j, node, terms = best_of[pick]
         first = _root_move(node, expander.robot)

@@ -26,14 +26,14 @@ class Width(Enum):
     """Which robot actions a robot ply branches over (SPEC §10)."""
 
     BELIEF = "belief"  # top-B by the belief mixture, then goal share, then name (default)
-    NGRAM = "ngram"    # top-B by the n-gram model (the paper's get_actions)
-    FULL = "full"      # every applicable robot action
+    NGRAM = "ngram"  # top-B by the n-gram model (the paper's get_actions)
+    FULL = "full"  # every applicable robot action
 
 
 class Ties(Enum):
     """How the planner picks among first moves whose best leaves cost the same."""
 
-    ORDER = "order"    # the earliest leaf in the name-sorted expansion order (default)
+    ORDER = "order"  # the earliest leaf in the name-sorted expansion order (default)
     RANDOM = "random"  # uniformly, from the episode's tie generator
 
 
@@ -41,9 +41,9 @@ class HumanModel(Enum):
     """How the tree expands the human's replies."""
 
     MIXTURE = "mixture"  # top-B of sum_g b(g) pi_g(. | D)  (exact; default)
-    MAP = "map"          # top-B of the most likely goal's pi
+    MAP = "map"  # top-B of the most likely goal's pi
     SAMPLED = "sampled"  # B distinct draws from the mixture
-    NGRAM = "ngram"      # top-B of the n-gram model (the paper's option)
+    NGRAM = "ngram"  # top-B of the n-gram model (the paper's option)
 
 
 @dataclass(frozen=True, slots=True)
@@ -146,8 +146,9 @@ class Expander:
             self._share[bit] = n
         return n
 
-    def mixture(self, moves: list[Move], done: int, belief: np.ndarray,
-                use_map: bool = False) -> np.ndarray:
+    def mixture(
+        self, moves: list[Move], done: int, belief: np.ndarray, use_map: bool = False
+    ) -> np.ndarray:
         """Next-step probability of each move under the belief (or the MAP goal)."""
         if not moves:
             return np.zeros(0)
@@ -173,8 +174,7 @@ class Expander:
         order = sorted(range(len(moves)), key=lambda i: (-score[i], -share[i], moves[i].step))
         return [moves[i] for i in order[:top]]
 
-    def _ngram_scores(self, moves: list[Move], node: Node,
-                      history: tuple[str, ...]) -> np.ndarray:
+    def _ngram_scores(self, moves: list[Move], node: Node, history: tuple[str, ...]) -> np.ndarray:
         """The n-gram model's next-step probability of each move after H + path."""
         if self.ngram is None:
             raise ValueError("the n-gram width or human model needs Expander.ngram")
@@ -182,8 +182,9 @@ class Expander:
         dist = self.ngram(hist, set(self.bank.vocab.names(node.done)))
         return np.array([dist.get(m.step, 0.0) for m in moves])
 
-    def human_moves(self, node: Node, rng: np.random.Generator | None,
-                    history: tuple[str, ...] = ()) -> list[Move]:
+    def human_moves(
+        self, node: Node, rng: np.random.Generator | None, history: tuple[str, ...] = ()
+    ) -> list[Move]:
         """The human's expanded replies at ``node``; ``history`` as in :meth:`robot_moves`."""
         cfg = self.config
         if cfg.human_model in (HumanModel.MIXTURE, HumanModel.MAP):
@@ -226,8 +227,9 @@ class Expander:
         live.sort(key=lambda t: (t[0], t[1]))
         return [mv for _, _, mv in live[: cfg.human_top]]
 
-    def _human_moves(self, node: Node, rng: np.random.Generator | None,
-                     history: tuple[str, ...]) -> list[Move]:
+    def _human_moves(
+        self, node: Node, rng: np.random.Generator | None, history: tuple[str, ...]
+    ) -> list[Move]:
         cfg = self.config
         if cfg.human_model in (HumanModel.MIXTURE, HumanModel.MAP):
             return self._live_replies(node)
@@ -237,8 +239,9 @@ class Expander:
             if not score.any():  # the paper's fallback: the belief's likely goals
                 score = self.mixture(moves, node.done, node.belief)
         else:
-            score = self.mixture(moves, node.done, node.belief,
-                                 use_map=cfg.human_model is HumanModel.MAP)
+            score = self.mixture(
+                moves, node.done, node.belief, use_map=cfg.human_model is HumanModel.MAP
+            )
         live = [i for i in range(len(moves)) if score[i] > 0]
         if cfg.human_model is HumanModel.SAMPLED and rng is not None and live:
             p = score[live] / score[live].sum()
@@ -262,8 +265,13 @@ class Expander:
             prior = switch_prior(belief, self.hazard) if self.hazard > 0 else belief
             post = bayes(prior, lik_step)
             belief = prior if post is None else post
-        return Node(self.task.successor(node.state, move.action), node.done | (1 << move.bit),
-                    belief, node.lik * lik_step, node.path + (move,))
+        return Node(
+            self.task.successor(node.state, move.action),
+            node.done | (1 << move.bit),
+            belief,
+            node.lik * lik_step,
+            node.path + (move,),
+        )
 
     def done_leaf(self, node: Node, ply: int) -> Node | None:
         """The leaf "F ends here": the goals that F has just finished take their virtual
@@ -274,7 +282,14 @@ class Expander:
             return None
         post = node.belief * fin
         z = post.sum()
-        tail = tuple(self.robot if p % 2 == 0 else self.human
-                     for p in range(ply, self.config.depth))
-        return Node(node.state, node.done, post / z if z > 0 else fin / fin.sum(),
-                    node.lik * fin, node.path, tail)
+        tail = tuple(
+            self.robot if p % 2 == 0 else self.human for p in range(ply, self.config.depth)
+        )
+        return Node(
+            node.state,
+            node.done,
+            post / z if z > 0 else fin / fin.sum(),
+            node.lik * fin,
+            node.path,
+            tail,
+        )

@@ -67,8 +67,7 @@ class FastTable(Mapping[int, FastEntry]):
 
 def _fast_tables(root: CNode) -> dict[int, FastEntry] | None:
     """Per step bit: (predecessor mask, ((child mask, clique mask), ...)), or None."""
-    if root.has_choice or any(n.kind is NodeKind.CLIQUE and not n.interleave
-                              for n in _walk(root)):
+    if root.has_choice or any(n.kind is NodeKind.CLIQUE and not n.interleave for n in _walk(root)):
         return None
     out: dict[int, FastEntry] = {}
 
@@ -88,7 +87,7 @@ def _fast_tables(root: CNode) -> dict[int, FastEntry] | None:
     return out
 
 
-def _walk(n: CNode):  # noqa: ANN202
+def _walk(n: CNode):
     yield n
     for c in n.children:
         yield from _walk(c)
@@ -142,6 +141,7 @@ class GoalBank:
 
     def realized_length(self, done: DoneSet) -> int:
         """Steps of the branch that ``done`` completes (choices: the first complete one)."""
+
         def need(n: CNode) -> int:
             if n.kind is NodeKind.STEP:
                 return 1
@@ -169,8 +169,7 @@ class GoalBank:
         """enabled_g(D) as step bits, ascending."""
         if self.fast is not None:
             rem = ~done
-            return [b for b in self.bits
-                    if (rem >> b) & 1 and not self.fast[b][0] & rem]
+            return [b for b in self.bits if (rem >> b) & 1 and not self.fast[b][0] & rem]
         return sorted(enabled_bits(self.root, done & self.mask))
 
     def pi(self, bit: int, done: DoneSet) -> float:

@@ -55,8 +55,7 @@ class CheckResult:
     @property
     def step(self) -> str | None:
         """The step that failed (None when the goal condition failed)."""
-        return self.counterexample[-1][1] if self.counterexample and not self.is_condition \
-            else None
+        return self.counterexample[-1][1] if self.counterexample and not self.is_condition else None
 
     @property
     def is_condition(self) -> bool:
@@ -66,10 +65,16 @@ class CheckResult:
 def unmet_preconditions(task: GroundTask, act: GroundAction, state: State) -> tuple[str, ...]:
     """The positive preconditions of ``act`` false in ``state``, then ``(not a)`` for the
     negative ones true in it."""
-    pos = [task.atoms[i] for i in range(len(task.atoms)) if (act.pre_pos >> i) & 1
-           and not (state >> i) & 1]
-    neg = [f"(not {task.atoms[i]})" for i in range(len(task.atoms)) if (act.pre_neg >> i) & 1
-           and (state >> i) & 1]
+    pos = [
+        task.atoms[i]
+        for i in range(len(task.atoms))
+        if (act.pre_pos >> i) & 1 and not (state >> i) & 1
+    ]
+    neg = [
+        f"(not {task.atoms[i]})"
+        for i in range(len(task.atoms))
+        if (act.pre_neg >> i) & 1 and (state >> i) & 1
+    ]
     return (*pos, *neg)
 
 
@@ -96,8 +101,9 @@ def failure_location(goal: GoalBank, res: CheckResult) -> Location:
             if n.kind is NodeKind.STEP and n.step == step and n.where.line is not None:
                 return n.where
     if res.is_condition and res.unmet:
-        for (positive, atom), loc in zip(goal.goal.condition, goal.goal.condition_where,
-                                         strict=False):
+        for (positive, atom), loc in zip(
+            goal.goal.condition, goal.goal.condition_where, strict=False
+        ):
             if (atom if positive else f"(not {atom})") == res.unmet[0]:
                 return loc
     return goal.goal.where
@@ -105,8 +111,9 @@ def failure_location(goal: GoalBank, res: CheckResult) -> Location:
 
 def input_error(bank: PolicyBank, failures: list[CheckResult]) -> CdpInputError:
     """One error for failed checks: a ``path:line:col`` line per goal, up to MAX_LINES."""
-    located = [(failure_location(bank[f.goal], f), f"goal {f.goal!r}: {f.describe()}")
-               for f in failures]
+    located = [
+        (failure_location(bank[f.goal], f), f"goal {f.goal!r}: {f.describe()}") for f in failures
+    ]
     (first, text), rest = located[0], located[1:MAX_LINES]
     lines = [text, *(f"{loc}: error: {msg}" for loc, msg in rest)]
     if len(located) > MAX_LINES:
@@ -124,12 +131,16 @@ def _condition_ok(task: GroundTask, goal: GoalBank, state: State) -> bool:
 
 
 def _actions(task: GroundTask, step: str) -> list[tuple[str, int]]:
-    return [(str(ag), i) for ag in task.agents_for(step)
-            if (i := task.step_action(ag, step)) is not None]
+    return [
+        (str(ag), i)
+        for ag in task.agents_for(step)
+        if (i := task.step_action(ag, step)) is not None
+    ]
 
 
-def check_executable(task: GroundTask, goal: GoalBank, limit: int, samples: int,
-                     rng: np.random.Generator) -> CheckResult:
+def check_executable(
+    task: GroundTask, goal: GoalBank, limit: int, samples: int, rng: np.random.Generator
+) -> CheckResult:
     """Check goal ``goal`` exactly (below ``limit`` pairs) or by sampling."""
     names = goal.vocab.steps
     start = (0, task.init)
@@ -143,27 +154,51 @@ def check_executable(task: GroundTask, goal: GoalBank, limit: int, samples: int,
             out.append(turn)
         return tuple(reversed(out))
 
-    doers = {b: [(ag, a) for ag in task.agents_for(names[b])
-                 if (a := task.step_action(ag, names[b])) is not None] for b in goal.bits}
+    doers = {
+        b: [
+            (ag, a)
+            for ag in task.agents_for(names[b])
+            if (a := task.step_action(ag, names[b])) is not None
+        ]
+        for b in goal.bits
+    }
     while queue:
         node = queue.popleft()
         done, state = node
         if goal.is_complete(done):
             if not _condition_ok(task, goal, state):
-                return CheckResult(goal.name, False, True, len(parent), trail(node, None),
-                                   "goal condition not satisfied",
-                                   unmet_condition(task, goal, state))
+                return CheckResult(
+                    goal.name,
+                    False,
+                    True,
+                    len(parent),
+                    trail(node, None),
+                    "goal condition not satisfied",
+                    unmet_condition(task, goal, state),
+                )
             continue
         for b in goal.enabled(done):
             if not doers[b]:
-                return CheckResult(goal.name, False, True, len(parent),
-                                   trail(node, ("?", names[b])), "no agent can perform the step")
+                return CheckResult(
+                    goal.name,
+                    False,
+                    True,
+                    len(parent),
+                    trail(node, ("?", names[b])),
+                    "no agent can perform the step",
+                )
             nd = done | (1 << b)
             for agent, a in doers[b]:
                 if not is_open(task, goal.vocab, state, done, a):
-                    return CheckResult(goal.name, False, True, len(parent),
-                                       trail(node, (str(agent), names[b])), "step not applicable",
-                                       unmet_preconditions(task, task.actions[a], state))
+                    return CheckResult(
+                        goal.name,
+                        False,
+                        True,
+                        len(parent),
+                        trail(node, (str(agent), names[b])),
+                        "step not applicable",
+                        unmet_preconditions(task, task.actions[a], state),
+                    )
                 nxt = (nd, task.successor(state, a))
                 if nxt not in parent:
                     parent[nxt] = (node, (str(agent), names[b]))
@@ -173,8 +208,9 @@ def check_executable(task: GroundTask, goal: GoalBank, limit: int, samples: int,
     return CheckResult(goal.name, True, True, len(parent))
 
 
-def _check_sampled(task: GroundTask, goal: GoalBank, samples: int,
-                   rng: np.random.Generator) -> CheckResult:
+def _check_sampled(
+    task: GroundTask, goal: GoalBank, samples: int, rng: np.random.Generator
+) -> CheckResult:
     names = goal.vocab.steps
     best: CheckResult | None = None
     for _ in range(samples):
@@ -184,24 +220,41 @@ def _check_sampled(task: GroundTask, goal: GoalBank, samples: int,
             agent, a = acts[int(rng.integers(len(acts)))] if acts else ("?", -1)
             turns.append((agent, names[b]))
             if a < 0 or not task.actions[a].applicable(state):
-                res = CheckResult(goal.name, False, False, samples, tuple(turns),
-                                  "step not applicable" if a >= 0 else "no agent can perform",
-                                  unmet_preconditions(task, task.actions[a], state)
-                                  if a >= 0 else ())
+                res = CheckResult(
+                    goal.name,
+                    False,
+                    False,
+                    samples,
+                    tuple(turns),
+                    "step not applicable" if a >= 0 else "no agent can perform",
+                    unmet_preconditions(task, task.actions[a], state) if a >= 0 else (),
+                )
                 best = res if best is None or len(turns) < len(best.counterexample) else best
                 break
             state = task.successor(state, a)
         else:
             if not _condition_ok(task, goal, state):
-                res = CheckResult(goal.name, False, False, samples, tuple(turns),
-                                  "goal condition not satisfied",
-                                  unmet_condition(task, goal, state))
+                res = CheckResult(
+                    goal.name,
+                    False,
+                    False,
+                    samples,
+                    tuple(turns),
+                    "goal condition not satisfied",
+                    unmet_condition(task, goal, state),
+                )
                 best = res if best is None or len(turns) < len(best.counterexample) else best
     return best or CheckResult(goal.name, True, False, samples)
 
 
-def check_no_dead_ends(task: GroundTask, goal: GoalBank, rng: np.random.Generator,
-                       samples: int, robot: str = "robot", human: str = "human") -> CheckResult:
+def check_no_dead_ends(
+    task: GroundTask,
+    goal: GoalBank,
+    rng: np.random.Generator,
+    samples: int,
+    robot: str = "robot",
+    human: str = "human",
+) -> CheckResult:
     """Wrong robot steps never make ``goal`` unreachable (SPEC §2, kitchen requirement).
 
     Each sample plays a random joint prefix (the human follows ``goal``, the robot does
@@ -219,27 +272,48 @@ def check_no_dead_ends(task: GroundTask, goal: GoalBank, rng: np.random.Generato
                 b = en[int(rng.integers(len(en)))]
                 a = task.step_action(human, names[b])
             else:
-                apps = [i for i in task.applicable(state) if task.actions[i].agent == robot
-                        and not (done >> index[task.actions[i].step]) & 1]
+                apps = [
+                    i
+                    for i in task.applicable(state)
+                    if task.actions[i].agent == robot
+                    and not (done >> index[task.actions[i].step]) & 1
+                ]
                 if not apps:
                     continue
                 a = apps[int(rng.integers(len(apps)))]
             if a is None or not task.actions[a].applicable(state):
-                return CheckResult(goal.name, False, False, samples, tuple(turns),
-                                   "the goal's next step is not applicable")
+                return CheckResult(
+                    goal.name,
+                    False,
+                    False,
+                    samples,
+                    tuple(turns),
+                    "the goal's next step is not applicable",
+                )
             act = task.actions[a]
             turns.append((str(act.agent), act.step))
             state, done = task.successor(state, a), done | (1 << index[act.step])
         for b in sample_sequence(goal, rng, done):
             a = task.step_action(human, names[b])
             if a is None or not task.actions[a].applicable(state):
-                return CheckResult(goal.name, False, False, samples,
-                                   (*turns, (human, names[b])), "dead end: step not applicable",
-                                   unmet_preconditions(task, task.actions[a], state)
-                                   if a is not None else ())
+                return CheckResult(
+                    goal.name,
+                    False,
+                    False,
+                    samples,
+                    (*turns, (human, names[b])),
+                    "dead end: step not applicable",
+                    unmet_preconditions(task, task.actions[a], state) if a is not None else (),
+                )
             state, done = task.successor(state, a), done | (1 << b)
         if not _condition_ok(task, goal, state):
-            return CheckResult(goal.name, False, False, samples, tuple(turns),
-                               "dead end: goal condition unreachable",
-                               unmet_condition(task, goal, state))
+            return CheckResult(
+                goal.name,
+                False,
+                False,
+                samples,
+                tuple(turns),
+                "dead end: goal condition unreachable",
+                unmet_condition(task, goal, state),
+            )
     return CheckResult(goal.name, True, False, samples)

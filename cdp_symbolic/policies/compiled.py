@@ -41,8 +41,13 @@ def compile_node(node: Node, index: dict[str, int]) -> CNode:
     mask = 0
     for k in kids:
         mask |= k.mask
-    return CNode(node.kind, mask, kids, interleave=node.interleave,
-                 has_choice=node.kind is NodeKind.CHOICE or any(k.has_choice for k in kids))
+    return CNode(
+        node.kind,
+        mask,
+        kids,
+        interleave=node.interleave,
+        has_choice=node.kind is NodeKind.CHOICE or any(k.has_choice for k in kids),
+    )
 
 
 def _in_progress(c: CNode, done: int) -> bool:

@@ -58,15 +58,18 @@ class DeadEnds:
             return "proved"
         if not self.proved:
             return sampled
-        return (f"proved for {len(self.proved)} goals, {sampled} for the "
-                f"{len(self.uncovered)} the proof does not cover")
+        return (
+            f"proved for {len(self.proved)} goals, {sampled} for the "
+            f"{len(self.uncovered)} the proof does not cover"
+        )
 
     def uncovered_lines(self) -> list[str]:
         return [f"{goal}: {why}" for goal, why in self.uncovered]
 
 
-def check_dead_ends(task: GroundTask, bank: PolicyBank, rng: np.random.Generator,
-                    samples: int, robot: str = "robot") -> DeadEnds:
+def check_dead_ends(
+    task: GroundTask, bank: PolicyBank, rng: np.random.Generator, samples: int, robot: str = "robot"
+) -> DeadEnds:
     """Prove every goal free of dead ends, sampling the goals the proof does not cover."""
     if robot not in task.agents:
         return DeadEnds((), (), (), samples, skipped=f"no {robot} agent")
@@ -95,13 +98,17 @@ def monotone_violation(task: GroundTask) -> str | None:
         for i in iter_bits(a.delete & ~a.add):
             others = needs.get(i, set()) - {a.step}
             if others:
-                return (f"the domain is not monotone: {a.name} deletes {task.atoms[i]}, "
-                        f"which {min(others)} needs")
+                return (
+                    f"the domain is not monotone: {a.name} deletes {task.atoms[i]}, "
+                    f"which {min(others)} needs"
+                )
         for i in iter_bits(a.add):
             others = forbids.get(i, set()) - {a.step}
             if others:
-                return (f"the domain is not monotone: {a.name} adds {task.atoms[i]}, "
-                        f"which {min(others)} forbids")
+                return (
+                    f"the domain is not monotone: {a.name} adds {task.atoms[i]}, "
+                    f"which {min(others)} forbids"
+                )
     return None
 
 
@@ -138,8 +145,14 @@ def _variants(n: Node) -> Iterator[Node]:
 
 def _order_violation(task: GroundTask, goal: GoalBank, root: Node) -> str | None:
     paths = _paths(root)
-    acts = {s: [task.actions[i] for ag in task.agents_for(s)
-                if (i := task.step_action(ag, s)) is not None] for s in paths}
+    acts = {
+        s: [
+            task.actions[i]
+            for ag in task.agents_for(s)
+            if (i := task.step_action(ag, s)) is not None
+        ]
+        for s in paths
+    }
     for s, a in acts.items():
         if not a:
             return f"no agent has an action for {s}"
@@ -157,8 +170,10 @@ def _order_violation(task: GroundTask, goal: GoalBank, root: Node) -> str | None
         for act in a:
             for i in iter_bits(act.pre_pos & ~task.init):
                 if not any(t != s and _precedes(paths[t], paths[s]) for t in adders.get(i, ())):
-                    return (f"precondition {task.atoms[i]} of {act.name} is not added by a "
-                            "step ordered before it")
+                    return (
+                        f"precondition {task.atoms[i]} of {act.name} is not added by a "
+                        "step ordered before it"
+                    )
             bad = act.pre_neg & (task.init | others_add)
             if bad:
                 atom = task.atoms[next(iter_bits(bad))]

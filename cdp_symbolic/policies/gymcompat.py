@@ -28,10 +28,11 @@ class Overlap:
     def describe(self) -> str:
         pairs = " and ".join(f"?{p.lstrip('?')} - {t}" for p, t in self.params)
         shown = ", ".join(self.dropped[:3]) + (", ..." if len(self.dropped) > 3 else "")
-        return (f"schema {self.schema}: parameters {pairs} have overlapping types; pddlgym "
-                f"drops the ground actions of its {len(self.dropped)} steps with a repeated "
-                f"argument"
-                + (f" ({shown})" if self.dropped else ""))
+        return (
+            f"schema {self.schema}: parameters {pairs} have overlapping types; pddlgym "
+            f"drops the ground actions of its {len(self.dropped)} steps with a repeated "
+            f"argument" + (f" ({shown})" if self.dropped else "")
+        )
 
 
 @dataclass(frozen=True, slots=True)
@@ -44,9 +45,11 @@ class GymCompat:
             return "compatible"
         n = sum(len(o.dropped) for o in self.overlaps)
         names = ", ".join(o.schema for o in self.overlaps)
-        return (f"warning: {len(self.overlaps)} schemas with overlapping parameter types "
-                f"({names}); pddlgym drops {n} of their steps (a repeated argument), "
-                "used by no spec")
+        return (
+            f"warning: {len(self.overlaps)} schemas with overlapping parameter types "
+            f"({names}); pddlgym drops {n} of their steps (a repeated argument), "
+            "used by no spec"
+        )
 
     def warnings(self) -> tuple[str, ...]:
         return tuple(f"warning: {o.describe()}; no spec uses them" for o in self.overlaps)
@@ -60,8 +63,12 @@ class GymCompat:
         more = f" (and {len(self.used) - 1} more such steps)" if len(self.used) > 1 else ""
         raise CdpInputError(
             f"goal {goal!r}: step {step} repeats an argument, and pddlgym drops such ground "
-            f"actions: {o.describe()}{more}", path=where.path, line=where.line, col=where.col,
-            hint="give the parameters disjoint types (README: no overlapping parameter types)")
+            f"actions: {o.describe()}{more}",
+            path=where.path,
+            line=where.line,
+            col=where.col,
+            hint="give the parameters disjoint types (README: no overlapping parameter types)",
+        )
 
 
 def _overlapping(task: GroundTask, a: str, b: str) -> bool:
@@ -73,15 +80,23 @@ def check_gym_compat(task: GroundTask, bank: PolicyBank) -> GymCompat:
     overlaps = []
     dropped_steps: set[str] = set()
     for sig in task.signatures:
-        free = [(p, t) for i, (p, t) in enumerate(zip(sig.params, sig.types, strict=True))
-                if i != sig.agent_pos]
-        pairs = [(x, y) for k, x in enumerate(free) for y in free[k + 1:]
-                 if _overlapping(task, x[1], y[1])]
+        free = [
+            (p, t)
+            for i, (p, t) in enumerate(zip(sig.params, sig.types, strict=True))
+            if i != sig.agent_pos
+        ]
+        pairs = [
+            (x, y)
+            for k, x in enumerate(free)
+            for y in free[k + 1 :]
+            if _overlapping(task, x[1], y[1])
+        ]
         if not pairs:
             continue
         params = tuple(dict.fromkeys(p for pair in pairs for p in pair))
-        dropped = tuple(a.step for a in task.actions
-                        if a.schema == sig.name and len(set(a.args)) != len(a.args))
+        dropped = tuple(
+            a.step for a in task.actions if a.schema == sig.name and len(set(a.args)) != len(a.args)
+        )
         dropped = tuple(dict.fromkeys(dropped))
         dropped_steps.update(dropped)
         overlaps.append(Overlap(sig.name, params, dropped))

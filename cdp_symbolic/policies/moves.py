@@ -24,8 +24,7 @@ class Move:
     bit: int | None
 
 
-def is_open(task: GroundTask, vocab: StepVocab, state: State, done: DoneSet,
-            action: int) -> bool:
+def is_open(task: GroundTask, vocab: StepVocab, state: State, done: DoneSet, action: int) -> bool:
     """Ground action ``action`` is applicable in ``state`` and its step is not in ``done``
     (a step outside the vocabulary is never done)."""
     act = task.actions[action]
@@ -35,8 +34,9 @@ def is_open(task: GroundTask, vocab: StepVocab, state: State, done: DoneSet,
     return bit is None or not (done >> bit) & 1
 
 
-def open_moves(task: GroundTask, vocab: StepVocab, state: State, done: DoneSet,
-               agent: str | None) -> list[Move]:
+def open_moves(
+    task: GroundTask, vocab: StepVocab, state: State, done: DoneSet, agent: str | None
+) -> list[Move]:
     """Every move of ``agent`` that :func:`is_open` allows, by ascending action index (the
     tracker counts a step outside the vocabulary as a move that carries no evidence)."""
     index = vocab.index

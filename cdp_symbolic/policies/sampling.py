@@ -74,8 +74,9 @@ def sample_steps(bank: GoalBank, rng: np.random.Generator, n: int) -> list[list[
     return [[names[b] for b in sample_sequence(bank, rng)] for _ in range(n)]
 
 
-def enumerate_sequences(bank: GoalBank, limit: int | None = None,
-                        done: int = 0) -> Iterator[tuple[int, ...]]:
+def enumerate_sequences(
+    bank: GoalBank, limit: int | None = None, done: int = 0
+) -> Iterator[tuple[int, ...]]:
     """Every linearization consistent with ``done``, depth first, at most ``limit``."""
     produced = 0
     stack: list[tuple[int, tuple[int, ...]]] = [(done, ())]

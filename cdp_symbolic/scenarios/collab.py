@@ -80,12 +80,17 @@ class TurnRecord:
         return min(1.0, max(0.0, (k - self.ahead) / self.tied)) if self.tied > 0 else 0.0
 
     def to_json(self) -> dict[str, Any]:
-        return {"t": self.t, "agent": self.agent, "step": self.step,
-                "top3": [[g, round(p, 6)] for g, p in self.top3], "rank": self.rank,
-                "terms": {k: round(float(v), 6) for k, v in self.terms.items()},
-                "considered": [[s, round(float(v), 6)] for s, v in self.considered],
-                "ahead": self.rank - 1 if self.ahead is None else self.ahead,
-                "tied": self.tied}
+        return {
+            "t": self.t,
+            "agent": self.agent,
+            "step": self.step,
+            "top3": [[g, round(p, 6)] for g, p in self.top3],
+            "rank": self.rank,
+            "terms": {k: round(float(v), 6) for k, v in self.terms.items()},
+            "considered": [[s, round(float(v), 6)] for s, v in self.considered],
+            "ahead": self.rank - 1 if self.ahead is None else self.ahead,
+            "tied": self.tied,
+        }
 
 
 @dataclass(frozen=True, slots=True)
@@ -113,8 +118,12 @@ class Switch:
     previous: str
 
     def to_json(self) -> dict[str, Any]:
-        return {"t": self.t, "human_turn": self.human_turn, "goal": self.goal,
-                "previous": self.previous}
+        return {
+            "t": self.t,
+            "human_turn": self.human_turn,
+            "goal": self.goal,
+            "previous": self.previous,
+        }
 
 
 @dataclass(frozen=True, slots=True)
@@ -143,9 +152,14 @@ class Episode:
         return sum(1 for t in self.turns if t.terms.get("ties", 1) >= 2)
 
     def to_json(self) -> dict[str, Any]:
-        out: dict[str, Any] = {"goal": self.goal, "method": self.method, "trial": self.trial,
-                               "goal_steps": self.goal_steps, "steps_taken": self.steps_taken,
-                               "tie_decisions": self.tie_decisions}
+        out: dict[str, Any] = {
+            "goal": self.goal,
+            "method": self.method,
+            "trial": self.trial,
+            "goal_steps": self.goal_steps,
+            "steps_taken": self.steps_taken,
+            "tie_decisions": self.tie_decisions,
+        }
         if self.switches:  # only then: an episode without a switch keeps its old bytes
             out["start_goal"] = self.switches[0].previous
             out["switches"] = [w.to_json() for w in self.switches]
@@ -171,12 +185,28 @@ def true_rank(belief: np.ndarray, goal: int) -> int:
     return ahead + tied
 
 
-def _record(t: int, agent: str, step: str | None, bank: PolicyBank, belief: np.ndarray,
-            goal: int, terms: dict[str, float] | None = None,
-            considered: tuple[tuple[str, float], ...] = ()) -> TurnRecord:
+def _record(
+    t: int,
+    agent: str,
+    step: str | None,
+    bank: PolicyBank,
+    belief: np.ndarray,
+    goal: int,
+    terms: dict[str, float] | None = None,
+    considered: tuple[tuple[str, float], ...] = (),
+) -> TurnRecord:
     ahead, tied = standing(belief, goal)
-    return TurnRecord(t, agent, step, tuple(top_k(bank, belief, 3)), ahead + tied,
-                      terms or {}, considered, ahead, tied)
+    return TurnRecord(
+        t,
+        agent,
+        step,
+        tuple(top_k(bank, belief, 3)),
+        ahead + tied,
+        terms or {},
+        considered,
+        ahead,
+        tied,
+    )
 
 
 def completable(goal: GoalBank, done: int) -> bool:
@@ -198,17 +228,26 @@ def human_step(ctx: Context, goal: int, rng: np.random.Generator, epsilon: float
     probs = np.array([g.pi(m.bit, tr.done) for m in moves])
     if not probs.sum() > 0:
         names = [ex.bank.vocab.steps[b] for b in g.enabled(tr.done)]
-        raise StuckError(f"goal {g.name!r} is stuck after {[str(t) for t in tr.history]}: "
-                         f"no enabled step is applicable (enabled: {names})")
+        raise StuckError(
+            f"goal {g.name!r} is stuck after {[str(t) for t in tr.history]}: "
+            f"no enabled step is applicable (enabled: {names})"
+        )
     probs = probs / probs.sum()
     if epsilon > 0 and rng.random() < epsilon:
         return moves[int(rng.integers(len(moves)))]
     return moves[int(rng.choice(len(moves), p=probs))]
 
 
-def run_episode(ctx: Context, policy: RobotPolicy, goal: int, rng: np.random.Generator,
-                method: str = "", trial: int = 0, epsilon: float = 0.0,
-                switching: Switching | None = None) -> Episode:
+def run_episode(
+    ctx: Context,
+    policy: RobotPolicy,
+    goal: int,
+    rng: np.random.Generator,
+    method: str = "",
+    trial: int = 0,
+    epsilon: float = 0.0,
+    switching: Switching | None = None,
+) -> Episode:
     """Play until every step of the human's (final) goal is done; human first, one step
     per turn. ``switching``: the human may change goal (see the module docstring)."""
     tr, bank = ctx.tracker, ctx.expander.bank
@@ -219,8 +258,11 @@ def run_episode(ctx: Context, policy: RobotPolicy, goal: int, rng: np.random.Gen
     switches: list[Switch] = []
     # (t, agent, step, belief after the turn, terms, considered): ranked against the
     # final goal once the episode is over
-    raw: list[tuple[int, str, str | None, np.ndarray, dict[str, float] | None,
-                    tuple[tuple[str, float], ...]]] = []
+    raw: list[
+        tuple[
+            int, str, str | None, np.ndarray, dict[str, float] | None, tuple[tuple[str, float], ...]
+        ]
+    ] = []
     robot_bits: list[tuple[int, int | None]] = []
     # every human turn does a new step and a step is done at most once, so this bound
     # can only be reached by a bug: it turns a would-be endless loop into an error
@@ -228,12 +270,18 @@ def run_episode(ctx: Context, policy: RobotPolicy, goal: int, rng: np.random.Gen
     human_turn, k = True, 0
     while not bank.goals[goal].is_complete(tr.done):
         if len(raw) >= limit:
-            raise StuckError(f"goal {bank.goals[goal].name!r} did not finish within {limit} "
-                             f"turns with method {method!r}")
+            raise StuckError(
+                f"goal {bank.goals[goal].name!r} did not finish within {limit} "
+                f"turns with method {method!r}"
+            )
         if human_turn:
             k += 1
-            if sw is not None and switch_rng is not None and len(switches) < sw.max_switches \
-                    and (k == sw.at or (sw.prob > 0 and switch_rng.random() < sw.prob)):
+            if (
+                sw is not None
+                and switch_rng is not None
+                and len(switches) < sw.max_switches
+                and (k == sw.at or (sw.prob > 0 and switch_rng.random() < sw.prob))
+            ):
                 others = switch_targets(bank, goal, tr.done)
                 if others:
                     new = others[randbelow(switch_rng, len(others))]
@@ -248,11 +296,27 @@ def run_episode(ctx: Context, policy: RobotPolicy, goal: int, rng: np.random.Gen
             if dec.move is not None:
                 tr.apply(dec.move.agent, dec.move.step)
                 robot_bits.append((len(raw) + 1, dec.move.bit))
-            raw.append((len(raw) + 1, ctx.expander.robot, dec.move.step if dec.move else None,
-                        tr.belief.copy(), dec.terms, dec.considered))
+            raw.append(
+                (
+                    len(raw) + 1,
+                    ctx.expander.robot,
+                    dec.move.step if dec.move else None,
+                    tr.belief.copy(),
+                    dec.terms,
+                    dec.considered,
+                )
+            )
         human_turn = not human_turn
     g = bank.goals[goal]
     turns = tuple(_record(t, a, s, bank, b, goal, terms, c) for t, a, s, b, terms, c in raw)
     off = tuple(t for t, bit in robot_bits if bit is None or not (g.mask >> bit) & 1)
-    return Episode(g.name, method, trial, g.realized_length(tr.done), turns, tuple(switches),
-                   off, ctx.expander.human)
+    return Episode(
+        g.name,
+        method,
+        trial,
+        g.realized_length(tr.done),
+        turns,
+        tuple(switches),
+        off,
+        ctx.expander.human,
+    )

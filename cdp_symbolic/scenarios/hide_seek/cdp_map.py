@@ -45,9 +45,7 @@ def cdp_map(
             f"unknown divergence {divergence!r}", hint="choose one of " + ", ".join(DIVERGENCES)
         )
     bank = list(policies)
-    return {
-        c: informativeness(move_matrix(world, bank, c), divergence) for c in world.grid.free
-    }
+    return {c: informativeness(move_matrix(world, bank, c), divergence) for c in world.grid.free}
 
 
 def cdp_set(values: Mapping[Cell, float], theta: float) -> frozenset[Cell]:

@@ -59,8 +59,11 @@ def compile_map(
     """
     map_dir = Path(map_dir)
     if divergence is not None and divergence not in DIVERGENCES:
-        raise CdpInputError(f"unknown divergence {divergence!r}", param="divergence",
-                            hint="choose one of " + ", ".join(DIVERGENCES))
+        raise CdpInputError(
+            f"unknown divergence {divergence!r}",
+            param="divergence",
+            hint="choose one of " + ", ".join(DIVERGENCES),
+        )
     timer = Timer()
     spec_file = Path(spec_path) if spec_path is not None else default_spec_path(map_dir)
     with timer.stage("map"):
@@ -89,12 +92,21 @@ def compile_map(
         "input_hash": input_hash(files, options),
         "inputs": [f.name for f in files],
         "options": options,
-        "map": {"rows": grid.rows, "cols": grid.cols, "free_cells": len(grid.free),
-                "objects": [o.name for o in grid.objects], "spots": [n for n, _ in grid.spots]},
+        "map": {
+            "rows": grid.rows,
+            "cols": grid.cols,
+            "free_cells": len(grid.free),
+            "objects": [o.name for o in grid.objects],
+            "spots": [n for n, _ in grid.spots],
+        },
         "grounding": _grounding_stats(gt),
         "strategies": [
-            {"name": s.name, "waypoints": [grid.cell_name(c) for c in s.waypoints],
-             "hide_at": grid.cell_name(s.hide_at), "refs": list(s.refs)}
+            {
+                "name": s.name,
+                "waypoints": [grid.cell_name(c) for c in s.waypoints],
+                "hide_at": grid.cell_name(s.hide_at),
+                "refs": list(s.refs),
+            }
             for s in spec.strategies
         ],
         "evasion_steps": spec.evasion.steps,
@@ -106,8 +118,12 @@ def compile_map(
             "theta_rule": THETA_RULE,
             "theta_by_rule": choose_theta(values, div),
             "cdps_at_theta_4": len(cdp_set(values, COUNT_THETA)),
-            "M": {"min": vals[0], "median": statistics.median(vals), "max": vals[-1],
-                  "mean": round(statistics.fmean(vals), 6)},
+            "M": {
+                "min": vals[0],
+                "median": statistics.median(vals),
+                "max": vals[-1],
+                "mean": round(statistics.fmean(vals), 6),
+            },
             "num_cdps": len(cdps),
             "cells": [grid.cell_name(c) for c in sorted(cdps)],
         },
@@ -115,21 +131,27 @@ def compile_map(
         "files": list(FILES),
     }
     out = Path(out_dir) if out_dir is not None else default_out(map_dir)
-    write_dir_atomic(out, {
-        "manifest.json": dumps(manifest),
-        "cdp_map.json": _map_json(grid, values, div, chosen),
-        "cdp_heatmap.png": png,
-    })
+    write_dir_atomic(
+        out,
+        {
+            "manifest.json": dumps(manifest),
+            "cdp_map.json": _map_json(grid, values, div, chosen),
+            "cdp_heatmap.png": png,
+        },
+    )
     return manifest
 
 
-def _theta(values: dict, div: str, given: float | None, spec_div: str, spec_theta: float,
-           spec_file: Path) -> tuple[float, str]:
+def _theta(
+    values: dict, div: str, given: float | None, spec_div: str, spec_theta: float, spec_file: Path
+) -> tuple[float, str]:
     """The threshold and a sentence saying where it came from."""
     if given is not None:
         if DIVERGENCES[div].count_form and given < COUNT_THETA:
-            raise CdpInputError(f"theta {given:g} is below 4, the paper's least for the count "
-                                "divergence", param="theta")
+            raise CdpInputError(
+                f"theta {given:g} is below 4, the paper's least for the count divergence",
+                param="theta",
+            )
         return float(given), "given (--theta)"
     if div == spec_div:
         return spec_theta, f"the spec ({spec_file.name}, cdp.theta)"
@@ -142,10 +164,12 @@ def _grounding_stats(gt: GridTask) -> dict[str, Any]:
         "atoms": len(gt.task.atoms),
         "actions": len(acts),
         "agents": list(gt.task.agents),
-        "move_actions": {a: sum(x.schema == "move" and x.agent == a for x in acts)
-                         for a in gt.task.agents},
-        "stay_actions": {a: sum(x.schema == "stay" and x.agent == a for x in acts)
-                         for a in gt.task.agents},
+        "move_actions": {
+            a: sum(x.schema == "move" and x.agent == a for x in acts) for a in gt.task.agents
+        },
+        "stay_actions": {
+            a: sum(x.schema == "stay" and x.agent == a for x in acts) for a in gt.task.agents
+        },
         "cells": len(gt.cells),
         "edges": len(gt.weights) // 2,
         "diagonal_edges": sum(w > 1 for w in gt.weights.values()) // 2,
@@ -153,9 +177,11 @@ def _grounding_stats(gt: GridTask) -> dict[str, Any]:
 
 
 def _map_json(grid: GridMap, values: dict, div: str, theta: float) -> str:
-    return dumps({
-        "domain": grid.name,
-        "divergence": div,
-        "theta": theta,
-        "M": {grid.cell_name(c): round(values[c], 12) for c in grid.free},
-    })
+    return dumps(
+        {
+            "domain": grid.name,
+            "divergence": div,
+            "theta": theta,
+            "M": {grid.cell_name(c): round(values[c], 12) for c in grid.free},
+        }
+    )

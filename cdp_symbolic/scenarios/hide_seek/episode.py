@@ -25,8 +25,16 @@ from cdp_symbolic.stats import mean_se
 
 MAX_STEPS = 100
 
-__all__ = ["MAX_STEPS", "CatchStats", "EpisodeResult", "Frame", "IllegalMoveError",
-           "catch_time_stats", "draw_starts", "run_episode"]
+__all__ = [
+    "MAX_STEPS",
+    "CatchStats",
+    "EpisodeResult",
+    "Frame",
+    "IllegalMoveError",
+    "catch_time_stats",
+    "draw_starts",
+    "run_episode",
+]
 
 
 @dataclass(frozen=True, slots=True)

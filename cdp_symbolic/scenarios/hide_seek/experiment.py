@@ -62,8 +62,9 @@ def draw_episodes(scenario: Scenario, episodes: int, seed: int) -> list[Draw]:
     return out
 
 
-def play(scenario: Scenario, method: str, draw: Draw, seed: int,
-         max_steps: int = MAX_STEPS) -> Record:
+def play(
+    scenario: Scenario, method: str, draw: Draw, seed: int, max_steps: int = MAX_STEPS
+) -> Record:
     """Episode ``draw.episode`` with a fresh seeker of ``method``."""
     seeker = make_seeker(method, scenario)
     rng = np.random.default_rng([seed, draw.episode])
@@ -71,8 +72,9 @@ def play(scenario: Scenario, method: str, draw: Draw, seed: int,
     return Record(method, draw, res)
 
 
-def _chunk(scenario: Scenario, jobs: Sequence[tuple[str, Draw]], seed: int,
-           max_steps: int) -> list[Record]:
+def _chunk(
+    scenario: Scenario, jobs: Sequence[tuple[str, Draw]], seed: int, max_steps: int
+) -> list[Record]:
     return [play(scenario, m, d, seed, max_steps) for m, d in jobs]
 
 
@@ -88,8 +90,9 @@ def run_experiment(
     """Every method on every draw; joblib processes when ``workers > 1``."""
     for m in methods:
         if m not in SEEKERS:
-            raise CdpInputError(f"unknown seeker {m!r}", param="methods",
-                                hint="choose from " + ", ".join(SEEKERS))
+            raise CdpInputError(
+                f"unknown seeker {m!r}", param="methods", hint="choose from " + ", ".join(SEEKERS)
+            )
     jobs = [(m, d) for m in methods for d in draws]
     total, out = len(jobs), []
     if workers <= 1:
@@ -101,7 +104,7 @@ def run_experiment(
     from joblib import Parallel, delayed
 
     size = max(1, -(-total // (4 * workers)))  # ~4 chunks per worker, for the progress bar
-    chunks = [jobs[i:i + size] for i in range(0, total, size)]
+    chunks = [jobs[i : i + size] for i in range(0, total, size)]
     parallel = Parallel(n_jobs=workers, return_as="generator")
     for part in parallel(delayed(_chunk)(scenario, c, seed, max_steps) for c in chunks):
         out.extend(part)
@@ -110,8 +113,9 @@ def run_experiment(
     return out
 
 
-def results(records: Sequence[Record], methods: Sequence[str],
-            config: dict[str, Any]) -> dict[str, Any]:
+def results(
+    records: Sequence[Record], methods: Sequence[str], config: dict[str, Any]
+) -> dict[str, Any]:
     """``{"methods": {m: {"time_to_catch": {"mean", "se"}, "caught", "episodes"}}, "config"}``."""
     out: dict[str, Any] = {"methods": {}, "config": config}
     for m in methods:
@@ -134,32 +138,47 @@ def record_json(scenario: Scenario, rec: Record) -> dict[str, Any]:
     frames = []
     for t, f in enumerate(res.trace, start=1):
         frame: dict[str, Any] = {
-            "t": t, "hider": _pose(grid, f.hider), "seeker": _pose(grid, f.seeker),
-            "hider_action": f.hider_action, "seeker_action": f.seeker_action, "seen": f.seen,
+            "t": t,
+            "hider": _pose(grid, f.hider),
+            "seeker": _pose(grid, f.seeker),
+            "hider_action": f.hider_action,
+            "seeker_action": f.seeker_action,
+            "seen": f.seen,
         }
         if f.belief is not None:
             b = np.asarray(f.belief)
             frame["top3"] = [[names[i], round(float(b[i]), 4)] for i in top(b, 3)]
         frames.append(frame)
     return {
-        "method": rec.method, "episode": rec.draw.episode, "strategy": res.strategy,
+        "method": rec.method,
+        "episode": rec.draw.episode,
+        "strategy": res.strategy,
         "start": {"hider": _pose(grid, res.start[0]), "seeker": _pose(grid, res.start[1])},
-        "caught": res.caught, "steps": res.steps, "sightings": res.sightings, "trace": frames,
+        "caught": res.caught,
+        "steps": res.steps,
+        "sightings": res.sightings,
+        "trace": frames,
     }
 
 
 def markdown(res: dict[str, Any]) -> str:
     """The results table (mean ± standard error of the time to catch)."""
     cfg = res["config"]
-    lines = [f"## {cfg['domain']}: time to catch", "",
-             "| method | episodes | caught | time to catch (mean ± se) |",
-             "|---|---:|---:|---:|"]
+    lines = [
+        f"## {cfg['domain']}: time to catch",
+        "",
+        "| method | episodes | caught | time to catch (mean ± se) |",
+        "|---|---:|---:|---:|",
+    ]
     for m, r in res["methods"].items():
         t = r["time_to_catch"]
         lines.append(f"| {m} | {r['episodes']} | {r['caught']} | {t['mean']:.2f} ± {t['se']:.2f} |")
-    lines += ["", f"Steps until capture, capped at {cfg['max_steps']} (uncaught episodes count "
-              f"{cfg['max_steps']}); seed {cfg['seed']}; the same {cfg['episodes']} "
-              "(strategy, start) draws for every method."]
+    lines += [
+        "",
+        f"Steps until capture, capped at {cfg['max_steps']} (uncaught episodes count "
+        f"{cfg['max_steps']}); seed {cfg['seed']}; the same {cfg['episodes']} "
+        "(strategy, start) draws for every method.",
+    ]
     return "\n".join(lines) + "\n"
 
 
@@ -174,14 +193,21 @@ def bar_chart(res: dict[str, Any]) -> bytes:
     ses = [res["methods"][m]["time_to_catch"]["se"] for m in methods]
     fig = Figure(figsize=(1.3 * len(methods) + 1.8, 3.4))
     ax = fig.subplots()
-    ax.bar(range(len(methods)), means, yerr=ses, capsize=4,
-           color=[f"C{i}" for i in range(len(methods))])
+    ax.bar(
+        range(len(methods)),
+        means,
+        yerr=ses,
+        capsize=4,
+        color=[f"C{i}" for i in range(len(methods))],
+    )
     ax.set_xticks(range(len(methods)))
     ax.set_xticklabels(methods, fontsize=8)
     ax.set_ylabel("time to catch (steps)")
     ax.set_ylim(0, res["config"]["max_steps"] * 1.05)
-    ax.set_title(f"{res['config']['domain']}: mean ± se over {res['config']['episodes']} "
-                 "episodes", fontsize=9)
+    ax.set_title(
+        f"{res['config']['domain']}: mean ± se over {res['config']['episodes']} episodes",
+        fontsize=9,
+    )
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})

@@ -60,15 +60,20 @@ def make_scenario(world: World, spec: StrategySpec) -> Scenario:
     return Scenario(world, spec, policies, values, cdp_set(values, spec.theta))
 
 
-def load_world(map_dir: Path | str, *,
-               max_ground_actions: int = DEFAULT_MAX_GROUND_ACTIONS) -> World:
+def load_world(
+    map_dir: Path | str, *, max_ground_actions: int = DEFAULT_MAX_GROUND_ACTIONS
+) -> World:
     """``map.txt`` plus the grounded ``domain.pddl`` / ``problem.pddl`` of the folder."""
     grid = load_map(map_dir)
     return build_world(grid, ground_map(map_dir, grid, max_ground_actions=max_ground_actions))
 
 
-def load_scenario(map_dir: Path | str, spec_path: Path | str | None = None, *,
-                  max_ground_actions: int = DEFAULT_MAX_GROUND_ACTIONS) -> Scenario:
+def load_scenario(
+    map_dir: Path | str,
+    spec_path: Path | str | None = None,
+    *,
+    max_ground_actions: int = DEFAULT_MAX_GROUND_ACTIONS,
+) -> Scenario:
     """Load map, PDDL, views, strategies (default: ``default_spec_path``) and the CDP map."""
     world = load_world(map_dir, max_ground_actions=max_ground_actions)
     spec = load_strategy_spec(spec_path or default_spec_path(map_dir), world.grid, world.vis)

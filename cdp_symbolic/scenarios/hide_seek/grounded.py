@@ -129,8 +129,9 @@ def _heading(src: Cell, dst: Cell) -> int:
     return -1 if heading is None else int(heading)
 
 
-def ground_map(map_dir: Path | str, grid: GridMap, *,
-               max_ground_actions: int = DEFAULT_MAX_GROUND_ACTIONS) -> GridTask:
+def ground_map(
+    map_dir: Path | str, grid: GridMap, *, max_ground_actions: int = DEFAULT_MAX_GROUND_ACTIONS
+) -> GridTask:
     """Read and ground ``map_dir``'s ``domain.pddl`` + ``problem.pddl`` (the committed ones)."""
     model = load_domain(map_dir)
     return grid_task(ground(model, max_ground_actions), grid, model.problem_path)

@@ -23,9 +23,17 @@ from cdp_symbolic.scenarios.hide_seek.world import Pose
 ARROWS = ("^", "/", ">", "\\", "v", "/", "<", "\\")  # N NE E SE S SW W NW
 
 # map files use letters (furniture), digits (spots), '#' and '.': these never clash
-GLYPHS = {"hider": "@", "seeker": "&", "capture": "!", "seeker_view": "+",
-          "hider_view": "-", "both_views": "*", "hiding_place": "$", "wall": WALL,
-          "floor": "."}
+GLYPHS = {
+    "hider": "@",
+    "seeker": "&",
+    "capture": "!",
+    "seeker_view": "+",
+    "hider_view": "-",
+    "both_views": "*",
+    "hiding_place": "$",
+    "wall": WALL,
+    "floor": ".",
+}
 
 
 def _frames(res: EpisodeResult) -> list[tuple[int, Pose, Pose, Frame | None]]:
@@ -48,24 +56,29 @@ def _top3(scenario: Scenario, frame: Frame | None, truth: str) -> str:
         return "uniform"
     b = np.asarray(frame.belief)
     names = scenario.names
-    return ", ".join(
-        f"{'*' if names[i] == truth else ''}{names[i]} {b[i]:.2f}" for i in top(b, 3)
-    )
+    return ", ".join(f"{'*' if names[i] == truth else ''}{names[i]} {b[i]:.2f}" for i in top(b, 3))
 
 
 def legend(scenario: Scenario) -> str:
     """Every glyph of :func:`ascii_frames`, the map's furniture included."""
     g = GLYPHS
-    parts = [f"{g['hider']} hider", f"{g['seeker']} seeker", f"{g['capture']} capture",
-             f"{g['seeker_view']} seeker's view", f"{g['hider_view']} hider's view",
-             f"{g['both_views']} both views", f"{g['hiding_place']} the hider's hiding place",
-             f"{g['wall']} wall", f"{g['floor']} floor"]
+    parts = [
+        f"{g['hider']} hider",
+        f"{g['seeker']} seeker",
+        f"{g['capture']} capture",
+        f"{g['seeker_view']} seeker's view",
+        f"{g['hider_view']} hider's view",
+        f"{g['both_views']} both views",
+        f"{g['hiding_place']} the hider's hiding place",
+        f"{g['wall']} wall",
+        f"{g['floor']} floor",
+    ]
     objs = sorted({(o.symbol, o.name, o.tall) for o in scenario.world.grid.objects})
     parts += [f"{sym} {name} ({'tall' if tall else 'low'})" for sym, name, tall in objs]
     return "legend: " + ", ".join(parts)
 
 
-def _wrap(text: str, font, width: int) -> list[str]:  # noqa: ANN001 - a PIL font
+def _wrap(text: str, font, width: int) -> list[str]:
     """Greedy word wrap to ``width`` pixels."""
     lines, line = [], ""
     for word in text.split(" "):
@@ -124,15 +137,24 @@ def ascii_frames(scenario: Scenario, res: EpisodeResult) -> list[str]:
 
 
 _COLOURS = {
-    "wall": (20, 20, 20), "tall": (105, 105, 105), "low": (169, 169, 169),
-    "floor": (250, 250, 250), "seeker_view": (190, 215, 255), "hider_view": (255, 220, 180),
-    "both": (215, 190, 235), "hide": (120, 200, 120), "hider": (210, 40, 40),
-    "seeker": (30, 80, 200), "text": (0, 0, 0), "cdp": (230, 180, 0),
+    "wall": (20, 20, 20),
+    "tall": (105, 105, 105),
+    "low": (169, 169, 169),
+    "floor": (250, 250, 250),
+    "seeker_view": (190, 215, 255),
+    "hider_view": (255, 220, 180),
+    "both": (215, 190, 235),
+    "hide": (120, 200, 120),
+    "hider": (210, 40, 40),
+    "seeker": (30, 80, 200),
+    "text": (0, 0, 0),
+    "cdp": (230, 180, 0),
 }
 
 
-def gif_bytes(scenario: Scenario, res: EpisodeResult, cell_px: int = 22,
-              frame_ms: int = 250) -> bytes:
+def gif_bytes(
+    scenario: Scenario, res: EpisodeResult, cell_px: int = 22, frame_ms: int = 250
+) -> bytes:
     """An animated GIF of the episode (CDP cells dotted gold): deterministic bytes."""
     from PIL import Image, ImageDraw, ImageFont
 
@@ -148,8 +170,10 @@ def gif_bytes(scenario: Scenario, res: EpisodeResult, cell_px: int = 22,
     for t, hider, seeker, frame in frames:
         caught = frame is not None and hider.cell == seeker.cell
         status = f"t={t}" + ("  CAUGHT" if caught else "") + f"  truth: {res.strategy}"
-        texts.append(_wrap(status, font, width - 8)
-                     + _wrap(_top3(scenario, frame, res.strategy), font, width - 8))
+        texts.append(
+            _wrap(status, font, width - 8)
+            + _wrap(_top3(scenario, frame, res.strategy), font, width - 8)
+        )
     text_h = 4 + line_h * max(len(lines) for lines in texts)  # every frame the same size
     images = []
     for (_, hider, seeker, _frame), lines in zip(frames, texts, strict=True):
@@ -180,8 +204,10 @@ def gif_bytes(scenario: Scenario, res: EpisodeResult, cell_px: int = 22,
                 draw.rectangle(box, fill=_COLOURS[key], outline=(225, 225, 225))
                 if cell in scenario.cdp_cells:
                     m = cell_px // 2
-                    draw.ellipse((box[0] + m - 2, box[1] + m - 2, box[0] + m + 2, box[1] + m + 2),
-                                 fill=_COLOURS["cdp"])
+                    draw.ellipse(
+                        (box[0] + m - 2, box[1] + m - 2, box[0] + m + 2, box[1] + m + 2),
+                        fill=_COLOURS["cdp"],
+                    )
         for pose, key in ((seeker, "seeker"), (hider, "hider")):
             r, c = pose.cell
             x, y = c * cell_px + cell_px // 2, r * cell_px + cell_px // 2
@@ -194,8 +220,15 @@ def gif_bytes(scenario: Scenario, res: EpisodeResult, cell_px: int = 22,
             draw.text((4, y0 + k * line_h), line, fill=_COLOURS["text"], font=font)
         images.append(img.convert("P", palette=Image.Palette.ADAPTIVE, colors=64))
     buf = io.BytesIO()
-    images[0].save(buf, format="GIF", save_all=True, append_images=images[1:],
-                   duration=frame_ms, loop=0, optimize=False)
+    images[0].save(
+        buf,
+        format="GIF",
+        save_all=True,
+        append_images=images[1:],
+        duration=frame_ms,
+        loop=0,
+        optimize=False,
+    )
     return buf.getvalue()
 
 

@@ -80,7 +80,7 @@ def plan(
     hider: Pose,
     belief: np.ndarray,
     rng: np.random.Generator,
-    config: RhpConfig = RhpConfig(),  # noqa: B008 - frozen value
+    config: RhpConfig = RhpConfig(),
     use_cdp: bool = True,
 ) -> Plan:
     """The best seeker path from the current poses (``use_cdp=False``: ``lambda_2 = 0``)."""

@@ -121,8 +121,12 @@ def load_strategy_spec(
         except CdpInputError as err:  # keep this loader's wording for syntax errors
             if not err.message.startswith("YAML syntax error: "):
                 raise
-            raise CdpInputError("not valid YAML: " + err.message.removeprefix(
-                "YAML syntax error: "), path=err.path, line=err.line, col=err.col) from err
+            raise CdpInputError(
+                "not valid YAML: " + err.message.removeprefix("YAML syntax error: "),
+                path=err.path,
+                line=err.line,
+                col=err.col,
+            ) from err
         data = yaml.safe_load(text)
     except OSError as err:
         raise CdpInputError(f"cannot read strategies: {err.strerror}", path=path) from err
@@ -193,18 +197,24 @@ def load_strategy_spec(
         raise fail("'cdp' must be a mapping with 'theta' (and 'divergence')", "cdp")
     for key in cdp:
         if key not in ("theta", "divergence"):
-            raise fail(f"unknown key {key!r}", "cdp", key,
-                       hint=suggest(str(key), ["theta", "divergence"]))
+            raise fail(
+                f"unknown key {key!r}", "cdp", key, hint=suggest(str(key), ["theta", "divergence"])
+            )
     divergence = cdp.get("divergence", DEFAULT_DIVERGENCE)
     if divergence not in DIVERGENCES:
-        raise fail(f"unknown divergence {divergence!r}", "cdp", "divergence",
-                   hint="choose one of " + ", ".join(DIVERGENCES))
+        raise fail(
+            f"unknown divergence {divergence!r}",
+            "cdp",
+            "divergence",
+            hint="choose one of " + ", ".join(DIVERGENCES),
+        )
     theta = cdp.get("theta", DEFAULT_THETA)
     if not isinstance(theta, int | float) or isinstance(theta, bool):
         raise fail("'theta' must be a number", "cdp", "theta")
     if DIVERGENCES[divergence].count_form and theta < COUNT_THETA:
-        raise fail(f"theta {theta} is below 4, the paper's least for the count divergence",
-                   "cdp", "theta")
+        raise fail(
+            f"theta {theta} is below 4, the paper's least for the count divergence", "cdp", "theta"
+        )
     return StrategySpec(tuple(out), Evasion(steps), float(theta), str(path), divergence)
 
 
