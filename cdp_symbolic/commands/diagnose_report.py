@@ -188,33 +188,29 @@ def _cluster_order(data: dict[str, Any]) -> list[int]:
 def _png(fig: Any) -> bytes:
     import io
 
-    import matplotlib.pyplot as plt
-
     buf = io.BytesIO()
     fig.tight_layout()
     fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})
-    plt.close(fig)
     return buf.getvalue()
 
 
 def wcd_heatmap(data: dict[str, Any], name: str) -> bytes:
     """The wcd matrix with goals clustered: PNG bytes."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib import colormaps
+    from matplotlib.figure import Figure  # no pyplot state, no backend switch
 
     order = _cluster_order(data)
     labels = [data["goals"][i] for i in order]
     mat = [[data["wcd"][i][j] for j in order] for i in order]
     n = len(order)
     size = max(4.0, 0.28 * n + 2.5)
-    fig, ax = plt.subplots(figsize=(size + 1, size))
+    fig = Figure(figsize=(size + 1, size))
+    ax = fig.subplots()
     # the diagonal (|g|) would swamp the colour scale: grey it out
     import numpy as np
 
     masked = np.ma.masked_array(np.array(mat, dtype=float), mask=np.eye(n, dtype=bool))
-    cmap = plt.get_cmap("viridis").with_extremes(bad="0.85")
+    cmap = colormaps["viridis"].with_extremes(bad="0.85")
     im = ax.imshow(masked, cmap=cmap, vmin=0)
     ax.set_xticks(range(n))
     ax.set_yticks(range(n))
@@ -231,14 +227,12 @@ def wcd_heatmap(data: dict[str, Any], name: str) -> bytes:
 
 def ratio_chart(data: dict[str, Any], name: str) -> bytes:
     """E[T_id] / |g| per goal, with P(T_id < |g|) as a marker: PNG bytes."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # no pyplot state, no backend switch
 
     goals = data["goals"]
     n = len(goals)
-    fig, ax = plt.subplots(figsize=(max(4.0, 0.3 * n + 2), 3.6))
+    fig = Figure(figsize=(max(4.0, 0.3 * n + 2), 3.6))
+    ax = fig.subplots()
     ax.bar(range(n), [data["id_ratio"][g] for g in goals], color="C0", label="E[T_id] / |g|")
     ax.plot(
         range(n),

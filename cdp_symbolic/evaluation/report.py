@@ -203,13 +203,11 @@ def bar_chart(
     metric is a count or a percentage): PNG bytes."""
     import io
 
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # no pyplot state, no backend switch
 
     methods = [m for m in methods if m in res["methods"]]
-    fig, axes = plt.subplots(1, len(metrics), figsize=(3.2 * len(metrics), 3.4))
+    fig = Figure(figsize=(3.2 * len(metrics), 3.4))
+    axes = fig.subplots(1, len(metrics))
     axes = [axes] if len(metrics) == 1 else list(axes)
     for ax, metric in zip(axes, metrics, strict=True):
         means = [res["methods"][m][metric]["mean"] for m in methods]
@@ -229,5 +227,4 @@ def bar_chart(
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})
-    plt.close(fig)
     return buf.getvalue()
