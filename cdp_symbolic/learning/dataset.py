@@ -275,6 +275,31 @@ def _run_goal(args: tuple) -> GoalPart:
     return build_goal_part(*args)
 
 
+def build_parts(
+    run: Callable[[tuple], GoalPart],
+    jobs: list[tuple],
+    workers: int,
+    progress: Progress | None,
+    stage: str,
+) -> list[GoalPart]:
+    """Every goal's part, in goal order, here or over ``workers`` processes (``run`` is a
+    module-level function, so it pickles); the bytes do not depend on ``workers``."""
+    n = len(jobs)
+    parts: list[GoalPart] = []
+    if workers == 1 or n == 1:
+        for gi, job in enumerate(jobs):
+            parts.append(run(job))
+            if progress:
+                progress(stage, gi + 1, n)
+        return parts
+    with ProcessPoolExecutor(min(workers, n), mp_context=mp_context()) as pool:
+        for gi, part in enumerate(pool.map(run, jobs)):
+            parts.append(part)
+            if progress:
+                progress(stage, gi + 1, n)
+    return parts
+
+
 def build_dataset(
     bank: PolicyBank,
     out: Path,
@@ -322,18 +347,7 @@ def build_dataset(
         # the bank (~100 kB pickled) travels with each job: no per-process globals
         extra = (switch_prob, max_switches) if switching else ()
         jobs = [(bank, gi, per_goal, seed, val_fraction, parts_dir, fmt, *extra) for gi in range(n)]
-        parts: list[GoalPart] = []
-        if workers == 1 or n == 1:
-            for gi, job in enumerate(jobs):
-                parts.append(build_goal_part(*job))
-                if progress:
-                    progress("sampling", gi + 1, n)
-        else:
-            with ProcessPoolExecutor(min(workers, n), mp_context=mp_context()) as pool:
-                for gi, part in enumerate(pool.map(_run_goal, jobs)):
-                    parts.append(part)
-                    if progress:
-                        progress("sampling", gi + 1, n)
+        parts = build_parts(_run_goal, jobs, workers, progress, "sampling")
         files = {}
         for split in ("train", "val"):
             name = f"{split}.{fmt.value}"

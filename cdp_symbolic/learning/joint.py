@@ -22,7 +22,6 @@ from __future__ import annotations
 import json
 import shutil
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -36,8 +35,8 @@ from cdp_symbolic.learning.dataset import (
     Format,
     GoalPart,
     Progress,
+    build_parts,
     concatenate,
-    mp_context,
     part_counts,
     sequence_hash,
     val_mask,
@@ -194,18 +193,7 @@ def build_joint_dataset(
         jobs = [
             (task, bank, gi, per_goal, seed, val_fraction, parts_dir, robots) for gi in range(n)
         ]
-        parts: list[GoalPart] = []
-        if workers == 1 or n == 1:
-            for gi, job in enumerate(jobs):
-                parts.append(build_joint_part(*job))
-                if progress:
-                    progress("episodes", gi + 1, n)
-        else:
-            with ProcessPoolExecutor(min(workers, n), mp_context=mp_context()) as pool:
-                for gi, part in enumerate(pool.map(_run_part, jobs)):
-                    parts.append(part)
-                    if progress:
-                        progress("episodes", gi + 1, n)
+        parts = build_parts(_run_part, jobs, workers, progress, "episodes")
         files = {"train": "train.jsonl", "val": "val.jsonl"}
         concatenate([p.train_path for p in parts], tmp / files["train"], Format.JSONL)
         concatenate([p.val_path for p in parts], tmp / files["val"], Format.JSONL)
