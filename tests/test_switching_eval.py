@@ -199,3 +199,30 @@ def test_tree_applies_the_switch_prior_before_a_human_step(kitchen) -> None:
     np.testing.assert_allclose(ex.child(root, m).belief, want, rtol=0, atol=1e-15)
     robot = ex.moves(tr.state, tr.done, ex.robot)[0]
     assert ex.child(root, robot).belief is b  # robot steps: no evidence, no switch
+
+
+def test_belief_around_the_switch_is_the_filter_replayed(kitchen) -> None:
+    from cdp_symbolic.evaluation.switch_plot import belief_around_switch, switch_chart
+
+    opts = EvalOptions(switch_at=3, hazard=0.1)
+    eps = run_here(kitchen.task, kitchen.bank, _jobs(2), 0, opts)
+    trace = belief_around_switch(kitchen.task, kitchen.bank, eps, 0.1, 0.0)
+    assert set(trace) == {e.method for e in eps}
+    # one episode by hand: the filter replayed, read after each human step
+    ep = eps[0]
+    last = ep.switches[-1]
+    tr = Tracker(kitchen.task, kitchen.bank, hazard=0.1)
+    new_at: dict[int, float] = {}
+    k = 0
+    for turn in ep.turns:
+        if turn.step is None:
+            continue
+        tr.apply(turn.agent, turn.step)
+        if turn.agent == "human":
+            k += 1
+            new_at[k - last.human_turn + 1] = float(tr.belief[kitchen.bank.index(last.goal)])
+    one = belief_around_switch(kitchen.task, kitchen.bank, [ep], 0.1, 0.0)[ep.method]
+    assert one["offsets"][0] == -1 and all(n == 1 for n in one["episodes"])  # k=1: 1 - 3 + 1
+    for off, b in zip(one["offsets"], one["new"], strict=True):
+        assert b == new_at[off]
+    assert switch_chart(trace, "t")[:8] == b"\x89PNG\r\n\x1a\n"

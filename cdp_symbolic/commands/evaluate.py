@@ -215,6 +215,14 @@ def run_collaborative(args: argparse.Namespace) -> int:
         "trees": {m: tree_summary(options.tree(METHODS[m].tree)) for m in methods},
     }
     res = results(episodes, methods, config)
+    trace = None
+    if any(e.switches for e in episodes):
+        from cdp_symbolic.evaluation.switch_plot import belief_around_switch, switch_chart
+
+        trace = belief_around_switch(
+            dom.task, dom.bank, episodes, options.filter_hazard, options.epsilon
+        )
+        res.setdefault("switching", {})["belief_around_switch"] = trace
     files: dict[str, str | bytes] = {
         "results.json": dumps(res),
         "results.md": markdown(res),
@@ -230,6 +238,9 @@ def run_collaborative(args: argparse.Namespace) -> int:
         # an ablation chart only when an ablation ran (not for ours alone)
         if ran and (name == "results.png" or any(m != "cdp" for m in ran)):
             files[name] = bar_chart(res, ran, PANELS, title)
+    if trace:
+        title = f"{dom.name}: belief around the switch (filter hazard {options.filter_hazard:g})"
+        files["switch_belief.png"] = switch_chart(trace, title)
     write_dir_atomic(Path(args.out), files)
     out = console()
     out.print(markdown(res))
