@@ -20,17 +20,13 @@ from cdp_symbolic.grounding.ground import DEFAULT_MAX_GROUND_ACTIONS
 from cdp_symbolic.inference.divergence import COUNT_THETA, DIVERGENCES
 from cdp_symbolic.scenarios.hide_seek.cdp_map import (
     CDP_SHARE,
-    cdp_map,
     cdp_set,
     choose_theta,
     heatmap_png,
 )
-from cdp_symbolic.scenarios.hide_seek.game import default_spec_path
+from cdp_symbolic.scenarios.hide_seek.game import default_spec_path, load_scenario
 from cdp_symbolic.scenarios.hide_seek.grid import GridMap
-from cdp_symbolic.scenarios.hide_seek.grounded import GridTask, ground_map
-from cdp_symbolic.scenarios.hide_seek.mapfile import load_map
-from cdp_symbolic.scenarios.hide_seek.strategies import compile_policies, load_strategy_spec
-from cdp_symbolic.scenarios.hide_seek.world import build_world
+from cdp_symbolic.scenarios.hide_seek.grounded import GridTask
 from cdp_symbolic.timing import Timer
 
 FORMAT = 1
@@ -66,18 +62,17 @@ def compile_map(
         )
     timer = Timer()
     spec_file = Path(spec_path) if spec_path is not None else default_spec_path(map_dir)
-    with timer.stage("map"):
-        grid = load_map(map_dir)
-    with timer.stage("ground"):
-        gt = ground_map(map_dir, grid, max_ground_actions=max_ground_actions)
-    with timer.stage("visibility"):
-        world = build_world(grid, gt)
-    with timer.stage("strategies"):
-        spec = load_strategy_spec(spec_file, grid, world.vis)
-        policies = compile_policies(list(spec.strategies), world)
+    scenario = load_scenario(
+        map_dir,
+        spec_file,
+        max_ground_actions=max_ground_actions,
+        timer=timer,
+        divergence=divergence,
+    )
+    world, spec, policies = scenario.world, scenario.spec, scenario.policies
+    values = scenario.m_values
+    grid, gt = world.grid, world.pddl
     div = divergence or spec.divergence
-    with timer.stage("cdp map"):
-        values = cdp_map(world, policies, div)
     chosen, how = _theta(values, div, theta, spec.divergence, spec.theta, spec_file)
     cdps = cdp_set(values, chosen)
     with timer.stage("heatmap"):

@@ -27,6 +27,7 @@ from cdp_symbolic.scenarios.hide_seek.strategies import (
     load_strategy_spec,
 )
 from cdp_symbolic.scenarios.hide_seek.world import Pose, World, build_world
+from cdp_symbolic.timing import Timer
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -73,11 +74,25 @@ def load_scenario(
     spec_path: Path | str | None = None,
     *,
     max_ground_actions: int = DEFAULT_MAX_GROUND_ACTIONS,
+    timer: Timer | None = None,
+    divergence: str | None = None,
 ) -> Scenario:
-    """Load map, PDDL, views, strategies (default: ``default_spec_path``) and the CDP map."""
-    world = load_world(map_dir, max_ground_actions=max_ground_actions)
-    spec = load_strategy_spec(spec_path or default_spec_path(map_dir), world.grid, world.vis)
-    return make_scenario(world, spec)
+    """Load map, PDDL, views, strategies (default: ``default_spec_path``) and the CDP map,
+    each a ``timer`` stage (``cdp-compile`` passes its own). ``divergence`` overrides the
+    spec's for the CDP map's values; the scenario's CDP cells keep the spec's theta."""
+    timer = timer or Timer()
+    with timer.stage("map"):
+        grid = load_map(map_dir)
+    with timer.stage("ground"):
+        gt = ground_map(map_dir, grid, max_ground_actions=max_ground_actions)
+    with timer.stage("visibility"):
+        world = build_world(grid, gt)
+    with timer.stage("strategies"):
+        spec = load_strategy_spec(spec_path or default_spec_path(map_dir), grid, world.vis)
+        policies = tuple(compile_policies(list(spec.strategies), world))
+    with timer.stage("cdp map"):
+        values = cdp_map(world, policies, divergence or spec.divergence)
+    return Scenario(world, spec, policies, values, cdp_set(values, spec.theta))
 
 
 @dataclass(frozen=True, slots=True)
