@@ -30,8 +30,10 @@ from cdp_symbolic.artifacts import dumps, staged_dir
 from cdp_symbolic.errors import CdpInputError
 from cdp_symbolic.grounding.task import GroundTask
 from cdp_symbolic.inference.tracker import Tracker
-from cdp_symbolic.learning.dataset import (
-    CHUNK,
+from cdp_symbolic.learning.dataset import CHUNK
+from cdp_symbolic.learning.io import CARD, FORMAT_ID
+from cdp_symbolic.learning.jsonl import DIGITS, JsonlRenderer
+from cdp_symbolic.learning.parts import (
     Format,
     GoalPart,
     Progress,
@@ -41,8 +43,6 @@ from cdp_symbolic.learning.dataset import (
     sequence_hash,
     val_mask,
 )
-from cdp_symbolic.learning.io import CARD, FORMAT_ID
-from cdp_symbolic.learning.jsonl import DIGITS, JsonlRenderer
 from cdp_symbolic.policies.bank import PolicyBank
 
 JOINT_ROBOTS = ("cdp", "recursive-bayes", "passive")
