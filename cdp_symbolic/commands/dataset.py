@@ -69,10 +69,6 @@ def run(args: argparse.Namespace) -> int:
     from cdp_symbolic.learning.dataset import Format, build_dataset
     from cdp_symbolic.learning.predictor import domain_hash
 
-    if not 0.0 < args.val_fraction < 1.0:
-        raise CdpInputError(
-            f"expected 0 < val fraction < 1, found {args.val_fraction}", path="--val-fraction"
-        )
     if args.robots is not None and not args.joint:
         raise CdpInputError("--robots needs --joint", path="--robots")
     if args.joint:
@@ -98,16 +94,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
     c = card["counts"]
     out = console()
-    out.print(
-        table(
-            f"dataset {args.out}",
-            ["split", "sequences", "prefixes", "file"],
-            [
-                ["train", c["train"], c["train_prefixes"], card["files"]["train"]],
-                ["val", c["val"], c["val_prefixes"], card["files"]["val"]],
-            ],
-        )
-    )
+    out.print(_splits(card, args.out))
     out.print(
         f"{len(card['goals'])} goals x {card['per_goal']} sequences, mean length "
         f"{card['mean_length']:.2f} steps, seed {card['seed']}, {card['seconds']:.1f} s "
@@ -174,17 +161,7 @@ def _run_joint(args: argparse.Namespace) -> int:
     if args.json:
         print_json(card)
         return 0
-    c = card["counts"]
-    out.print(
-        table(
-            f"dataset {args.out}",
-            ["split", "sequences", "prefixes", "file"],
-            [
-                ["train", c["train"], c["train_prefixes"], card["files"]["train"]],
-                ["val", c["val"], c["val_prefixes"], card["files"]["val"]],
-            ],
-        )
-    )
+    out.print(_splits(card, args.out))
     mix = ", ".join(f"{r} {k}" for r, k in card["joint"]["episodes_per_robot"].items())
     out.print(
         f"{len(card['goals'])} goals x {card['per_goal']} joint episodes ({mix}), mean "
@@ -192,3 +169,10 @@ def _run_joint(args: argparse.Namespace) -> int:
         f"{card['seconds']:.1f} s with {card['workers']} worker(s)"
     )
     return 0
+
+
+def _splits(card: dict, out: str):
+    """The card's train/val table: sequences, prefixes and file per split."""
+    c = card["counts"]
+    rows = [[k, c[k], c[f"{k}_prefixes"], card["files"][k]] for k in ("train", "val")]
+    return table(f"dataset {out}", ["split", "sequences", "prefixes", "file"], rows)

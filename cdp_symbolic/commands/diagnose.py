@@ -173,15 +173,10 @@ def with_robot(
         for ep in (e for e in episodes if e.goal == name):
             tr = Tracker(dom.task, bank)
             t_id, h = (0 if len(cand) == 1 else None), 0
-            for turn in ep.turns:
-                if turn.step is None:
-                    continue
-                tr.apply(turn.agent, turn.step)
-                if turn.agent != tr.human:
-                    continue
-                h += 1
-                alive = tr.belief[cand] > 0
-                if t_id is None and alive.sum() == 1 and tr.belief[g] > 0:
+            for h, (_, belief) in enumerate(
+                tr.human_beliefs((t.agent, t.step) for t in ep.turns), 1
+            ):
+                if t_id is None and (belief[cand] > 0).sum() == 1 and belief[g] > 0:
                     t_id = h
             times.append(h if t_id is None else t_id)
             humans.append(h)

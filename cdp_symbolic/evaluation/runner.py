@@ -54,7 +54,7 @@ def fit_ngram(
     return predict
 
 
-def _run_chunk(
+def run_here(
     task: GroundTask,
     bank: PolicyBank,
     jobs: Sequence[Job],
@@ -62,6 +62,8 @@ def _run_chunk(
     options: EvalOptions = EvalOptions(),  # noqa: B008 - frozen value
     predictor: Any = None,
 ) -> list[Episode]:
+    """Every job's episode, in job order, in this process (``run_jobs`` ships chunks of
+    jobs here; an episode's bytes do not depend on the chunking)."""
     out = []
     belief_fn = None
     if predictor is not None:
@@ -102,19 +104,6 @@ def _run_chunk(
     return out
 
 
-def run_here(
-    task: GroundTask,
-    bank: PolicyBank,
-    jobs: Sequence[Job],
-    seed: int,
-    options: EvalOptions = EvalOptions(),  # noqa: B008 - frozen value
-    predictor: Any = None,
-) -> list[Episode]:
-    """Every job's episode, in job order, in this process: one chunk, no workers (an
-    episode's bytes do not depend on the chunking, see ``run_jobs``)."""
-    return _run_chunk(task, bank, jobs, seed, options, predictor)
-
-
 def plan_jobs(
     methods: Sequence[str], n_goals: int, trials: int, goals: Sequence[int] | None = None
 ) -> list[Job]:
@@ -144,12 +133,12 @@ def run_jobs(
     def gen() -> Iterator[list[Episode]]:
         if workers <= 1:
             for c in chunks:
-                yield _run_chunk(task, bank, c, seed, options, predictor)
+                yield run_here(task, bank, c, seed, options, predictor)
             return
         from joblib import Parallel, delayed
 
         par = Parallel(n_jobs=workers, return_as="generator")
-        yield from par(delayed(_run_chunk)(task, bank, c, seed, options, predictor) for c in chunks)
+        yield from par(delayed(run_here)(task, bank, c, seed, options, predictor) for c in chunks)
 
     for eps in gen():
         results.extend(eps)

@@ -34,21 +34,15 @@ def belief_around_switch(
             continue
         last = ep.switches[-1]
         old, new = bank.index(last.previous), bank.index(last.goal)
-        tr = Tracker(task, bank, epsilon=epsilon, hazard=hazard)
-        k = 0
+        tr = Tracker(task, bank, human=ep.human, epsilon=epsilon, hazard=hazard)
         per = sums.setdefault(ep.method, {})
-        for turn in ep.turns:
-            if turn.step is None:
-                continue
-            tr.apply(turn.agent, turn.step)
-            if turn.agent != ep.human:
-                continue
-            k += 1
+        turns = ((t.agent, t.step) for t in ep.turns)
+        for k, (_, belief) in enumerate(tr.human_beliefs(turns), start=1):
             off = k - last.human_turn + 1
             if -BEFORE < off <= AFTER:
                 acc = per.setdefault(off, [0.0, 0.0, 0])
-                acc[0] += float(tr.belief[old])
-                acc[1] += float(tr.belief[new])
+                acc[0] += float(belief[old])
+                acc[1] += float(belief[new])
                 acc[2] += 1
     out = {}
     for method, per in sums.items():

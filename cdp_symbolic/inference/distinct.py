@@ -75,14 +75,24 @@ class Distinctiveness:
     @property
     def wcd_max(self) -> int:
         """The domain's wcd: the largest off-diagonal entry (0 for a single goal)."""
-        n = len(self.goals)
-        return max((self.wcd[i][j] for i in range(n) for j in range(i + 1, n)), default=0)
+        return wcd_max(self.wcd)
 
     def most_ambiguous(self, k: int = 3) -> list[tuple[int, int]]:
         """The k pairs (i < j) with the largest wcd; ties by goal order."""
-        n = len(self.goals)
-        pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]
-        return sorted(pairs, key=lambda p: (-self.wcd[p[0]][p[1]], p))[:k]
+        return most_ambiguous(self.wcd, k)
+
+
+def wcd_max(wcd: Sequence[Sequence[int]]) -> int:
+    """The largest off-diagonal entry of a wcd matrix (0 for a single goal)."""
+    n = len(wcd)
+    return max((wcd[i][j] for i in range(n) for j in range(i + 1, n)), default=0)
+
+
+def most_ambiguous(wcd: Sequence[Sequence[int]], k: int = 3) -> list[tuple[int, int]]:
+    """The k pairs (i < j) of a wcd matrix with the largest entry; ties by goal order."""
+    n = len(wcd)
+    pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]
+    return sorted(pairs, key=lambda p: (-wcd[p[0]][p[1]], p))[:k]
 
 
 def done_sets(n: CNode, allowed: int) -> tuple[int, int]:
@@ -183,7 +193,7 @@ class _Counter:
         return got
 
 
-def _expected_length(g: GoalBank) -> Fraction:
+def expected_length(g: GoalBank) -> Fraction:
     lengths = count_poly(g.root, 0)
     return Fraction(sum(ln * c for ln, c in lengths.items()), sum(lengths.values()))
 
@@ -320,7 +330,7 @@ class _Tally:
             out.append(
                 GoalIdentification(
                     name=g.name,
-                    expected_length=_expected_length(g),
+                    expected_length=expected_length(g),
                     expected_id_steps=Fraction(self.e_num[a], total),
                     p_identified_before_end=Fraction(self.before[a], total),
                     revealing={steps[s]: Fraction(m, total) for s, m in masses},

@@ -22,7 +22,7 @@ from math import sqrt
 
 import numpy as np
 
-from cdp_symbolic.inference.distinct import _expected_length
+from cdp_symbolic.inference.distinct import expected_length, most_ambiguous, wcd_max
 from cdp_symbolic.policies.bank import PolicyBank
 from cdp_symbolic.policies.sampling import sample_sequence
 
@@ -89,13 +89,10 @@ class SampledDistinctiveness:
     @property
     def wcd_max(self) -> int:
         """A lower bound on the domain's wcd."""
-        n = len(self.goals)
-        return max((self.wcd[i][j] for i in range(n) for j in range(i + 1, n)), default=0)
+        return wcd_max(self.wcd)
 
     def most_ambiguous(self, k: int = 3) -> list[tuple[int, int]]:
-        n = len(self.goals)
-        pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]
-        return sorted(pairs, key=lambda p: (-self.wcd[p[0]][p[1]], p))[:k]
+        return most_ambiguous(self.wcd, k)
 
 
 def _t_id(bank: PolicyBank, cand: np.ndarray, me: int, seq: Sequence[int]) -> int | None:
@@ -146,7 +143,7 @@ def sampled_distinctiveness(
         ident.append(
             GoalEstimate(
                 g.name,
-                float(_expected_length(g)),
+                float(expected_length(g)),
                 mean_interval(times),
                 wilson(before, samples),
                 {steps[s]: wilson(c, samples) for s, c in order},

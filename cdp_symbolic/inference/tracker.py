@@ -7,7 +7,7 @@ is unknown, already done, or not applicable, naming the first bad step.
 from __future__ import annotations
 
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -147,3 +147,15 @@ class Tracker:
         for t in turns:
             self.apply(t.agent, t.step)
         return self
+
+    def human_beliefs(
+        self, turns: Iterable[tuple[str, str | None]]
+    ) -> Iterator[tuple[str, np.ndarray]]:
+        """Apply ``(agent, step)`` turns (``None``: a pass) and yield ``(step, belief)``
+        after each of the human's steps; the belief is a copy."""
+        for agent, step in turns:
+            if step is None:
+                continue
+            self.apply(agent, step)
+            if agent == self.human:
+                yield step, self.belief.copy()

@@ -87,17 +87,9 @@ def replay_posteriors(
 ) -> tuple[list[str], np.ndarray]:
     """The human's steps of a joint episode and the exact joint-filter belief after each
     (a fresh :class:`Tracker`, as the runner builds it: uniform prior, epsilon 0)."""
-    tr = Tracker(task, bank)
-    steps: list[str] = []
-    rows: list[np.ndarray] = []
-    for agent, step in turns:
-        if step is None:
-            continue
-        tr.apply(agent, step)
-        if agent == tr.human:
-            steps.append(step)
-            rows.append(tr.belief.copy())
-    return steps, np.array(rows).reshape(len(rows), len(bank))
+    pairs = list(Tracker(task, bank).human_beliefs(turns))
+    steps = [s for s, _ in pairs]
+    return steps, np.array([b for _, b in pairs]).reshape(len(pairs), len(bank))
 
 
 def build_joint_part(
