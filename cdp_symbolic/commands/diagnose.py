@@ -238,14 +238,7 @@ def to_json(res: Any, top: int) -> dict[str, Any]:
         "revealing_steps": {g.name: {s: r(p) for s, p in g.revealing.items()} for g in ident},
         "length": {g.name: r(g.expected_length) for g in ident},
         "id_ratio": {g.name: r(g.ratio) for g in ident},
-        "most_ambiguous": [
-            {
-                "goals": [names[a], names[b]],
-                "wcd": res.wcd[a][b],
-                "witness": list(res.witness[(a, b)]),
-            }
-            for a, b in res.most_ambiguous(top)
-        ],
+        "most_ambiguous": _most_ambiguous(res, names, top),
         "never_identified_early": [g.name for g in ident if g.p_identified_before_end == 0],
         "exact": {
             "expected_id_steps": {g.name: str(g.expected_id_steps) for g in ident},
@@ -282,14 +275,7 @@ def mc_json(res: Any, top: int) -> dict[str, Any]:
         "revealing_steps": {g.name: {s: r(p.mean) for s, p in g.revealing.items()} for g in ident},
         "length": {g.name: r(g.expected_length) for g in ident},
         "id_ratio": {g.name: r(g.ratio) for g in ident},
-        "most_ambiguous": [
-            {
-                "goals": [names[a], names[b]],
-                "wcd": res.wcd[a][b],
-                "witness": list(res.witness[(a, b)]),
-            }
-            for a, b in res.most_ambiguous(top)
-        ],
+        "most_ambiguous": _most_ambiguous(res, names, top),
         "never_identified_early": [g.name for g in ident if g.p_identified_before_end.mean == 0],
         "ci": {
             "level": 0.95,
@@ -298,3 +284,11 @@ def mc_json(res: Any, top: int) -> dict[str, Any]:
             "revealing_steps": {g.name: {s: ci(p) for s, p in g.revealing.items()} for g in ident},
         },
     }
+
+
+def _most_ambiguous(res: Any, names: list[str], top: int) -> list[dict[str, Any]]:
+    """The ``top`` pairs with the largest wcd, each with its witness prefix."""
+    return [
+        {"goals": [names[a], names[b]], "wcd": res.wcd[a][b], "witness": list(res.witness[(a, b)])}
+        for a, b in res.most_ambiguous(top)
+    ]
