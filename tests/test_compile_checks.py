@@ -16,7 +16,8 @@ import numpy as np
 import pytest
 
 from cdp_symbolic.artifacts import dumps
-from cdp_symbolic.compiler.compile import Options, _table_json, compile_domain
+from cdp_symbolic.compiler.compile import Options, compile_domain
+from cdp_symbolic.compiler.table_job import table_json
 from cdp_symbolic.errors import CdpInputError
 from cdp_symbolic.inference.cdp import History, score
 from cdp_symbolic.inference.precompute import (
@@ -68,8 +69,8 @@ def test_table_json_is_the_generic_encoders_bytes(furniture) -> None:
             ],
         }
     )
-    assert _table_json(table, furniture) == ref
-    assert _table_json(CdpTable("tv", 0.0, True, {}), furniture) == dumps(
+    assert table_json(table, furniture.bank) == ref
+    assert table_json(CdpTable("tv", 0.0, True, {}), furniture.bank) == dumps(
         {"divergence": "tv", "theta": 0.0, "exact": True, "states": []}
     )
 

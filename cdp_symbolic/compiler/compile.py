@@ -3,18 +3,20 @@
 :func:`compile_domain` reads like a table of contents, one named stage a line, each
 timed by the Timer:
 
-    unchanged? -> load -> FD in the background -> CDP table in the background
-               -> checks -> wait -> manifest -> write if changed
+    unchanged? -> table worker starts -> load -> bank to the worker
+               -> FD in the background -> checks -> distinctiveness -> wait
+               -> manifest -> write if changed
 
-The CDP table is numpy work that releases the GIL, Fast Downward runs in
-subprocesses: both overlap the checks, which are pure Python.
+The CDP table runs in a worker process (:mod:`~cdp_symbolic.compiler.table_job`),
+Fast Downward in its own processes: both overlap the checks, which are pure Python
+and keep this process's core.
 """
 
 from __future__ import annotations
 
 import json
 import statistics
-import threading
+from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,11 +27,10 @@ import numpy as np
 from cdp_symbolic import __version__
 from cdp_symbolic.artifacts import dumps, input_hash, write_dir_atomic
 from cdp_symbolic.compiler.pipeline import Domain, default_out, load, rng_for
+from cdp_symbolic.compiler.table_job import TableJob, TableSpec
 from cdp_symbolic.errors import CdpInputError
 from cdp_symbolic.grounding.ground import DEFAULT_MAX_GROUND_ACTIONS
-from cdp_symbolic.inference.cdp import decisive_steps
 from cdp_symbolic.inference.divergence import DIVERGENCES
-from cdp_symbolic.inference.precompute import CdpTable, precompute
 from cdp_symbolic.policies.checks import CheckResult, check_executable, input_error
 from cdp_symbolic.policies.deadends import DeadEnds, check_dead_ends
 from cdp_symbolic.policies.gymcompat import GymCompat, check_gym_compat
@@ -87,28 +88,27 @@ def compile_domain(
         prev = _previous(out_dir, digest)
     if prev is not None:
         return CompileReport({**prev, "timings": dict(timer.timings)}, out_dir, False)
-    dom = load(domain_dir, specs, timer=timer, max_ground_actions=max_ground_actions)
-    rng = rng_for(opts.seed)
-    stop = threading.Event()
-    with ThreadPoolExecutor(max_workers=2) as pool:
-        try:
+    # the table worker imports while the PDDL is parsed, then gets the bank
+    table_job = TableJob(_table_progress(progress))
+    try:
+        dom = load(domain_dir, specs, timer=timer, max_ground_actions=max_ground_actions)
+        table_job.submit(dom.bank, _table_spec(opts))
+        with ThreadPoolExecutor(max_workers=1) as pool:
             fd_job = _start_fd(pool, dom, out_dir, opts)
-            table_job = _start_table(pool, dom, opts, stop, progress)
-            results, dead, gym = _checks(dom, opts, rng, timer, progress)
+            results, dead, gym = _checks(dom, opts, rng_for(opts.seed), timer, progress)
+            with timer.stage("distinctiveness"):
+                distinct = _distinctiveness(dom)
             with timer.stage("cdp table (wait)"):
                 table = table_job.result()
             with timer.stage("fast downward (wait)"):
                 fd, fd_cache = fd_job.result() if fd_job else ({}, {})
-        except BaseException:
-            stop.set()  # the table thread stops at its next block
-            raise
+    finally:
+        table_job.cancel()  # a no-op once it has answered
     _refuse_fd_failures(dom, fd)
-    with timer.stage("distinctiveness"):
-        distinct = _distinctiveness(dom)
-    manifest = _manifest(dom, opts, digest, results, dead, gym, fd, table, timer)
+    manifest = _manifest(dom, opts, digest, results, dead, gym, fd, table.summary, timer)
     manifest["distinctiveness"] = distinct
     manifest["timings"] = dict(timer.timings)
-    files = {"manifest.json": dumps(manifest), "cdp_table.json": _table_json(table, dom)}
+    files = {"manifest.json": dumps(manifest), "cdp_table.json": table.json_text}
     if fd_cache:
         files[FD_CACHE] = dumps(fd_cache)
     write_dir_atomic(out_dir, files)
@@ -167,30 +167,14 @@ def _start_fd(
     )
 
 
-def _start_table(
-    pool: ThreadPoolExecutor,
-    dom: Domain,
-    opts: Options,
-    stop: threading.Event,
-    progress: Progress | None,
-) -> Future[CdpTable]:
-    def report(k: int, total: int) -> None:
-        if stop.is_set():
-            raise InterruptedError("compile stopped")
-        if progress:
-            progress("cdp table", k, total)
+def _table_spec(opts: Options) -> TableSpec:
+    return TableSpec(opts.divergence, opts.theta, opts.cdp_limit, opts.seed, opts.samples, opts.top)
 
-    # its own generator (from the same seed): it runs beside the checks' draws
-    return pool.submit(
-        precompute,
-        dom.bank,
-        opts.divergence,
-        opts.theta,
-        opts.cdp_limit,
-        rng_for(opts.seed),
-        opts.samples,
-        report,
-    )
+
+def _table_progress(progress: Progress | None) -> Callable[[int, int], None] | None:
+    if progress is None:
+        return None
+    return lambda k, total: progress("cdp table", k, total)
 
 
 def _checks(
@@ -263,7 +247,7 @@ def _manifest(
     dead: DeadEnds,
     gym: GymCompat,
     fd: _FD,
-    table: CdpTable,
+    cdp: dict[str, Any],
     timer: Timer,
 ) -> dict[str, Any]:
     goals = []
@@ -302,79 +286,7 @@ def _manifest(
             "fast_downward": "passed" if opts.fd else "disabled (--no-fd)",
             "pddlgym": gym.describe(),
         },
-        "cdp": _summary(table, dom, opts.top, opts.theta is not None),
+        "cdp": cdp,
         "timings": dict(timer.timings),
         "files": ["manifest.json", "cdp_table.json"],
     }
-
-
-def _summary(table: CdpTable, dom: Domain, top: int, theta_given: bool) -> dict[str, Any]:
-    vals = sorted(table.scores.values())
-    q = statistics.quantiles(vals, n=4) if len(vals) > 1 else [vals[0]] * 3
-    hist_edges = [vals[0] + (vals[-1] - vals[0]) * k / 10 for k in range(11)]
-    hist = [0] * 10
-    for v in vals:
-        k = min(9, int((v - vals[0]) / (vals[-1] - vals[0]) * 10)) if vals[-1] > vals[0] else 0
-        hist[k] += 1
-    everyone = list(range(len(dom.bank)))
-    best = []
-    for done, m in sorted(table.cdps().items(), key=lambda t: (-t[1], t[0]))[:top]:
-        best.append(
-            {
-                "done": dom.bank.vocab.names(done),
-                "M": round(m, 6),
-                "decisive": [
-                    {"step": d.step, "goals": list(d.goals)}
-                    for d in decisive_steps(dom.bank, done, everyone, limit=4)
-                ],
-            }
-        )
-    return {
-        "divergence": table.divergence,
-        "theta": table.theta,
-        "theta_rule": "given" if theta_given else "95th percentile of M(s,{})",
-        "state_space": "exact"
-        if table.exact
-        else f"sampled ({table.samples_per_goal} linearizations per goal, all prefixes)",
-        "states": len(vals),
-        "num_cdps": len(table.cdps()),
-        "M": {
-            "min": vals[0],
-            "q1": q[0],
-            "median": q[1],
-            "q3": q[2],
-            "max": vals[-1],
-            "mean": statistics.fmean(vals),
-        },
-        "histogram": {"edges": [round(e, 6) for e in hist_edges], "counts": hist},
-        "top": best,
-    }
-
-
-def _table_json(table: CdpTable, dom: Domain) -> str:
-    """``dumps`` of {divergence, theta, exact, states: [[names], M], ...}, built directly.
-
-    The generic encoder with indentation is pure Python and takes seconds on 100,000
-    rows; this writes the same bytes (a test compares them).
-    """
-    head = dumps(
-        {"divergence": table.divergence, "theta": table.theta, "exact": table.exact, "states": []}
-    )
-    steps = [json.dumps(s, ensure_ascii=False) for s in dom.bank.vocab.steps]
-    rows = []
-    for d, m in sorted(table.scores.items()):
-        names = [steps[b] for b in _bits(d)]
-        inner = ("[\n        " + ",\n        ".join(names) + "\n      ]") if names else "[]"
-        rows.append(f"    [\n      {inner},\n      {float(round(m, 12))!r}\n    ]")
-    if not rows:
-        return head
-    return head[: head.rindex("[]")] + "[\n" + ",\n".join(rows) + "\n  ]\n}\n"
-
-
-def _bits(mask: int) -> list[int]:
-    out = []
-    while mask:
-        low = mask & -mask
-        out.append(low.bit_length() - 1)
-        mask ^= low
-    return out

@@ -46,7 +46,7 @@ class CdpTable:
 
 
 Fast = dict[int, tuple[int, tuple[tuple[int, int], ...]]]
-_BLOCK = 4096  # done-sets scored at once (about 40 MB per array for 30 goals)
+_BLOCK = 1024  # done-sets scored at once (a block's arrays stay in the caches)
 _WORD = 64
 
 
@@ -216,11 +216,13 @@ class _Plan:
     order and then the virtual "finished" step, the rows of its owning goals.
     """
 
-    masks: np.ndarray  # (K, M) float32: 1 where mask m holds goal column k
-    sizes: np.ndarray  # (M,) popcounts
-    col: np.ndarray  # (U,) goal column of entry u's step
+    masks: np.ndarray  # (M, W) uint64: mask m over the goal columns, 64 a word
+    sizes: np.ndarray  # (M,) popcounts, in the count dtype
+    col: np.ndarray  # (U,) mask index of entry u's step alone
     pred: np.ndarray  # (U,) mask index of its predecessors
-    ratios: tuple[tuple[np.ndarray, np.ndarray, np.ndarray], ...]  # per depth: rows, child, clique
+    child: np.ndarray  # (R,) mask index of each distinct (child, clique) ratio's child
+    clique: np.ndarray  # (R,) and of its clique
+    ratios: tuple[tuple[np.ndarray, np.ndarray], ...]  # per depth: entry rows, ratio index
     whole: np.ndarray  # (W,) mask index of each distinct goal mask (rows U..U+W-1)
     columns: tuple[np.ndarray, ...]
 
@@ -243,16 +245,19 @@ def _plan(bank: PolicyBank, cols: tuple[int, ...]) -> _Plan:
             owners[where[b]].append((0, entries.setdefault(key, len(entries))))
     wholes: dict[int, int] = {}
     finished = [(1, wholes.setdefault(mask_id(g.mask), len(wholes))) for g in bank.goals]
-    depth: list[list[tuple[int, int, int]]] = []
+    pairs: dict[tuple[int, int], int] = {}  # variants share their clique ratios
+    depth: list[list[tuple[int, int]]] = []
     for (_, _, ratios), u in entries.items():
-        for t, (child, clique) in enumerate(ratios):
+        for t, pair in enumerate(ratios):
             if len(depth) <= t:
                 depth.append([])
-            depth[t].append((u, child, clique))
-    masks = np.zeros((len(cols), len(index)), np.float32)
+            depth[t].append((u, pairs.setdefault(pair, len(pairs))))
+    for b in cols:
+        mask_id(1 << b)
+    masks = np.zeros((len(index), _nwords(len(cols))), np.uint64)
     for m, j in index.items():
         for b in iter_bits(m):
-            masks[where[b], j] = 1.0
+            masks[j, where[b] // _WORD] |= np.uint64(1 << (where[b] % _WORD))
     n_u = len(entries)
     columns = tuple(
         np.array([u + n_u * w for w, u in o], np.intp) for o in (*owners, finished) if o
@@ -261,23 +266,39 @@ def _plan(bank: PolicyBank, cols: tuple[int, ...]) -> _Plan:
     keys = list(entries)
     return _Plan(
         masks,
-        masks.sum(axis=0).astype(np.float64),
-        np.array([k[0] for k in keys], np.intp),
+        np.bitwise_count(masks).sum(axis=1, dtype=_count_dtype(len(cols))),
+        np.array([index[1 << cols[k[0]]] for k in keys], np.intp),
         np.array([k[1] for k in keys], np.intp),
+        np.array([c for c, _ in pairs], np.intp),
+        np.array([q for _, q in pairs], np.intp),
         tuple(arr),
         np.array(list(wholes), np.intp),
         columns,
     )  # type: ignore[arg-type]
 
 
-def _entry_values(plan: _Plan, done: np.ndarray) -> np.ndarray:
-    """(U + W, B): pi_g(s | D) of every distinct entry, then "g finished", per done-set."""
-    rem = plan.sizes[:, None] - (plan.masks.T @ done.T.astype(np.float32)).astype(np.float64)
-    enabled = (done.T[plan.col] == 0) & (rem[plan.pred] == 0)
+def _count_dtype(columns: int) -> type[np.unsignedinteger]:
+    """The smallest unsigned dtype that holds a count of up to ``columns`` steps."""
+    return np.uint8 if columns < 1 << 8 else np.uint16 if columns < 1 << 16 else np.uint32
+
+
+def _entry_values(plan: _Plan, words: np.ndarray) -> np.ndarray:
+    """(U + W, B): pi_g(s | D) of every distinct entry, then "g finished", per done-set.
+
+    ``words`` are the block's done-sets (:class:`Rows` words). ``rem[m]`` is
+    ``|mask m - D|``, an exact small integer: ``pi`` divides two of them as float64.
+    """
+    rem = np.repeat(plan.sizes[:, None], len(words), axis=1)
+    for w in range(words.shape[1]):
+        rem -= np.bitwise_count(plan.masks[:, w, None] & words[None, :, w]).astype(rem.dtype)
+    enabled = (rem[plan.col] != 0) & (rem[plan.pred] == 0)
+    # each distinct ratio once; 0 only where its child is done
+    remf = rem.astype(np.float64)
+    ratio = remf[plan.child] / np.maximum(remf[plan.clique], 1.0)
     p = np.ones(enabled.shape)
-    for ent, child, clique in plan.ratios:  # p *= child / clique, outermost clique first
-        p[ent] = p[ent] * (rem[child] / np.maximum(rem[clique], 1.0))  # 0 only where done
-    p[~enabled] = 0.0
+    for ent, r in plan.ratios:  # p *= child / clique, outermost clique first
+        p[ent] *= ratio[r]  # entries are distinct within a depth
+    p *= enabled  # p >= 0, so this is p[~enabled] = 0 exactly
     finished = (rem[plan.whole] == 0).astype(np.float64)
     return np.concatenate([p, finished])
 
@@ -315,7 +336,7 @@ def agnostic_scores(
         if n < 2:
             out[block] = 0.0
             continue
-        out[block] = _tv_of_block(plan, _entry_values(plan, rows.matrix(block)), n)
+        out[block] = _tv_of_block(plan, _entry_values(plan, rows.words[block]), n)
         if progress is not None:
             progress(block.stop, len(rows))
     times = DIVERGENCES[divergence].tv_multiple
