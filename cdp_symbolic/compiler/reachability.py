@@ -1,26 +1,119 @@
-"""Independent confirmation by Fast Downward (through unified-planning) that each
-goal condition is reachable from the problem's initial state."""
+"""Independent confirmation by Fast Downward (lama-first) that each goal condition is
+reachable from the problem's initial state.
+
+:func:`fd_reachable` writes the PDDL with unified-planning's PDDLWriter once per kind
+of goal, substitutes each goal into the ``(:goal (and ...))`` block in the writer's
+format, and hands the files to ONE helper Python process. The helper imports FD's
+translator once and, per goal, forks a child that runs it (pristine module state, as
+a fresh ``python -m fast_downward.translate``), then the ``downward`` search binary
+with the driver's ``ALIASES["lama-first"]``; without ``os.fork``, a fresh translator
+process per goal. Same text, components and exit codes as unified-planning's
+``OneshotPlanner(name="fast-downward")``, kept as the reference :func:`fd_reachable_up`.
+"""
 
 from __future__ import annotations
 
+import contextlib
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import tempfile
 from collections.abc import Sequence
+from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 from cdp_symbolic.errors import CdpError
 
+# FD's exit codes (driver/returncodes.py) as unified-planning reads the driver's: the
+# search's code with a plan file is SOLVED_SATISFICING; these mean UNSOLVABLE; anything
+# else is a failure (UP's INTERNAL_ERROR, MEMOUT, ...), which raises CdpError here.
+_PLAN_FOUND = (0, 1, 2, 3)
+_UNSOLVABLE = (10, 11, 12, 13)
+_TRANSLATE_CRITICAL_ERROR = 30  # the driver's code for a translator exiting with 1
+_DRIVER_CRITICAL_ERROR = 35
+_GOAL_OPEN = " (:goal (and \n"  # PDDLWriter._write_problem's goal block
+_GOAL_SEP = "\n           "
+_GOAL_CLOSE = "\n        )\n )\n"
+_PLAN_SKIP = re.compile(r"^\s*(;.*)?$")  # PDDLReader.parse_plan_string skips these lines
 
-def _goal_problem(problem: Any, condition: Sequence[tuple[bool, str]]) -> Any:
+
+def _goal_expr(problem: Any, condition: Sequence[tuple[bool, str]]) -> Any:
     from unified_planning.shortcuts import And, Not
 
-    q = problem.clone()
-    q.clear_goals()
     lits = []
     for positive, atom in condition:
         name, *args = atom[1:-1].split()
-        exp = q.fluent(name)(*(q.object(a) for a in args))
+        exp = problem.fluent(name)(*(problem.object(a) for a in args))
         lits.append(exp if positive else Not(exp))
-    q.add_goal(And(lits) if lits else True)
+    return And(lits) if lits else True
+
+
+def _goal_problem(problem: Any, condition: Sequence[tuple[bool, str]]) -> Any:
+    q = problem.clone()
+    q.clear_goals()
+    q.add_goal(_goal_expr(q, condition))
     return q
+
+
+def fd_reachable_up(
+    problem: Any, conditions: dict[str, Sequence[tuple[bool, str]]]
+) -> dict[str, tuple[bool, int | None]]:
+    """The reference :func:`fd_reachable`: unified-planning's OneshotPlanner per goal."""
+    from unified_planning.engines import PlanGenerationResultStatus as Status
+    from unified_planning.shortcuts import OneshotPlanner
+
+    ok = {Status.SOLVED_SATISFICING, Status.SOLVED_OPTIMALLY}
+    out: dict[str, tuple[bool, int | None]] = {}
+    for name, cond in conditions.items():
+        if not cond:
+            continue
+        with OneshotPlanner(name="fast-downward") as planner:
+            planner.skip_checks = True
+            res = planner.solve(_goal_problem(problem, cond))
+        plan = res.plan
+        out[name] = (res.status in ok, len(plan.actions) if plan is not None else None)
+    return out
+
+
+class _Texts:
+    """The PDDL texts unified-planning writes for ``_goal_problem(problem, cond)``.
+
+    The domain's ``:requirements`` follow the goal (a negative literal adds
+    ``:negative-preconditions``), so each kind of goal gets the writer of its first
+    goal problem; the others only change the ``(:goal (and ...))`` block, whose lines
+    come from the same simplify and converter the writer uses, with its names.
+    """
+
+    def __init__(self, problem: Any) -> None:
+        self.problem = problem
+        self.bases: dict[bool, tuple[str, str, str, Any]] = {}
+
+    def texts(self, cond: Sequence[tuple[bool, str]]) -> tuple[str, str]:
+        """(domain, problem) text of ``cond``'s goal problem."""
+        kind = any(not positive for positive, _ in cond)
+        if kind not in self.bases:
+            from unified_planning.io import PDDLWriter
+            from unified_planning.io.pddl_writer import ConverterToPDDLString
+
+            writer = PDDLWriter(_goal_problem(self.problem, cond))  # as PDDLPlanner does
+            domain, text = writer.get_domain(), writer.get_problem()
+            start = text.find(_GOAL_OPEN)
+            end = text.find(_GOAL_CLOSE, start)
+            if start < 0 or end < 0 or text.count(_GOAL_OPEN) != 1:
+                raise CdpError("unexpected PDDLWriter output: no single (:goal (and ...)) block")
+            conv = ConverterToPDDLString(self.problem.environment, writer.get_pddl_name)
+            self.bases[kind] = (domain, text[:start], text[end + len(_GOAL_CLOSE) :], conv)
+        domain, head, tail, conv = self.bases[kind]
+        goal = _goal_expr(self.problem, cond)
+        lines: list[str] = []
+        if goal is not True and not goal.is_true():  # Problem.add_goal drops TRUE
+            g = goal.simplify()
+            lines = [conv.convert(a) for a in g.args] if g.is_and() else [conv.convert(g)]
+        return domain, f"{head}{_GOAL_OPEN}           {_GOAL_SEP.join(lines)}{_GOAL_CLOSE}{tail}"
 
 
 def fd_reachable(
@@ -28,28 +121,243 @@ def fd_reachable(
 ) -> dict[str, tuple[bool, int | None]]:
     """{goal: (solved?, plan length)} for every non-empty condition, via Fast Downward.
 
-    One goal at a time: unified-planning's expression manager is not thread-safe.
-    Fast Downward itself runs as a subprocess, so a caller may run this whole function
-    in one background thread while it does work that does not touch unified-planning.
+    Identical to :func:`fd_reachable_up`, in one helper process. unified-planning only
+    writes the PDDL, in the calling thread (its expression manager is not thread-safe);
+    FD runs in the helper, so a caller may run this whole function in a background
+    thread. An FD failure other than "unsolvable" raises CdpError.
     """
+    return _fd_run(problem, conditions, fork=hasattr(os, "fork"))
+
+
+def _fd_run(
+    problem: Any, conditions: dict[str, Sequence[tuple[bool, str]]], fork: bool
+) -> dict[str, tuple[bool, int | None]]:
+    todo = {name: cond for name, cond in conditions.items() if cond}
+    out: dict[str, tuple[bool, int | None]] = {}
+    if not todo:
+        return out
+    texts = _Texts(problem)
+    with tempfile.TemporaryDirectory(prefix="cdp-fd-") as tmp:
+        helper = _Helper(Path(tmp), fork)  # starts while the PDDL is written
+        try:
+            files: dict[str, Path] = {}  # domain text -> its file
+            for name, cond in todo.items():
+                domain, text = texts.texts(cond)
+                if domain not in files:
+                    files[domain] = Path(tmp) / f"domain{len(files)}.pddl"
+                    files[domain].write_text(domain)
+                (Path(tmp) / "problem.pddl").write_text(text)
+                reply = helper.run(str(files[domain]), str(Path(tmp) / "problem.pddl"))
+                out[name] = _outcome(name, reply)
+            helper.close()
+        finally:
+            helper.kill()
+    return out
+
+
+def _outcome(name: str, reply: dict[str, Any]) -> tuple[bool, int | None]:
+    code, length, stage = reply["code"], reply["length"], reply["stage"]
+    if stage == "search" and code in _PLAN_FOUND:  # the driver's exit code: search's
+        return length is not None, length
+    if stage != "helper" and code in _UNSOLVABLE:
+        return False, length
+    raise CdpError(
+        f"Fast Downward failed on goal {name!r}: {reply['stage']} exit code {code}: "
+        f"{reply['last'] or '(no output)'}"
+    )
+
+
+class _Helper:
+    """The main side of the helper process: one JSON line per goal each way."""
+
+    def __init__(self, tmp: Path, fork: bool) -> None:
+        fd_root = _fd_root()
+        (tmp / "work").mkdir()
+        self.err = tmp / "helper.err"
+        pkg_root = str(Path(__file__).resolve().parents[2])
+        boot = (
+            "import sys; sys.path.append(sys.argv[1]); "
+            "from cdp_symbolic.compiler.reachability import _helper_main; "
+            "_helper_main(*sys.argv[2:])"
+        )
+        cmd = [sys.executable, "-c", boot, pkg_root, str(fd_root), str(tmp / "work")]
+        with open(self.err, "w") as err:
+            self.proc = subprocess.Popen(
+                [*cmd, "fork" if fork else "spawn"],
+                stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE,
+                stderr=err,
+                cwd=tmp,
+                text=True,
+                start_new_session=os.name == "posix",  # kill() reaches its children
+            )
+
+    def run(self, domain: str, problem: str) -> dict[str, Any]:
+        assert self.proc.stdin is not None and self.proc.stdout is not None
+        try:
+            self.proc.stdin.write(json.dumps({"domain": domain, "problem": problem}) + "\n")
+            self.proc.stdin.flush()
+            line = self.proc.stdout.readline()
+        except OSError:
+            line = ""
+        if not line:
+            code = self.proc.wait()
+            return {"code": code, "length": None, "stage": "helper", "last": _last_line(self.err)}
+        return json.loads(line)
+
+    def close(self) -> None:
+        assert self.proc.stdin is not None
+        self.proc.stdin.close()
+        code = self.proc.wait(timeout=60)
+        if code:
+            raise CdpError(f"Fast Downward helper exit code {code}: {_last_line(self.err)}")
+
+    def kill(self) -> None:
+        """Kill the helper (and its translator or search) unless it has exited."""
+        if self.proc.poll() is None:  # not reaped yet: its pid (and group) are still ours
+            with contextlib.suppress(ProcessLookupError):  # exited meanwhile
+                if os.name == "posix":
+                    os.killpg(self.proc.pid, signal.SIGKILL)
+                else:  # pragma: no cover
+                    self.proc.kill()
+            self.proc.wait()
+        for stream in (self.proc.stdin, self.proc.stdout):
+            if stream is not None:
+                stream.close()
+
+
+def _fd_root() -> Path:
+    """up_fast_downward's copy of Fast Downward (fast-downward.py, driver/, builds/)."""
+    import importlib.util
+
+    spec = importlib.util.find_spec("up_fast_downward")
+    if spec is None or not spec.submodule_search_locations:
+        raise CdpError("Fast Downward (up_fast_downward) is not installed")
+    return Path(list(spec.submodule_search_locations)[0]) / "downward"
+
+
+def _last_line(path: Path) -> str:
     try:
-        from unified_planning.engines import PlanGenerationResultStatus as Status
-        from unified_planning.shortcuts import OneshotPlanner
-    except ImportError as err:  # pragma: no cover - a broken install
-        raise CdpError("unified-planning is not installed") from err
+        lines = path.read_text(errors="replace").splitlines()
+    except OSError:
+        return ""
+    return next((ln.strip() for ln in reversed(lines) if ln.strip()), "")
 
-    ok = {Status.SOLVED_SATISFICING, Status.SOLVED_OPTIMALLY}
 
-    def solve(item: tuple[str, Sequence[tuple[bool, str]]]) -> tuple[str, tuple[bool, int | None]]:
-        name, cond = item
-        q = _goal_problem(problem, cond)
-        with OneshotPlanner(name="fast-downward") as planner:
-            planner.skip_checks = True
-            res = planner.solve(q)
-        plan = res.plan
-        return name, (res.status in ok, len(plan.actions) if plan is not None else None)
+# --- inside the helper process (no unified-planning, no cdp_symbolic state) ---
 
-    return dict(solve(item) for item in conditions.items() if item[1])
+
+def _helper_main(fd_root: str, work: str, mode: str) -> None:
+    """Read ``{"domain", "problem"}`` lines on stdin, answer one JSON line each."""
+    sys.path.insert(0, fd_root)  # FD's driver package, for its aliases and paths
+    from driver import aliases, run_components
+
+    sys.path.remove(fd_root)
+    try:
+        search = run_components.try_get_executable("release", run_components.REL_SEARCH_PATH)
+        translate = run_components.try_get_executable("release", run_components.REL_TRANSLATE_PATH)
+    except run_components.IncompleteBuildError as err:
+        print(err, file=sys.stderr)
+        sys.exit(36)  # DRIVER_INPUT_ERROR, as FD's driver exits
+    args = SimpleNamespace(search_options=[], portfolio=None)
+    aliases.set_options_for_alias("lama-first", args)  # what UP's default alias runs
+    bin_dir = str(translate.parent)
+    if mode == "fork":
+        sys.path.insert(0, bin_dir)
+        import fast_downward.translate.main  # noqa: F401 - imported once, forked per goal
+    wd = Path(work)
+    sas, plan, log = wd / "output.sas", wd / "sas_plan", wd / "log.txt"
+    for line in sys.stdin:
+        job = json.loads(line)
+        sas.unlink(missing_ok=True)
+        plan.unlink(missing_ok=True)
+        translate_args = [job["domain"], job["problem"], "--sas-file", str(sas)]
+        stage, length = "translator", None
+        if mode == "fork":
+            code = _translate_forked(translate_args, log)
+        else:
+            code = _translate_spawned(translate_args, log, bin_dir)
+        if code == 1:
+            code = _TRANSLATE_CRITICAL_ERROR
+        if code == 0:
+            stage = "search"
+            cmd = [str(search), *args.search_options, "--internal-plan-file", str(plan)]
+            code = _run_logged(cmd, log, wd, stdin=sas)
+            if plan.is_file():
+                lines = plan.read_text(encoding="utf-8-sig").splitlines()
+                length = sum(1 for ln in lines if not _PLAN_SKIP.match(ln))
+        reply = {"code": code, "length": length, "stage": stage, "last": _last_line(log)}
+        print(json.dumps(reply), flush=True)
+
+
+def _run_logged(cmd: list[str], log: Path, cwd: Path, stdin: Path | None = None, **kw: Any) -> int:
+    with open(log, "w") as out, open(stdin or os.devnull) as inp:
+        try:
+            return subprocess.call(
+                cmd, stdin=inp, stdout=out, stderr=subprocess.STDOUT, cwd=cwd, **kw
+            )
+        except OSError as err:
+            print(f"{cmd[0]}: {err}", file=out)
+            return _DRIVER_CRITICAL_ERROR
+
+
+def _translate_spawned(args: list[str], log: Path, bin_dir: str) -> int:
+    """A fresh ``python -m fast_downward.translate`` (the driver's own call)."""
+    path = f"{bin_dir}{os.pathsep}{os.environ.get('PYTHONPATH', '')}".strip(os.pathsep)
+    cmd = [sys.executable, "-m", "fast_downward.translate", *args]
+    return _run_logged(cmd, log, log.parent, env=dict(os.environ, PYTHONPATH=path))
+
+
+def _translate_forked(args: list[str], log: Path) -> int:
+    """The translator in a forked child of this (never-translating) process."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    pid = os.fork()
+    if pid == 0:  # the child: never returns
+        code = 1
+        try:
+            fd = os.open(log, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+            os.dup2(os.open(os.devnull, os.O_RDONLY), 0)
+            os.dup2(fd, 1)
+            os.dup2(fd, 2)
+            code = _translate_here(args)
+        finally:
+            try:
+                sys.stdout.flush()
+                sys.stderr.flush()
+            finally:
+                os._exit(code)
+    return os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1])
+
+
+def _translate_here(args: list[str]) -> int:
+    """fast_downward/translate/__main__.py, returning its exit code."""
+    import traceback
+
+    from fast_downward.translate import pddl_parser
+    from fast_downward.translate.main import main
+    from fast_downward.translate.options import set_options
+
+    try:
+        set_options(args)
+        try:
+            main()
+        except MemoryError:
+            print("\nTranslator ran out of memory, traceback:")
+            traceback.print_exc(file=sys.stdout)
+            return 20
+        except pddl_parser.ParseError as e:
+            print(e)
+            return 31
+    except SystemExit as e:
+        if e.code is None or isinstance(e.code, int):
+            return e.code or 0
+        print(e.code, file=sys.stderr)
+        return 1
+    except BaseException:
+        traceback.print_exc()
+        return 1
+    return 0
 
 
 FD_CONFIG = "fast-downward lama-first"  # what OneshotPlanner(name="fast-downward") runs
