@@ -48,5 +48,5 @@ def test_worker_errors_come_back_as_errors(furniture) -> None:
 def test_cancel_before_submit_stops_the_worker() -> None:
     job = TableJob()
     job.cancel()
-    assert job._proc.returncode is not None
+    assert job.returncode is not None
     job.cancel()  # again: a no-op

@@ -3,13 +3,16 @@
 :func:`compile_domain` reads like a table of contents, one named stage a line, each
 timed by the Timer:
 
-    unchanged? -> table worker starts -> load -> bank to the worker
-               -> FD in the background -> checks -> distinctiveness -> wait
+    unchanged? -> workers start -> load (specs, outline checks, ground, banks)
+               -> checks -> distinctiveness -> wait for the workers
                -> manifest -> write if changed
 
-The CDP table runs in a worker process (:mod:`~cdp_symbolic.compiler.table_job`),
-Fast Downward in its own processes: both overlap the checks, which are pure Python
-and keep this process's core.
+Two worker processes (:mod:`~cdp_symbolic.compiler.worker`) overlap the checks,
+which are pure Python and keep this process's core: the CDP table
+(:mod:`~cdp_symbolic.compiler.table_job`), and unified-planning's reading of the
+files followed by Fast Downward (:mod:`~cdp_symbolic.compiler.up_job`). The
+grounding reads the checked outlines, so unified-planning's import (about 0.9 s)
+is off the critical path; its errors still come first.
 """
 
 from __future__ import annotations
@@ -17,7 +20,6 @@ from __future__ import annotations
 import json
 import statistics
 from collections.abc import Callable
-from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -28,9 +30,12 @@ from cdp_symbolic import __version__
 from cdp_symbolic.artifacts import dumps, input_hash, write_dir_atomic
 from cdp_symbolic.compiler.pipeline import Domain, default_out, load, rng_for
 from cdp_symbolic.compiler.table_job import TableJob, TableSpec
+from cdp_symbolic.compiler.up_job import UpJob, UpRequest
 from cdp_symbolic.errors import CdpInputError
 from cdp_symbolic.grounding.ground import DEFAULT_MAX_GROUND_ACTIONS
+from cdp_symbolic.htn import GoalSet
 from cdp_symbolic.inference.divergence import DIVERGENCES
+from cdp_symbolic.pddl import PddlModel
 from cdp_symbolic.policies.checks import CheckResult, check_executable, input_error
 from cdp_symbolic.policies.deadends import DeadEnds, check_dead_ends
 from cdp_symbolic.policies.gymcompat import GymCompat, check_gym_compat
@@ -88,22 +93,36 @@ def compile_domain(
         prev = _previous(out_dir, digest)
     if prev is not None:
         return CompileReport({**prev, "timings": dict(timer.timings)}, out_dir, False)
-    # the table worker imports while the PDDL is parsed, then gets the bank
+    # the workers import while the specs and the PDDL are read, then get their work
     table_job = TableJob(_table_progress(progress))
+    up_job = UpJob()
     try:
-        dom = load(domain_dir, specs, timer=timer, max_ground_actions=max_ground_actions)
+        dom = load(
+            domain_dir,
+            specs,
+            timer=timer,
+            max_ground_actions=max_ground_actions,
+            parse_up=False,
+            on_checked=lambda goals, model: up_job.submit(_up_request(goals, model, out_dir, opts)),
+        )
         table_job.submit(dom.bank, _table_spec(opts))
-        with ThreadPoolExecutor(max_workers=1) as pool:
-            fd_job = _start_fd(pool, dom, out_dir, opts)
-            results, dead, gym = _checks(dom, opts, rng_for(opts.seed), timer, progress)
-            with timer.stage("distinctiveness"):
-                distinct = _distinctiveness(dom)
-            with timer.stage("cdp table (wait)"):
-                table = table_job.result()
-            with timer.stage("fast downward (wait)"):
-                fd, fd_cache = fd_job.result() if fd_job else ({}, {})
+        results, dead, gym = _checks(dom, opts, rng_for(opts.seed), timer, progress)
+        with timer.stage("distinctiveness"):
+            distinct = _distinctiveness(dom)
+        with timer.stage("unified-planning, fast downward (wait)"):
+            fd, fd_cache = up_job.fd()
+        with timer.stage("cdp table (wait)"):
+            table = table_job.result()
+    except CdpInputError:
+        # unified-planning read the files right after the outline checks: its
+        # verdict comes before any later stage's (the order of the stages)
+        earlier = up_job.parse_error()
+        if earlier is not None:
+            raise earlier from None
+        raise
     finally:
-        table_job.cancel()  # a no-op once it has answered
+        table_job.cancel()  # no-ops once they have answered
+        up_job.cancel()
     _refuse_fd_failures(dom, fd)
     manifest = _manifest(dom, opts, digest, results, dead, gym, fd, table.summary, timer)
     manifest["distinctiveness"] = distinct
@@ -149,21 +168,19 @@ def _previous(out_dir: Path, digest: str) -> dict[str, Any] | None:
     return prev if same else None
 
 
-def _start_fd(
-    pool: ThreadPoolExecutor, dom: Domain, out_dir: Path, opts: Options
-) -> Future[tuple[_FD, dict[str, Any]]] | None:
-    """Fast Downward per goal condition in the background, reusing the last run's plans."""
-    if not opts.fd:
-        return None
-    from cdp_symbolic.compiler.reachability import fd_reachable_cached
-
+def _up_request(goals: GoalSet, model: PddlModel, out_dir: Path, opts: Options) -> UpRequest:
+    """unified-planning's reading, then Fast Downward per goal condition, reusing the
+    last run's plans (``fd_cache.json`` in the output folder)."""
     try:
         cache = json.loads((out_dir / FD_CACHE).read_text(encoding="utf-8"))
     except (OSError, ValueError):
         cache = {}
-    conditions = {g.name: g.condition for g in dom.goals.goals}
-    return pool.submit(
-        fd_reachable_cached, dom.model, conditions, cache if isinstance(cache, dict) else {}
+    conditions = {g.name: tuple(g.condition) for g in goals.goals} if opts.fd else None
+    return UpRequest(
+        model.domain_path,
+        model.problem_path,
+        conditions,
+        cache if isinstance(cache, dict) else {},
     )
 
 

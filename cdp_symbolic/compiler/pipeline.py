@@ -7,6 +7,7 @@ parse -> ground -> load specs -> static checks -> policy banks
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -55,12 +56,17 @@ def load(
     timer: Timer | None = None,
     *,
     max_ground_actions: int = DEFAULT_MAX_GROUND_ACTIONS,
+    parse_up: bool = True,
+    on_checked: Callable[[GoalSet, Any], None] | None = None,
 ) -> Domain:
     """load specs -> parse -> ground -> static checks -> policy banks.
 
     The specs come first: they are cheap to read, so a missing or broken spec is
     reported in well under a second, before unified-planning parses the PDDL.
     Grounding refuses (CdpInputError) past ``max_ground_actions`` estimated actions.
+    It reads the checked outlines of the files; ``parse_up=False`` leaves
+    unified-planning's reading to the first use of ``model.problem`` (or to
+    ``on_checked(goals, model)``, called once the files have passed the checks).
     """
     from cdp_symbolic.pddl import load_domain
     from cdp_symbolic.pddl.progress import heartbeat
@@ -72,7 +78,9 @@ def load(
         with heartbeat(f"loading specs {specs_path}"):
             goals = load_specs(specs_path)
     with timer.stage("parse"):
-        model = load_domain(domain_dir, problem)
+        model = load_domain(domain_dir, problem, parse_up=parse_up)
+    if on_checked is not None:
+        on_checked(goals, model)
     with timer.stage("ground"):
         task = ground(model, max_ground_actions)
     with timer.stage("static checks"), heartbeat("checking specs against the domain"):

@@ -21,7 +21,7 @@ from collections.abc import Iterator
 from dataclasses import replace
 from typing import Any
 
-from cdp_symbolic.errors import CdpInputError, UnsupportedError
+from cdp_symbolic.errors import CdpInputError
 from cdp_symbolic.grounding.estimate import (
     DEFAULT_MAX_GROUND_ACTIONS,
     check_mask_bytes,
@@ -29,17 +29,13 @@ from cdp_symbolic.grounding.estimate import (
     estimate_ground_actions,
     matching,
 )
+from cdp_symbolic.grounding.lifted import Lifted, lift_up
 from cdp_symbolic.grounding.schema import (
-    EqTest,
-    Literal,
     Schema,
     ground_atom,
-    is_agent_type,
-    lift_schema,
-    literals,
     resolve,
 )
-from cdp_symbolic.grounding.task import GroundAction, GroundTask, Signature, format_step
+from cdp_symbolic.grounding.task import GroundAction, GroundTask, format_step
 from cdp_symbolic.pddl.progress import heartbeat
 
 # For parameter k: (positions of the parameters bound before k, table from their
@@ -120,55 +116,39 @@ def _bindings(
     yield from rec(0)
 
 
-def _init_atoms(problem: Any) -> set[str]:
-    """The true atoms of the initial state: the explicit ``:init`` atoms (closed world).
-
-    UP's ``initial_values`` would also list every other atom, false by default, for
-    objects^arity of them; a fluent whose default is true would need exactly that.
-    """
-    for fluent, default in problem.fluents_defaults.items():
-        if default.is_bool_constant() and default.bool_constant_value():
-            raise UnsupportedError(
-                f"fluent {fluent.name} defaults to true; only the closed"
-                " world (unlisted atoms are false) is supported"
-            )
-    true: set[str] = set()
-    for fl_exp, value in problem.explicit_initial_values.items():
-        if value.is_bool_constant() and value.bool_constant_value():
-            true.add(format_step(fl_exp.fluent().name, (a.object().name for a in fl_exp.args)))
-    return true
-
-
 def ground_problem(
     problem: Any, max_ground_actions: int = DEFAULT_MAX_GROUND_ACTIONS
 ) -> GroundTask:
-    """Ground a unified-planning ``Problem`` (STRIPS + typing + negation + equality).
+    """Ground a unified-planning ``Problem`` (STRIPS + typing + negation + equality)."""
+    return ground_lifted(lift_up(problem), max_ground_actions)
+
+
+def ground_lifted(
+    lifted: Lifted, max_ground_actions: int = DEFAULT_MAX_GROUND_ACTIONS
+) -> GroundTask:
+    """Ground a :class:`~cdp_symbolic.grounding.lifted.Lifted` problem.
 
     Raises CdpInputError, before instantiating anything, when the estimated number of
     ground actions exceeds ``max_ground_actions``.
     """
-    init_true = _init_atoms(problem)
-    schemas = [lift_schema(problem, a) for a in problem.actions]
+    init_true = {format_step(p, args) for p, args in lifted.init}
+    schemas = list(lifted.schemas)
     changed = {lit[1] for s in schemas for lit in (*s.add, *s.delete)}
-    static_preds = {f.name for f in problem.fluents} - changed
+    static_preds = set(lifted.fluents) - changed
     static_facts: dict[str, list[tuple[str, ...]]] = {}
-    for fl_exp in problem.explicit_initial_values:
-        name = fl_exp.fluent().name
-        if (
-            name in static_preds
-            and format_step(name, (a.object().name for a in fl_exp.args)) in init_true
-        ):
-            static_facts.setdefault(name, []).append(tuple(a.object().name for a in fl_exp.args))
+    for name, args in lifted.init:
+        if name in static_preds:
+            static_facts.setdefault(name, []).append(args)
     static_true = {a for a in init_true if a[1:].split(" ", 1)[0].rstrip(")") in static_preds}
     estimates = {s.name: estimate_ground_actions(s, static_facts, static_preds) for s in schemas}
     check_size(estimates, max_ground_actions)
 
-    with heartbeat(f"grounding {problem.name}: at most {sum(estimates.values()):,} actions"):
-        return _instantiate(problem, schemas, init_true, static_true, static_preds, static_facts)
+    with heartbeat(f"grounding {lifted.name}: at most {sum(estimates.values()):,} actions"):
+        return _instantiate(lifted, schemas, init_true, static_true, static_preds, static_facts)
 
 
 def _instantiate(
-    problem: Any,
+    lifted: Lifted,
     schemas: list[Schema],
     init_true: set[str],
     static_true: set[str],
@@ -185,10 +165,7 @@ def _instantiate(
             candidates.append((s, b, pos, neg, [ground_atom(p, a, b) for _, p, a in s.add]))
     reached, alive = _relaxed_fixpoint(init_true, [(c[2], c[4]) for c in candidates])
 
-    goal_lits: list[Literal] = []
-    goal_eqs: list[EqTest] = []
-    for g in problem.goals:
-        literals(g, {}, "goal", goal_lits, goal_eqs)
+    goal_lits, goal_eqs = lifted.goal_lits, lifted.goal_eqs
     goal_atoms = [ground_atom(p, a, []) for _, p, a in goal_lits]
     atoms = tuple(sorted(reached | set(goal_atoms)))
     index = {a: i for i, a in enumerate(atoms)}
@@ -228,33 +205,17 @@ def _instantiate(
     eq_false = any((resolve(a, []) == resolve(b, [])) != positive for positive, a, b in goal_eqs)
     if eq_false or any(lit[1] == "__false__" for lit in goal_lits):
         goal_pos |= 1 << len(atoms)  # unsatisfiable: a bit that no state has
-    objects = tuple(sorted((o.name, o.type.name) for o in problem.all_objects))
-    agents = tuple(sorted(ob.name for ob in problem.all_objects if is_agent_type(ob.type)))
-    signatures = tuple(
-        Signature(
-            a.name,
-            tuple(p.name for p in a.parameters),
-            tuple(p.type.name for p in a.parameters),
-            s.agent_pos,
-        )
-        for a, s in zip(problem.actions, schemas, strict=True)
-    )
-    type_parents = tuple(
-        sorted(
-            (t.name, t.father.name if t.father is not None else None) for t in problem.user_types
-        )
-    )
     return GroundTask.build(
-        signatures=signatures,
-        type_parents=type_parents,
-        name=problem.name,
+        signatures=lifted.signatures,
+        type_parents=lifted.type_parents,
+        name=lifted.name,
         atoms=atoms,
         actions=tuple(actions),
         init=mask(sorted(init_true)),
         goal_pos=goal_pos,
         goal_neg=goal_neg,
-        objects=objects,
-        agents=agents,
+        objects=lifted.objects,
+        agents=lifted.agents,
         static_mask=static_mask,
     )
 
@@ -293,10 +254,11 @@ def _relaxed_fixpoint(
 def ground(model: Any, max_ground_actions: int = DEFAULT_MAX_GROUND_ACTIONS) -> GroundTask:
     """Ground a :class:`~cdp_symbolic.pddl.reader.PddlModel` (or a UP problem); errors
     without a file name the model's domain file."""
-    problem = getattr(model, "problem", model)
     path = getattr(model, "domain_path", None)
     try:
-        return ground_problem(problem, max_ground_actions)
+        if hasattr(model, "lifted"):  # a PddlModel: from its outlines, no UP needed
+            return ground_lifted(model.lifted(), max_ground_actions)
+        return ground_problem(model, max_ground_actions)
     except CdpInputError as err:
         if err.path is None and err.param is None and path is not None:
             raise replace(err, path=path) from err

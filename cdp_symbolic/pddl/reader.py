@@ -15,14 +15,18 @@ from __future__ import annotations
 
 import re
 import warnings
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from cdp_symbolic.errors import CdpInputError, UnsupportedError, suggest
 from cdp_symbolic.pddl.checks import check_domain, check_problem
 from cdp_symbolic.pddl.fragment import check_domain_fragment, check_problem_fragment
-from cdp_symbolic.pddl.outline import outline_domain, outline_problem
+from cdp_symbolic.pddl.outline import (
+    DomainOutline,
+    ProblemOutline,
+    outline_domain,
+    outline_problem,
+)
 from cdp_symbolic.pddl.progress import heartbeat, size_text
 from cdp_symbolic.pddl.sexpr import parse_sexpr
 from cdp_symbolic.pddl.source import Source
@@ -35,15 +39,53 @@ PROBLEMS_DIR = "problems"
 MAX_PDDL_BYTES = 2_000_000
 
 
-@dataclass(frozen=True, slots=True)
 class PddlModel:
-    """A domain and one of its problems: the unified-planning problem and the source text."""
+    """A domain and one of its problems: the source text, the checked outlines, and the
+    unified-planning problem.
 
-    domain_path: Path
-    problem_path: Path
-    problem: Any  # unified_planning.model.Problem (kept untyped so UP loads lazily)
-    domain_text: str
-    problem_text: str
+    The outlines are enough to ground (:func:`~cdp_symbolic.grounding.lifted.lift_outline`).
+    ``problem`` is unified-planning's reading: parsed by :func:`read_pddl` unless it was
+    asked not to (``parse_up=False``), else on first use.
+    """
+
+    __slots__ = (
+        "domain_path",
+        "problem_path",
+        "domain_text",
+        "problem_text",
+        "domain_outline",
+        "problem_outline",
+        "_problem",
+    )
+
+    def __init__(
+        self,
+        domain: Source,
+        problem: Source,
+        domain_outline: DomainOutline,
+        problem_outline: ProblemOutline,
+    ) -> None:
+        self.domain_path: Path = domain.path
+        self.problem_path: Path = problem.path
+        self.domain_text: str = domain.text
+        self.problem_text: str = problem.text
+        self.domain_outline = domain_outline
+        self.problem_outline = problem_outline
+        self._problem: Any = None
+
+    @property
+    def problem(self) -> Any:
+        """The unified-planning ``Problem`` (imports and parses on first use)."""
+        if self._problem is None:
+            self._problem = parse_with_up(self.domain_path, self.problem_path)
+        return self._problem
+
+    def lifted(self) -> Any:
+        """What the grounder reads (:class:`~cdp_symbolic.grounding.lifted.Lifted`),
+        straight from the outlines."""
+        from cdp_symbolic.grounding.lifted import lift_outline
+
+        return lift_outline(self.domain_outline, self.problem_outline)
 
 
 def problem_files(domain_dir: Path | str) -> list[Path]:
@@ -74,7 +116,11 @@ def problem_files(domain_dir: Path | str) -> list[Path]:
 
 
 def load_domain(
-    domain_dir: Path | str, problem: str | None = None, *, max_bytes: int = MAX_PDDL_BYTES
+    domain_dir: Path | str,
+    problem: str | None = None,
+    *,
+    max_bytes: int = MAX_PDDL_BYTES,
+    parse_up: bool = True,
 ) -> PddlModel:
     """Read ``domain_dir/domain.pddl`` with the problem named ``problem`` (file name or
     stem among :func:`problem_files`; default: the first); see :func:`read_pddl`."""
@@ -90,15 +136,21 @@ def load_domain(
                 f"no problem named '{problem}' in the domain folder", folder, hint=hint
             )
         chosen = matches[0]
-    return read_pddl(folder / DOMAIN_FILE, chosen, max_bytes=max_bytes)
+    return read_pddl(folder / DOMAIN_FILE, chosen, max_bytes=max_bytes, parse_up=parse_up)
 
 
 def read_pddl(
-    domain_path: Path | str, problem_path: Path | str, *, max_bytes: int = MAX_PDDL_BYTES
+    domain_path: Path | str,
+    problem_path: Path | str,
+    *,
+    max_bytes: int = MAX_PDDL_BYTES,
+    parse_up: bool = True,
 ) -> PddlModel:
     """Check and parse one domain file and one problem file (see the module docstring).
 
     Either file larger than ``max_bytes`` is refused (CdpInputError) unread.
+    ``parse_up=False`` stops after the checks: unified-planning then reads the files
+    on first use of ``problem`` (or another process calls :func:`parse_with_up`).
     """
     domain_path, problem_path = Path(domain_path), Path(problem_path)
     for path in (domain_path, problem_path):
@@ -111,11 +163,24 @@ def read_pddl(
     problem = outline_problem(parse_sexpr(prob_src), prob_src)
     check_problem_fragment(problem, prob_src)
     check_problem(problem, domain, prob_src)
+    model = PddlModel(dom_src, prob_src, domain, problem)
+    if parse_up:
+        model._problem = _up_checked(dom_src, prob_src)
+    return model
+
+
+def parse_with_up(domain_path: Path | str, problem_path: Path | str) -> Any:
+    """unified-planning's ``Problem`` for two files that :func:`read_pddl` has checked,
+    with its problem kind checked too; errors point into the files."""
+    return _up_checked(Source.read(Path(domain_path)), Source.read(Path(problem_path)))
+
+
+def _up_checked(dom_src: Source, prob_src: Source) -> Any:
     size = size_text(len(prob_src.text.encode("utf-8")))
-    with heartbeat(f"parsing {_shown(problem_path)} ({size}) with unified-planning"):
+    with heartbeat(f"parsing {_shown(prob_src.path)} ({size}) with unified-planning"):
         up_problem = _parse_with_up(dom_src, prob_src)
     check_kind(up_problem, dom_src)
-    return PddlModel(domain_path, problem_path, up_problem, dom_src.text, prob_src.text)
+    return up_problem
 
 
 def _check_size(path: Path, max_bytes: int) -> None:

@@ -1,0 +1,146 @@
+"""A compile stage in a worker process: ``python -m MODULE``, one request, framed replies.
+
+The compile runs its pure-Python checks in its own process and hands two stages to
+workers that start before the PDDL is parsed, so that their imports overlap it: the
+CDP table (:mod:`~cdp_symbolic.compiler.table_job`) and unified-planning's reading of
+the files plus Fast Downward (:mod:`~cdp_symbolic.compiler.up_job`). A thread would
+share the GIL with the checks; a process gets the other core.
+
+The parent pickles one request to the worker's stdin. The worker answers on its
+stdout with frames: one kind byte, an 8-byte big-endian length, a pickle. Kind ``p``
+is progress ``(done, total)``, passed to the parent's callback; ``e`` is an error,
+a :class:`~cdp_symbolic.errors.CdpError` (re-raised as it is: a bad input keeps its
+location) or the text of any other traceback; every other kind is a reply that
+:meth:`Worker.take` returns.
+"""
+
+from __future__ import annotations
+
+import pickle
+import struct
+import subprocess
+import sys
+import threading
+import traceback
+from collections import deque
+from collections.abc import Callable
+from typing import IO, Any
+
+from cdp_symbolic.errors import CdpError
+
+_HEAD = struct.Struct(">cQ")
+Send = Callable[[bytes, object], None]
+
+
+class Worker:
+    """A running worker: :meth:`submit` one request, :meth:`take` its replies in order."""
+
+    def __init__(
+        self, module: str, what: str, progress: Callable[[int, int], None] | None = None
+    ) -> None:
+        self.what = what
+        self._progress = progress
+        self._proc = subprocess.Popen(
+            [sys.executable, "-m", module],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+        )
+        self.submitted = False
+        self._replies: deque[tuple[bytes, Any]] = deque()
+        self._ready = threading.Condition()
+        self._done = False
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def submit(self, request: object) -> None:
+        """Send the one request (closes the worker's stdin)."""
+        assert self._proc.stdin is not None and not self.submitted
+        self.submitted = True
+        try:
+            self._proc.stdin.write(pickle.dumps(request, pickle.HIGHEST_PROTOCOL))
+            self._proc.stdin.close()
+        except BrokenPipeError:  # the worker died at start; take() says why
+            pass
+
+    def _read(self) -> None:
+        out = self._proc.stdout
+        assert out is not None
+        try:
+            while (frame := _read_frame(out)) is not None:
+                if frame[0] == b"p":
+                    if self._progress is not None:
+                        self._progress(*frame[1])
+                    continue
+                with self._ready:
+                    self._replies.append(frame)
+                    self._ready.notify_all()
+        except Exception:  # noqa: BLE001 - a broken frame: take() reports the worker
+            with self._ready:
+                self._replies.append((b"e", traceback.format_exc()))
+        finally:
+            with self._ready:
+                self._done = True
+                self._ready.notify_all()
+
+    def take(self) -> tuple[bytes, Any]:
+        """The next reply ``(kind, value)``; raises the worker's error or its death."""
+        with self._ready:
+            self._ready.wait_for(lambda: self._replies or self._done)
+            frame = self._replies.popleft() if self._replies else None
+        if frame is None:
+            err = self._proc.stderr.read().decode(errors="replace") if self._proc.stderr else ""
+            code = self._proc.wait()
+            last = err.strip().splitlines()[-1:] or ["no output"]
+            raise CdpError(f"the {self.what} worker stopped (exit code {code}): {last[0]}")
+        kind, value = frame
+        if kind == b"e":
+            if isinstance(value, CdpError):
+                raise value
+            raise CdpError(f"the {self.what} worker failed:\n{value}")
+        return frame
+
+    def cancel(self) -> None:
+        """Stop the worker if it still runs and close its pipes (safe to repeat)."""
+        if self._proc.poll() is None:
+            self._proc.kill()
+        self._proc.wait()
+        self._reader.join()
+        for stream in (self._proc.stdin, self._proc.stdout, self._proc.stderr):
+            if stream is not None and not stream.closed:
+                stream.close()
+
+    @property
+    def returncode(self) -> int | None:
+        return self._proc.returncode
+
+
+def _read_frame(stream: IO[bytes]) -> tuple[bytes, Any] | None:
+    head = stream.read(_HEAD.size)
+    if len(head) < _HEAD.size:
+        return None
+    kind, size = _HEAD.unpack(head)
+    body = stream.read(size)
+    if len(body) < size:
+        return None
+    return kind, pickle.loads(body)
+
+
+def serve(handle: Callable[[Any, Send], None]) -> None:
+    """The worker's side: read the request, let ``handle(request, send)`` answer."""
+    out = sys.stdout.buffer
+
+    def send(kind: bytes, value: object) -> None:
+        body = pickle.dumps(value, pickle.HIGHEST_PROTOCOL)
+        out.write(_HEAD.pack(kind, len(body)) + body)
+        out.flush()
+
+    data = sys.stdin.buffer.read()
+    if not data:  # the compile stopped before it had a request
+        return
+    try:
+        handle(pickle.loads(data), send)
+    except CdpError as err:
+        send(b"e", err)  # it pickles whole (CdpInputError.__reduce__)
+    except Exception:  # noqa: BLE001 - reported to the compile, which raises it
+        send(b"e", traceback.format_exc())
