@@ -273,36 +273,24 @@ class _Tally:
         self.e_num = [0] * len(gb)
         self.before = [0] * len(gb)
         self.reveal: list[dict[int, int]] = [{} for _ in gb]
+        # per done-set D of the current level: {goal alive at D: enabled_g(D) as a mask}
+        self.enabled = {0: {a: g.enabled_mask(0) for a, g in enumerate(gb)}}
 
     def expand(
         self, level: dict[State, int], t: int, room: int
     ) -> tuple[dict[State, int], dict[State, tuple[State, int]]]:
-        """The states of level t + 1 with their order counts, and each one's first parent."""
-        gb, counts, e_num, before, reveal = (
-            self.gb,
-            self.counts,
-            self.e_num,
-            self.before,
-            self.reveal,
-        )
+        """The states of level t + 1 with their order counts, and each one's first parent
+        (and ``self.enabled`` for level t + 1, step by step from level t's)."""
+        gb, counts, enabled, ahead = self.gb, self.counts, self.enabled, {}
+        e_num, before, reveal = self.e_num, self.before, self.reveal
         nxt: dict[State, int] = {}
         back: dict[State, tuple[State, int]] = {}
-        union: dict[int, int] = {}  # done-set -> every goal alive there on this level
-        for done, alive in level:
-            union[done] = union.get(done, 0) | alive
-        tables: dict[int, tuple[dict[int, int], int]] = {}
         for state, n in level.items():
             done, alive = state
-            table = tables.get(done)
-            if table is None:
-                table = tables[done] = _step_table(gb, done, union[done])
-            by_step, complete = table
+            by_step, complete = _step_table(gb, done, alive, enabled[done])
             for a in iter_bits(alive & complete):  # g is done while others still agree
                 e_num[a] += t * n
-            for s, owners in by_step.items():
-                nl = alive & owners
-                if not nl:
-                    continue
+            for s, nl in by_step:
                 d2 = done | (1 << s)
                 if nl & (nl - 1):  # still two goals or more
                     key = (d2, nl)
@@ -313,6 +301,10 @@ class _Tally:
                         raise _Overflow
                     nxt[key] = n
                     back[key] = (state, s)
+                    en, en2 = enabled[done], ahead.setdefault(d2, {})
+                    for a in iter_bits(nl):
+                        if a not in en2:
+                            en2[a] = gb[a].enabled_after(en[a], done, s)
                     continue
                 a = nl.bit_length() - 1  # identified by s: absorb, under g_a's policy
                 mass = n * counts[a](d2)
@@ -320,6 +312,7 @@ class _Tally:
                 reveal[a][s] = reveal[a].get(s, 0) + mass
                 if not gb[a].is_complete(d2):
                     before[a] += mass
+        self.enabled = ahead
         return nxt, back
 
     def result(self, steps: Sequence[str]) -> tuple[GoalIdentification, ...]:
@@ -339,18 +332,39 @@ class _Tally:
         return tuple(out)
 
 
-def _step_table(gb: Sequence[GoalBank], done: int, alive: int) -> tuple[dict[int, int], int]:
-    """({step: goals of ``alive`` that enable it at D}, goals of ``alive`` complete at D)."""
-    by_step: dict[int, int] = {}
+def _step_table(
+    gb: Sequence[GoalBank], done: int, alive: int, enabled: dict[int, int]
+) -> tuple[list[tuple[int, int]], int]:
+    """([(step, goals of ``alive`` enabling it at D)] by step, goals of ``alive`` complete
+    at D) from {goal: enabled_g(D)}, via groups of steps with the same goals (few)."""
+    groups: list[tuple[int, int]] = []  # (goals, the steps exactly they enable)
     complete = 0
     for a in iter_bits(alive):
-        g = gb[a]
-        en = g.enabled(done)
-        if not en and g.is_complete(done):
-            complete |= 1 << a
-        for s in en:
-            by_step[s] = by_step.get(s, 0) | (1 << a)
-    return dict(sorted(by_step.items())), complete
+        en, goal = enabled[a], 1 << a
+        if not en:
+            complete |= goal if gb[a].is_complete(done) else 0
+            continue
+        split = []
+        for owners, steps in groups:
+            both = steps & en
+            if both:
+                en ^= both
+                split.append((owners | goal, both))
+                if both != steps:
+                    split.append((owners, steps ^ both))
+            else:
+                split.append((owners, steps))
+        if en:
+            split.append((goal, en))
+        groups = split
+    by_step = []
+    for owners, steps in groups:
+        while steps:
+            low = steps & -steps
+            steps ^= low
+            by_step.append((low.bit_length() - 1, owners))
+    by_step.sort()
+    return by_step, complete
 
 
 def _record_pairs(

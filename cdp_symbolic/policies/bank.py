@@ -107,6 +107,14 @@ class GoalBank:
         # read-only: PolicyBank.likelihood, the learned posterior and the vectorised
         # CDP scores read it as a value of the goal
         self.fast: FastTable | None = None if table is None else FastTable(table)
+        # step bit -> (pred | step, pred, step) of each step that waits on it, its
+        # predecessors and itself as masks: enabled at D iff D & (pred | step) == pred
+        self._unlocks: dict[int, tuple[tuple[int, int, int], ...]] = {}
+        for c, (pred, _) in (table or {}).items():
+            for b in iter_bits(pred):
+                entry = (pred | (1 << c), pred, 1 << c)
+                self._unlocks[b] = self._unlocks.get(b, ()) + (entry,)
+        self._waits: np.ndarray | None = None  # enabled_rows' predecessor matrix
         self._count: dict[int, int] = {}
         self._dist: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._lengths = count_poly(self.root, 0)
@@ -171,6 +179,48 @@ class GoalBank:
             rem = ~done
             return [b for b in self.bits if (rem >> b) & 1 and not self.fast[b][0] & rem]
         return sorted(enabled_bits(self.root, done & self.mask))
+
+    def enabled_mask(self, done: DoneSet) -> int:
+        """enabled_g(D) as one bitmask over the step bits."""
+        out = 0
+        for b in self.enabled(done):
+            out |= 1 << b
+        return out
+
+    def enabled_after(self, enabled: int, done: DoneSet, bit: int) -> int:
+        """``enabled_mask(done | 1 << bit)``, given ``enabled == enabled_mask(done)``.
+
+        With a fast table only the steps that wait on ``bit`` can join: a step enabled
+        at ``done | bit`` but not at ``done`` has ``bit`` among its predecessors.
+        """
+        nd = done | (1 << bit)
+        if self.fast is None:
+            return self.enabled_mask(DoneSet(nd))
+        out = enabled & ~(1 << bit)
+        for need, pred, step in self._unlocks.get(bit, ()):
+            if nd & need == pred:
+                out |= step
+        return out
+
+    def enabled_rows(self, done: np.ndarray) -> np.ndarray:
+        """enabled_g(D) for many D at once: ``done`` holds each D as a uint64 mask over
+        :attr:`bits` (bit j: step ``bits[j]``; at most 64 steps); the answer is boolean,
+        a row per D and a column per step of :attr:`bits`."""
+        bits, fast = self.bits, self.fast
+        if fast is None:
+            out = np.zeros((len(done), len(bits)), bool)
+            for r, d in enumerate(done.tolist()):
+                en = self.enabled_mask(
+                    DoneSet(sum(1 << b for j, b in enumerate(bits) if d >> j & 1))
+                )
+                out[r] = [(en >> b) & 1 for b in bits]
+            return out
+        if self._waits is None:  # per step, its predecessors over bits
+            waits = [sum(1 << j for j, c in enumerate(bits) if fast[b][0] >> c & 1) for b in bits]
+            self._waits = np.array(waits, np.uint64)
+        d = done[:, None]
+        own = np.uint64(1) << np.arange(len(bits), dtype=np.uint64)
+        return ((d & own) == 0) & ((d & self._waits) == self._waits)
 
     def pi(self, bit: int, done: DoneSet) -> float:
         """pi_g(s | D) for step bit ``s`` (0 when s is not enabled)."""

@@ -5,6 +5,11 @@ step must be applicable for every agent that can perform it, and every complete
 done-set must satisfy the goal condition. Breadth-first order makes the first failure
 a shortest counterexample prefix. Past ``limit`` pairs the check falls back to
 ``samples`` uniformly drawn linearizations with random agents, and says so.
+
+When nothing fails the order does not matter, only the number of pairs: a vectorised
+pass over packed pairs (``moves.PackedMoves``) finds that number first, and the
+ordered search runs only when it cannot (something fails, too many pairs, a goal
+with choices, pairs wider than 64 bits).
 """
 
 from __future__ import annotations
@@ -18,9 +23,9 @@ from cdp_symbolic.errors import CdpInputError, Location
 from cdp_symbolic.grounding.task import GroundAction, GroundTask
 from cdp_symbolic.htn.model import NodeKind
 from cdp_symbolic.policies.bank import GoalBank, PolicyBank
-from cdp_symbolic.policies.moves import is_open
+from cdp_symbolic.policies.moves import joint_key, joint_masks, pack_moves
 from cdp_symbolic.policies.sampling import sample_sequence
-from cdp_symbolic.types import State
+from cdp_symbolic.types import DoneSet, State
 
 MAX_LINES = 5
 """Failing goals given a line each in one error; the rest are counted ("and N more")."""
@@ -138,74 +143,133 @@ def _actions(task: GroundTask, step: str) -> list[tuple[str, int]]:
     ]
 
 
+Edge = tuple[int, int, int, int, int, tuple[str, str], int]
+"""One way to do a step: :func:`joint_masks` ``(care, want, keep, add)``, the step's
+bit, the turn ``(agent, step)`` and the action (-1: no agent can do the step)."""
+
+
+def _edges(task: GroundTask, goal: GoalBank) -> list[tuple[Edge, ...]]:
+    """Per step bit of ``goal``, its doers in agent order as edges.
+
+    A doer with the same masks as an earlier one is left out: it would pass the same
+    test and reach the same pair. A step without doers gets one edge that no key
+    passes, so that the failure branch names it.
+    """
+    names = goal.vocab.steps
+    out: list[tuple[Edge, ...]] = [()] * len(names)
+    for b in goal.bits:
+        edges: list[Edge] = []
+        seen: set[tuple[int, int, int, int]] = set()
+        for ag in task.agents_for(names[b]):
+            a = task.step_action(ag, names[b])
+            masks = None if a is None else joint_masks(task, goal.vocab, a)
+            if masks is not None and masks not in seen:
+                seen.add(masks)
+                edges.append((*masks, b, (str(ag), names[b]), a))
+        out[b] = tuple(edges) or ((0, 1, 0, 0, b, ("?", names[b]), -1),)
+    return out
+
+
 def check_executable(
     task: GroundTask, goal: GoalBank, limit: int, samples: int, rng: np.random.Generator
 ) -> CheckResult:
-    """Check goal ``goal`` exactly (below ``limit`` pairs) or by sampling."""
-    names = goal.vocab.steps
-    start = (0, task.init)
-    parent: dict[tuple[int, int], tuple[tuple[int, int], tuple[str, str]] | None] = {start: None}
-    queue = deque([start])
+    """Check goal ``goal`` exactly (below ``limit`` pairs) or by sampling.
 
-    def trail(node: tuple[int, int], last: tuple[str, str] | None) -> tuple[tuple[str, str], ...]:
+    In the ordered search a pair is one joint key (:func:`joint_key`) and each queued
+    pair carries its enabled steps as a mask (:meth:`GoalBank.enabled_after`).
+    """
+    edges = _edges(task, goal)
+    pairs = _pairs_if_all_open(task, goal, edges, limit)
+    if pairs is not None:  # what the search below returns when nothing fails
+        return CheckResult(goal.name, True, True, pairs)
+    shift = len(task.atoms)
+    start = joint_key(task, task.init, DoneSet(0))
+    parent: dict[int, tuple[int, tuple[str, str]] | None] = {start: None}
+    queue = deque([(start, goal.enabled_mask(DoneSet(0)))])
+    pop, push, after = queue.popleft, queue.append, goal.enabled_after
+    full = None if goal.root.has_choice else goal.mask << shift
+
+    def trail(node: int, last: tuple[str, str] | None) -> tuple[tuple[str, str], ...]:
         out = [last] if last else []
-        while parent[node] is not None:
-            node, turn = parent[node]  # type: ignore[misc]
+        while (up := parent[node]) is not None:
+            node, turn = up
             out.append(turn)
         return tuple(reversed(out))
 
-    doers = {
-        b: [
-            (ag, a)
-            for ag in task.agents_for(names[b])
-            if (a := task.step_action(ag, names[b])) is not None
-        ]
-        for b in goal.bits
-    }
+    def failed(
+        node: int, reason: str, last: tuple[str, str] | None, unmet: tuple[str, ...] = ()
+    ) -> CheckResult:
+        return CheckResult(goal.name, False, True, len(parent), trail(node, last), reason, unmet)
+
     while queue:
-        node = queue.popleft()
-        done, state = node
-        if goal.is_complete(done):
+        node, en = pop()
+        if (node & full == full) if full is not None else goal.is_complete(DoneSet(node >> shift)):
+            state = State(node & ((1 << shift) - 1))
             if not _condition_ok(task, goal, state):
-                return CheckResult(
-                    goal.name,
-                    False,
-                    True,
-                    len(parent),
-                    trail(node, None),
-                    "goal condition not satisfied",
-                    unmet_condition(task, goal, state),
-                )
+                unmet = unmet_condition(task, goal, state)
+                return failed(node, "goal condition not satisfied", None, unmet)
             continue
-        for b in goal.enabled(done):
-            if not doers[b]:
-                return CheckResult(
-                    goal.name,
-                    False,
-                    True,
-                    len(parent),
-                    trail(node, ("?", names[b])),
-                    "no agent can perform the step",
-                )
-            nd = done | (1 << b)
-            for agent, a in doers[b]:
-                if not is_open(task, goal.vocab, state, done, a):
-                    return CheckResult(
-                        goal.name,
-                        False,
-                        True,
-                        len(parent),
-                        trail(node, (str(agent), names[b])),
-                        "step not applicable",
-                        unmet_preconditions(task, task.actions[a], state),
-                    )
-                nxt = (nd, task.successor(state, a))
+        rest = en
+        while rest:
+            low = rest & -rest
+            rest ^= low
+            for care, want, keep, add, b, turn, a in edges[low.bit_length() - 1]:
+                if node & care != want:
+                    if a < 0:
+                        return failed(node, "no agent can perform the step", turn)
+                    state = State(node & ((1 << shift) - 1))
+                    unmet = unmet_preconditions(task, task.actions[a], state)
+                    return failed(node, "step not applicable", turn, unmet)
+                nxt = (node & keep) | add
                 if nxt not in parent:
-                    parent[nxt] = (node, (str(agent), names[b]))
-                    queue.append(nxt)
+                    parent[nxt] = (node, turn)
+                    push((nxt, after(en, node >> shift, b)))
         if len(parent) > limit:
             return _check_sampled(task, goal, samples, rng)
     return CheckResult(goal.name, True, True, len(parent))
+
+
+_CHUNK = 1 << 14  # pairs expanded at once by the vectorised pass
+
+
+def _pairs_if_all_open(
+    task: GroundTask, goal: GoalBank, edges: list[tuple[Edge, ...]], limit: int
+) -> int | None:
+    """The number of reachable pairs when every enabled step is open for all its doers
+    everywhere, every complete pair meets the condition and there are at most
+    ``limit`` pairs; else None (the ordered search then finds what fails first).
+
+    Unordered and vectorised: level by level (a level: one |D|), on packed rows
+    (:class:`PackedMoves`). Goals without a fast table are left to the search.
+    """
+    doers = [(b, a) for b in goal.bits for *_, _, a in edges[b]]  # (step bit, action)
+    if goal.fast is None or any(a < 0 for _, a in doers):
+        return None
+    moves = pack_moves(task, goal.vocab, [a for _, a in doers], goal.bits, task.init)
+    if moves is None:
+        return None
+    column = {b: j for j, b in enumerate(goal.bits)}
+    owner = np.array([column[b] for b, _ in doers], np.intp)  # each doer's step column
+    full = np.uint64((1 << len(goal.bits)) - 1)
+    rows, pairs = np.array([moves.pack(task.init, DoneSet(0))], np.uint64), 1
+    while len(rows):
+        done = moves.done_sets(rows)
+        for r in np.flatnonzero(done == full):
+            if not _condition_ok(task, goal, moves.unpack(rows[r])[0]):
+                return None
+        enabled = goal.enabled_rows(done)[:, owner]
+        found = []
+        for lo in range(0, len(rows), _CHUNK):
+            node, act = np.nonzero(enabled[lo : lo + _CHUNK])
+            here = rows[node + lo]
+            if not moves.open(here, act).all():
+                return None
+            found.append(np.unique(moves.apply(here, act)))
+        rows = found[0] if len(found) == 1 else np.unique(np.concatenate(found))
+        pairs += len(rows)
+        if pairs > limit:
+            return None
+    return pairs
 
 
 def _check_sampled(
