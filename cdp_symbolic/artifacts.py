@@ -76,9 +76,13 @@ def current_policy() -> OutputPolicy:
 
 
 def input_hash(files: Iterable[Path], options: dict[str, Any]) -> str:
-    """sha256 over the input files' names and bytes plus the options that shape output."""
+    """sha256 over the input files' names and bytes plus the options that shape output.
+
+    The files are taken in the order of their resolved paths, so that the hash does
+    not depend on how a path was spelled (``domains/x`` or ``/abs/domains/x``).
+    """
     h = hashlib.sha256()
-    for f in sorted(Path(p) for p in files):
+    for f in sorted((Path(p) for p in files), key=lambda p: p.resolve()):
         h.update(f.name.encode() + b"\0" + f.read_bytes() + b"\0")
     h.update(json.dumps(options, sort_keys=True).encode())
     return h.hexdigest()
