@@ -16,14 +16,17 @@ location) or the text of any other traceback; every other kind is a reply that
 
 from __future__ import annotations
 
+import os
 import pickle
 import struct
 import subprocess
 import sys
+import tempfile
 import threading
 import traceback
 from collections import deque
 from collections.abc import Callable
+from pathlib import Path
 from typing import IO, Any
 
 from cdp_symbolic.errors import CdpError
@@ -40,11 +43,14 @@ class Worker:
     ) -> None:
         self.what = what
         self._progress = progress
+        # a file, not a pipe: a chatty worker can never block on a full stderr pipe
+        self._err = tempfile.TemporaryFile()
         self._proc = subprocess.Popen(
             [sys.executable, "-m", module],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
+            stderr=self._err,
+            env=_same_package_env(),
         )
         self.submitted = False
         self._replies: deque[tuple[bytes, Any]] = deque()
@@ -89,8 +95,9 @@ class Worker:
             self._ready.wait_for(lambda: self._replies or self._done)
             frame = self._replies.popleft() if self._replies else None
         if frame is None:
-            err = self._proc.stderr.read().decode(errors="replace") if self._proc.stderr else ""
             code = self._proc.wait()
+            self._err.seek(0)
+            err = self._err.read().decode(errors="replace")
             last = err.strip().splitlines()[-1:] or ["no output"]
             raise CdpError(f"the {self.what} worker stopped (exit code {code}): {last[0]}")
         kind, value = frame
@@ -106,13 +113,21 @@ class Worker:
             self._proc.kill()
         self._proc.wait()
         self._reader.join()
-        for stream in (self._proc.stdin, self._proc.stdout, self._proc.stderr):
+        for stream in (self._proc.stdin, self._proc.stdout, self._err):
             if stream is not None and not stream.closed:
                 stream.close()
 
     @property
     def returncode(self) -> int | None:
         return self._proc.returncode
+
+
+def _same_package_env() -> dict[str, str]:
+    """The environment, with this ``cdp_symbolic``'s folder first on ``PYTHONPATH``: the
+    worker runs the very code the compile runs, installed or not."""
+    root = str(Path(__file__).resolve().parents[2])
+    path = os.environ.get("PYTHONPATH", "")
+    return {**os.environ, "PYTHONPATH": root + (os.pathsep + path if path else "")}
 
 
 def _read_frame(stream: IO[bytes]) -> tuple[bytes, Any] | None:

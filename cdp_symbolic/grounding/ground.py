@@ -1,6 +1,9 @@
-"""Ground a unified-planning problem into a :class:`GroundTask`.
+"""Ground a problem into a :class:`GroundTask`.
 
-Our own grounder: each action schema is instantiated by backtracking over typed
+The problem comes as a :class:`~cdp_symbolic.grounding.lifted.Lifted` (schemas,
+``:init`` atoms, goal, objects, types), read from the checked outlines of the files
+or from a unified-planning ``Problem``; ``tests/test_lifted.py`` shows both readings
+give the same task. Our own grounder: each action schema is instantiated by backtracking over typed
 objects, each parameter drawn only from values that its static preconditions allow
 given the parameters already bound, pruning with static atoms and equality as soon as
 their arguments are bound; then a relaxed-reachability fixpoint keeps only actions
