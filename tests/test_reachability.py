@@ -6,7 +6,9 @@ from __future__ import annotations
 import os
 import shutil
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -124,7 +126,7 @@ def test_same_results_as_unified_planning(kitchen, furniture, tiny, mini) -> Non
         (mini, MINI_CONDITIONS),
     ):
         new = R.fd_reachable(problem, conditions)
-        assert new == R.fd_reachable_up(problem, conditions)
+        assert new == fd_reachable_up(problem, conditions)
         assert list(new) == list(conditions)
     assert R.fd_reachable(tiny, {"empty": ()}) == {}
 
@@ -230,3 +232,26 @@ def test_cache_answers_without_fast_downward(furniture, monkeypatch) -> None:
     assert out == R.fd_reachable(furniture.model.problem, conds)
     monkeypatch.setattr(R, "fd_reachable", None)  # a cache hit never calls it
     assert R.fd_reachable_cached(furniture.model, conds, cache) == (out, cache)
+
+
+# -- the reference: unified-planning's own Fast Downward call, one goal at a time
+
+
+def fd_reachable_up(
+    problem: Any, conditions: dict[str, Sequence[tuple[bool, str]]]
+) -> dict[str, tuple[bool, int | None]]:
+    """The reference :func:`fd_reachable`: unified-planning's OneshotPlanner per goal."""
+    from unified_planning.engines import PlanGenerationResultStatus as Status
+    from unified_planning.shortcuts import OneshotPlanner
+
+    ok = {Status.SOLVED_SATISFICING, Status.SOLVED_OPTIMALLY}
+    out: dict[str, tuple[bool, int | None]] = {}
+    for name, cond in conditions.items():
+        if not cond:
+            continue
+        with OneshotPlanner(name="fast-downward") as planner:
+            planner.skip_checks = True
+            res = planner.solve(R._goal_problem(problem, cond))
+        plan = res.plan
+        out[name] = (res.status in ok, len(plan.actions) if plan is not None else None)
+    return out

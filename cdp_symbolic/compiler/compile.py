@@ -94,8 +94,8 @@ def compile_domain(
     if prev is not None:
         return CompileReport({**prev, "timings": dict(timer.timings)}, out_dir, False)
     # the workers import while the specs and the PDDL are read, then get their work
-    table_job = TableJob(_table_progress(progress))
-    up_job = UpJob()
+    table_job = TableJob(_stage_progress(progress, "cdp table"))
+    up_job = UpJob(_stage_progress(progress, "fast downward"))
     try:
         dom = load(
             domain_dir,
@@ -188,10 +188,10 @@ def _table_spec(opts: Options) -> TableSpec:
     return TableSpec(opts.divergence, opts.theta, opts.cdp_limit, opts.seed, opts.samples, opts.top)
 
 
-def _table_progress(progress: Progress | None) -> Callable[[int, int], None] | None:
+def _stage_progress(progress: Progress | None, stage: str) -> Callable[[int, int], None] | None:
     if progress is None:
         return None
-    return lambda k, total: progress("cdp table", k, total)
+    return lambda k, total: progress(stage, k, total)
 
 
 def _checks(

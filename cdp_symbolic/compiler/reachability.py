@@ -8,7 +8,8 @@ translator once and, per goal, forks a child that runs it (pristine module state
 a fresh ``python -m fast_downward.translate``), then the ``downward`` search binary
 with the driver's ``ALIASES["lama-first"]``; without ``os.fork``, a fresh translator
 process per goal. Same text, components and exit codes as unified-planning's
-``OneshotPlanner(name="fast-downward")``, kept as the reference :func:`fd_reachable_up`.
+``OneshotPlanner(name="fast-downward")``, kept as the reference ``fd_reachable_up`` in
+``tests/test_reachability.py``.
 """
 
 from __future__ import annotations
@@ -21,12 +22,14 @@ import signal
 import subprocess
 import sys
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
 from cdp_symbolic.errors import CdpError
+
+Progress = Callable[[int, int], None] | None  # (goals done, goals to run)
 
 # FD's exit codes (driver/returncodes.py) as unified-planning reads the driver's: the
 # search's code with a plan file is SOLVED_SATISFICING; these mean UNSOLVABLE; anything
@@ -57,26 +60,6 @@ def _goal_problem(problem: Any, condition: Sequence[tuple[bool, str]]) -> Any:
     q.clear_goals()
     q.add_goal(_goal_expr(q, condition))
     return q
-
-
-def fd_reachable_up(
-    problem: Any, conditions: dict[str, Sequence[tuple[bool, str]]]
-) -> dict[str, tuple[bool, int | None]]:
-    """The reference :func:`fd_reachable`: unified-planning's OneshotPlanner per goal."""
-    from unified_planning.engines import PlanGenerationResultStatus as Status
-    from unified_planning.shortcuts import OneshotPlanner
-
-    ok = {Status.SOLVED_SATISFICING, Status.SOLVED_OPTIMALLY}
-    out: dict[str, tuple[bool, int | None]] = {}
-    for name, cond in conditions.items():
-        if not cond:
-            continue
-        with OneshotPlanner(name="fast-downward") as planner:
-            planner.skip_checks = True
-            res = planner.solve(_goal_problem(problem, cond))
-        plan = res.plan
-        out[name] = (res.status in ok, len(plan.actions) if plan is not None else None)
-    return out
 
 
 class _Texts:
@@ -117,20 +100,24 @@ class _Texts:
 
 
 def fd_reachable(
-    problem: Any, conditions: dict[str, Sequence[tuple[bool, str]]]
+    problem: Any, conditions: dict[str, Sequence[tuple[bool, str]]], progress: Progress = None
 ) -> dict[str, tuple[bool, int | None]]:
     """{goal: (solved?, plan length)} for every non-empty condition, via Fast Downward.
 
-    Identical to :func:`fd_reachable_up`, in one helper process. unified-planning only
+    Identical to UP's OneshotPlanner per goal (``fd_reachable_up`` in the tests), in
+    one helper process. unified-planning only
     writes the PDDL, in the calling thread (its expression manager is not thread-safe);
     FD runs in the helper, so a caller may run this whole function in a background
     thread. An FD failure other than "unsolvable" raises CdpError.
     """
-    return _fd_run(problem, conditions, fork=hasattr(os, "fork"))
+    return _fd_run(problem, conditions, fork=hasattr(os, "fork"), progress=progress)
 
 
 def _fd_run(
-    problem: Any, conditions: dict[str, Sequence[tuple[bool, str]]], fork: bool
+    problem: Any,
+    conditions: dict[str, Sequence[tuple[bool, str]]],
+    fork: bool,
+    progress: Progress = None,
 ) -> dict[str, tuple[bool, int | None]]:
     todo = {name: cond for name, cond in conditions.items() if cond}
     out: dict[str, tuple[bool, int | None]] = {}
@@ -149,6 +136,8 @@ def _fd_run(
                 (Path(tmp) / "problem.pddl").write_text(text)
                 reply = helper.run(str(files[domain]), str(Path(tmp) / "problem.pddl"))
                 out[name] = _outcome(name, reply)
+                if progress is not None:
+                    progress(len(out), len(todo))
             helper.close()
         finally:
             helper.kill()
@@ -373,7 +362,10 @@ def _fd_key(model: Any, condition: Sequence[tuple[bool, str]]) -> str:
 
 
 def fd_reachable_cached(
-    model: Any, conditions: dict[str, Sequence[tuple[bool, str]]], cache: dict[str, Any]
+    model: Any,
+    conditions: dict[str, Sequence[tuple[bool, str]]],
+    cache: dict[str, Any],
+    progress: Progress = None,
 ) -> tuple[dict[str, tuple[bool, int | None]], dict[str, Any]]:
     """:func:`fd_reachable`, asking Fast Downward only about conditions not in ``cache``.
 
@@ -388,7 +380,7 @@ def fd_reachable_cached(
         if isinstance(v, list) and len(v) == 2 and isinstance(v[0], bool)
     }
     todo = {name: conditions[name] for name, k in keys.items() if k not in hits}
-    fresh = fd_reachable(model.problem, todo) if todo else {}
+    fresh = fd_reachable(model.problem, todo, progress) if todo else {}
     out: dict[str, tuple[bool, int | None]] = {}
     new_cache: dict[str, Any] = {}
     for name, k in keys.items():

@@ -16,6 +16,7 @@ with the file's location), then ``f`` with Fast Downward's results and cache.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -39,8 +40,8 @@ class UpJob:
     """The worker: :meth:`submit` once the outlines are checked, then :meth:`parsed`
     (unified-planning's verdict) and :meth:`fd` (Fast Downward's results)."""
 
-    def __init__(self) -> None:
-        self._worker = Worker("cdp_symbolic.compiler.up_job", "unified-planning")
+    def __init__(self, progress: Callable[[int, int], None] | None = None) -> None:
+        self._worker = Worker("cdp_symbolic.compiler.up_job", "unified-planning", progress)
         self._parse_error: CdpError | None = None
         self._parsed = False
 
@@ -90,7 +91,8 @@ def _handle(request: UpRequest, send: Send) -> None:
     if request.conditions is None:
         send(b"f", ({}, {}))
         return
-    send(b"f", fd_reachable_cached(model, request.conditions, request.cache))
+    progress = lambda k, n: send(b"p", (k, n))  # noqa: E731 - goals run by Fast Downward
+    send(b"f", fd_reachable_cached(model, request.conditions, request.cache, progress))
 
 
 def _warm() -> None:
