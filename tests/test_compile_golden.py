@@ -3,8 +3,8 @@
 ``tests/data/golden/kitchen_manifest.json`` is the manifest (without its timings)
 that the toolkit wrote before the compile was parallelised and the grounding moved
 to the outlines (commit 6671928), but for ``input_hash``, which has since stopped
-depending on how the domain's path is spelled; ``TABLE_SHA256`` is that run's
-``cdp_table.json``.
+depending on how the domain's path is spelled and covers a corrected comment in
+``domain.pddl``; ``TABLE_SHA256`` is that run's ``cdp_table.json``.
 A change that is meant to alter them updates both, and says why.
 """
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from fractions import Fraction
 
 import numpy as np
@@ -224,6 +225,14 @@ def test_cli_goals_subset_and_report(capsys, root, tmp_path) -> None:
     data = json.loads((tmp_path / "d" / "diagnose.json").read_text())
     assert data["goals"] == ["Plain Oatmeal", "Fruit Oatmeal"]
     assert data["p_identified_before_end"]["Plain Oatmeal"] == 0.0
+    # every Markdown table row has as many cells as its header (|g| is escaped)
+    md = (tmp_path / "d" / "diagnose.md").read_text()
+    cells = [len(re.split(r"(?<!\\)\|", ln)) for ln in md.splitlines() if ln.startswith("|")]
+    assert cells and "\\|g\\|" in md
+    blocks = [b for b in md.split("\n\n") if b.startswith("|")]
+    for block in blocks:
+        widths = {len(re.split(r"(?<!\\)\|", ln)) for ln in block.splitlines()}
+        assert len(widths) == 1, block
 
 
 @pytest.mark.parametrize(

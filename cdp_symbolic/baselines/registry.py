@@ -29,6 +29,9 @@ class Method:
     description: str
     make: Callable[[PolicyBank, CostOptions], RobotPolicy]
     tree: TreeConfig = TreeConfig()
+    # how the human's replies are weighed when not by the tree's human top-k and
+    # human model (expectimax: every reply, exactly); None: by the tree
+    human: str | None = None
 
     def build(self, bank: PolicyBank, options: CostOptions = CostOptions()) -> RobotPolicy:  # noqa: B008
         return self.make(bank, options)
@@ -38,6 +41,8 @@ PAPER_TREE = TreeConfig(depth=4, robot_top=5, human_top=5)
 # gym-cooking's delegator plans over every action of the agent, and predicts the other
 # agent by planning for its most likely subtask: full robot width, the MAP goal's reply
 BD_TREE = TreeConfig(depth=2, robot_top=None, human_top=1, human_model=HumanModel.MAP)
+
+EXACT_REPLIES = f"every reply, exactly (to {ExpectConfig().coverage:.0%} of the mass)"
 
 METHODS: dict[str, Method] = {
     m.name: m
@@ -108,6 +113,7 @@ METHODS: dict[str, Method] = {
                 ExpectConfig(o.weights(1.0, 1.0)[1], LeafTerm.ENTROPY)
             ),
             PAPER_TREE,
+            EXACT_REPLIES,
         ),
         Method(
             "expect-cdp",
@@ -115,6 +121,7 @@ METHODS: dict[str, Method] = {
             "+ lam E[-M(s_leaf, H_leaf)], lam = 1 (--lambda2), depth 4",
             lambda bank, o: ExpectimaxPolicy(ExpectConfig(o.weights(1.0, 1.0)[1], LeafTerm.CDP)),
             PAPER_TREE,
+            EXACT_REPLIES,
         ),
         Method(
             "passive",

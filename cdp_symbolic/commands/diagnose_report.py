@@ -129,6 +129,11 @@ def print_report(data: dict[str, Any], name: str, seconds: float, out: str | Non
         c.print(f"wrote {out}/diagnose.json, diagnose.md, wcd_heatmap.png, id_ratio.png")
 
 
+def _md_row(cells: list[Any]) -> str:
+    """A Markdown table row; a ``|`` inside a cell (``|g|``) is escaped."""
+    return "| " + " | ".join(str(x).replace("|", "\\|") for x in cells) + " |"
+
+
 def markdown(data: dict[str, Any], name: str) -> str:
     """diagnose.md: the report as Markdown tables."""
     lines = [
@@ -142,7 +147,7 @@ def markdown(data: dict[str, Any], name: str) -> str:
         "|---|---|---|",
     ]
     for p in data["most_ambiguous"]:
-        lines.append(f"| {' / '.join(p['goals'])} | {p['wcd']} | {' '.join(p['witness'])} |")
+        lines.append(_md_row([" / ".join(p["goals"]), p["wcd"], " ".join(p["witness"])]))
     never = data["never_identified_early"]
     lines += [
         "",
@@ -150,20 +155,20 @@ def markdown(data: dict[str, Any], name: str) -> str:
         "",
         "## Passive identification",
         "",
-        "| " + " | ".join(_COLUMNS) + " |",
+        _md_row(_COLUMNS),
         "|" + "---|" * len(_COLUMNS),
     ]
-    lines += ["| " + " | ".join(str(x) for x in row) + " |" for row in _rows(data)]
+    lines += [_md_row(row) for row in _rows(data)]
     if "with_robot" in data:
         w = data["with_robot"]
         lines += [
             "",
             "## " + _robot_title(w),
             "",
-            "| " + " | ".join(_ROBOT_COLUMNS) + " |",
+            _md_row(_ROBOT_COLUMNS),
             "|" + "---|" * len(_ROBOT_COLUMNS),
         ]
-        lines += ["| " + " | ".join(str(x) for x in row) + " |" for row in _robot_rows(w)]
+        lines += [_md_row(row) for row in _robot_rows(w)]
     return "\n".join(lines) + "\n"
 
 

@@ -125,13 +125,14 @@ def switching_options(args: argparse.Namespace) -> dict[str, object]:
     }
 
 
-def tree_summary(tree: TreeConfig) -> str:
-    """One line for results.md: depth, widths, human model, width and tie rules."""
+def tree_summary(tree: TreeConfig, human: str | None = None) -> str:
+    """One line for results.md: depth, widths, human model, width and tie rules
+    (``human``: the method's own account of the human's replies, e.g. expectimax's)."""
     top = tree.robot_top
+    reply = human or f"top-{tree.human_top} ({tree.human_model.value})"
     return (
         f"depth {tree.depth}, robot {'all' if top is None else f'top-{top}'} "
-        f"({tree.width.value}), human top-{tree.human_top} ({tree.human_model.value}), "
-        f"ties {tree.ties.value}"
+        f"({tree.width.value}), human {reply}, ties {tree.ties.value}"
     )
 
 
@@ -156,6 +157,12 @@ def run_collaborative(args: argparse.Namespace) -> int:
         methods[i], notice = resolve(m)
         if notice:
             sys.stderr.write(notice + "\n")
+    exact = [m for m in methods if METHODS[m].human is not None]
+    if args.human_model and exact:
+        sys.stderr.write(
+            f"warning: --human-model does not apply to {', '.join(exact)}: expectimax weighs"
+            " every human reply exactly\n"
+        )
     if len(set(methods)) != len(methods):
         raise CdpInputError(
             "a method is named twice (an old name and its new one)", path="--methods"
@@ -212,7 +219,9 @@ def run_collaborative(args: argparse.Namespace) -> int:
         "goals": [dom.bank.names[g] for g in goals] if goals else "all",
         "belief": args.belief or "exact Bayes filter",
         "options": options.to_json(),
-        "trees": {m: tree_summary(options.tree(METHODS[m].tree)) for m in methods},
+        "trees": {
+            m: tree_summary(options.tree(METHODS[m].tree), METHODS[m].human) for m in methods
+        },
     }
     res = results(episodes, methods, config)
     trace = None

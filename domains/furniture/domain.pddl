@@ -6,8 +6,8 @@
 ; Every schema has exactly one parameter of type agent, the last one; a step is the
 ; ground action without it, e.g. (attach front_legs seat).
 ;
-; Same design rules as the kitchen (checked by tools/check_kitchen.py --domain
-; furniture): monotone (only (in-storage ?i) is deleted, and only (fetch ?i) needs
+; Same design rules as the kitchen, checked the same way (cdp-compile's dead-end
+; proof and pddlgym check line, tests/test_replay_crosscheck.py): monotone (only (in-storage ?i) is deleted, and only (fetch ?i) needs
 ; it; every negative precondition is the step's own "done" atom), STRIPS + typing +
 ; negative preconditions, and no schema whose non-agent parameters have
 ; overlapping types. A part attached to the wrong board is not glued there: a wrong

@@ -7,7 +7,8 @@
 ; serve(i,a)}. Each has exactly one parameter of type agent, always the LAST one, so
 ; a step is the ground action without its agent, e.g. (pour yogurt blender).
 ;
-; Design rules (checked by tools/check_kitchen.py):
+; Design rules (checked by cdp-compile: the dead-end proof and the pddlgym check line;
+; tests/test_replay_crosscheck.py replays episodes on unified-planning and pddlgym):
 ;  * Monotone: the only deleted atom is (in-storage ?i), which only (gather ?i)
 ;    itself needs. Every negative precondition is the step's own "done" atom, which
 ;    only that step adds. Hence a step, once applicable, stays applicable until it is
