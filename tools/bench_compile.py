@@ -4,9 +4,11 @@
 Each run is a fresh ``cdp-compile`` process (so imports count). ``cold`` writes a new
 output folder; ``edited`` recompiles after a comment is appended to one spec file
 (new input hash; Fast Downward's plans come from the folder's cache); ``rerun``
-repeats with unchanged inputs. Prints one JSON object: per run the wall time, the
-CPU time of the process and its children, and the manifest's stage timings, plus the
-load average seen.
+repeats with unchanged inputs. Its peer, ``serial``, runs the same stages one after
+another in one fresh process (unified-planning parsed in line, the table and Fast
+Downward in process, no workers), so ``speedup`` is the ratio of the two cold walls.
+Prints one JSON object: per run the wall time, the CPU time of the process and its
+children, and the manifest's stage timings, plus the load average seen.
 
     python tools/bench_compile.py [domains/kitchen] [--repeat 3] [--no-fd]
 """
@@ -36,6 +38,25 @@ def _run(cmd: list[str]) -> tuple[float, float]:
     return wall, cpu
 
 
+SERIAL = """
+import sys
+import numpy as np
+from cdp_symbolic.compiler.compile import Options, _checks, _distinctiveness, _table_spec
+from cdp_symbolic.compiler.pipeline import load
+from cdp_symbolic.compiler.reachability import fd_reachable_cached
+from cdp_symbolic.compiler.table_job import table_parts
+from cdp_symbolic.timing import Timer
+
+opts = Options(fd=sys.argv[2] == "fd")
+dom = load(sys.argv[1])  # unified-planning parses in line
+_checks(dom, opts, np.random.default_rng(opts.seed), Timer(), None)
+_distinctiveness(dom)
+table_parts(dom.bank, _table_spec(opts))
+if opts.fd:
+    fd_reachable_cached(dom.model, {g.name: g.condition for g in dom.goals.goals}, {})
+"""
+
+
 def _copy(domain: Path, scratch: Path) -> tuple[Path, Path]:
     """domain and its specs under scratch/domains, scratch/htn_specs (editable copies)."""
     from cdp_symbolic.htn import find_specs
@@ -55,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-fd", action="store_true", help="pass --no-fd to cdp-compile")
     args = ap.parse_args(argv)
     exe = str(Path(sys.executable).parent / "cdp-compile")
-    runs: dict[str, list[dict[str, object]]] = {"cold": [], "edited": [], "rerun": []}
+    runs: dict[str, list[dict[str, object]]] = {"cold": [], "edited": [], "rerun": [], "serial": []}
     load = [os.getloadavg()[0]]
     for _ in range(args.repeat):
         with tempfile.TemporaryDirectory(prefix="bench_compile_") as tmp:
@@ -74,6 +95,11 @@ def main(argv: list[str] | None = None) -> int:
                     {"wall_s": round(wall, 3), "cpu_s": round(cpu, 3), "stages_s": stages}
                 )
                 load.append(os.getloadavg()[0])
+            wall, cpu = _run(
+                [sys.executable, "-c", SERIAL, str(dom), "nofd" if args.no_fd else "fd"]
+            )
+            runs["serial"].append({"wall_s": round(wall, 3), "cpu_s": round(cpu, 3)})
+            load.append(os.getloadavg()[0])
     summary = {
         kind: {
             "median_wall_s": statistics.median(r["wall_s"] for r in rs),  # type: ignore[misc]
@@ -89,6 +115,9 @@ def main(argv: list[str] | None = None) -> int:
                 "fd": not args.no_fd,
                 "cpus": os.cpu_count(),
                 "load_average_1min": [round(x, 2) for x in load],
+                "speedup": round(
+                    summary["serial"]["median_wall_s"] / summary["cold"]["median_wall_s"], 2
+                ),
                 **summary,
             },
             indent=2,
