@@ -3,9 +3,10 @@
 The compile grounds from the checked outlines (no unified-planning import on the
 critical path); every other reader of a problem may too. This is the proof that the
 two front ends give the same task: on every domain of the repository, of the test
-data and of pddlgym's bundled corpus, and on random typed STRIPS domains with
-constants, negation, equality, repeated and negated ``:init`` facts and ``object``
-used or unused.
+data and of pddlgym's bundled corpus, on the cases where unified-planning's type
+rules are special (``object`` declared in ``(:types ...)``), and on random typed
+STRIPS domains with constants, negation, equality, repeated and negated ``:init``
+facts, and ``object`` used or unused, declared or not.
 """
 
 from __future__ import annotations
@@ -65,6 +66,48 @@ def assert_same_task(a, b) -> None:
 )
 def test_outline_grounding_equals_up_grounding(domain: Path, problem: Path) -> None:
     model = read_pddl(domain, problem)
+    assert_same_task(ground_lifted(model.lifted()), ground_problem(model.problem))
+
+
+TYPES_WITH_OBJECT = [
+    "item - object object agent",
+    "object agent item",
+    "object item - object agent",
+    "agent item - object object",
+    "object agent - object item - object",
+    "agent - object object item",
+]
+ACTIONS = {
+    "untyped parameter": (
+        "(seen ?x)",
+        "(:action look :parameters (?a - agent ?x) :effect (seen ?x))",
+    ),
+    "item parameter": (
+        "(seen ?x - item)",
+        "(:action look :parameters (?a - agent ?x - item) :effect (seen ?x))",
+    ),
+}
+
+
+@pytest.mark.parametrize("types", TYPES_WITH_OBJECT)
+@pytest.mark.parametrize("action", sorted(ACTIONS))
+def test_object_declared_in_types(tmp_path: Path, types: str, action: str) -> None:
+    """``object`` in ``(:types ...)``: where unified-planning reads the files, the
+    outline reads the same task (its type rules, in ``_Types``)."""
+    pred, act = ACTIONS[action]
+    (tmp_path / "domain.pddl").write_text(
+        f"(define (domain d) (:requirements :strips :typing) (:types {types})"
+        f" (:predicates {pred}) {act})"
+    )
+    (tmp_path / "problem.pddl").write_text(
+        "(define (problem p) (:domain d) (:objects h - agent i1 - item)"
+        " (:init) (:goal (and (seen i1))))"
+    )
+    try:
+        model = read_pddl(tmp_path / "domain.pddl", tmp_path / "problem.pddl")
+    except CdpInputError as err:
+        assert "unified-planning could not read" in err.message  # the compile refuses it
+        return
     assert_same_task(ground_lifted(model.lifted()), ground_problem(model.problem))
 
 
@@ -161,8 +204,10 @@ def domains(draw: st.DrawFn) -> tuple[str, str]:
         )
     # typed-list syntax: a name without "- parent" must not precede a "- parent" group
     with_parent = [f"{t} - {parents[t]}" for t in types if parents[t]]
-    roots = [t for t in types if not parents[t]]
-    type_lines = " ".join(with_parent + roots + ["agent"])
+    roots = [t for t in types if not parents[t]] + ["agent"]
+    if draw(st.booleans()):  # ``object`` declared too: UP's reading has special cases
+        roots.insert(draw(st.integers(0, len(roots))), "object")
+    type_lines = " ".join(with_parent + roots)
     pred_lines = " ".join(
         f"({p}{''.join(f' ?a{i} - {t}' for i, t in enumerate(args))})" for p, args in preds.items()
     )

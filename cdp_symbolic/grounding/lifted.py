@@ -7,9 +7,10 @@ two files (:mod:`cdp_symbolic.pddl.outline`), so that a command can ground witho
 importing unified-planning (about 0.9 s, most of it scipy.stats via ConfigSpace).
 
 The two must agree exactly. :func:`lift_outline` follows unified-planning's reading
-rules where they matter: names are lower-case; a root type's parent is ``object``
-when the domain uses ``object`` (an untyped or ``- object`` predicate argument,
-constant or action parameter) and none otherwise; the initial state is the explicit
+rules where they matter: names are lower-case; the type hierarchy follows
+unified-planning's reading of ``(:types ...)`` (:class:`_Types`: a root type's parent
+is ``object`` when the domain uses ``object``, with its special cases when ``object``
+itself is declared); the initial state is the explicit
 ``:init`` atoms, each once in first-seen order, a ``(not ...)`` fact saying nothing;
 domain constants are objects. ``tests/test_lifted.py`` compares the ground tasks of both
 front ends on every domain in the repository and on random domains.
@@ -32,7 +33,7 @@ from cdp_symbolic.grounding.schema import (
     literals,
 )
 from cdp_symbolic.grounding.task import Signature
-from cdp_symbolic.pddl.outline import DomainOutline, ProblemOutline
+from cdp_symbolic.pddl.outline import DomainOutline, ProblemOutline, Typed
 from cdp_symbolic.pddl.sexpr import Atom, SList
 
 OBJECT = "object"
@@ -111,10 +112,19 @@ def _father(t: Any) -> str | None:
 
 
 class _Types:
-    """The type hierarchy as unified-planning builds it from ``(:types ...)``."""
+    """The type hierarchy as unified-planning 1.3 builds it from ``(:types ...)``.
+
+    Its rules (``PDDLReader._parse_problem``): ``object`` is *needed* when a predicate
+    argument, constant or action parameter is untyped or of type ``object``. Per group
+    ``a b - t`` of the typed list, a group without a parent gets ``object`` when it is
+    needed; a name ``object`` in a group makes the parent none for itself and for the
+    rest of that group. A parent that is declared is the parent; an undeclared
+    ``object`` that is not needed means none; any other undeclared parent becomes a
+    new root. A needed ``object`` is a type even when it is never declared.
+    """
 
     def __init__(self, domain: DomainOutline) -> None:
-        uses_object = any(
+        needed = any(
             t.type == OBJECT
             for t in (
                 *(p for s in domain.predicates for p in s.params),
@@ -122,17 +132,31 @@ class _Types:
                 *(p for a in domain.actions for p in a.sig.params),
             )
         )
+        declared: dict[str, str | None] = {}
+        for father, names in _groups(domain.types):
+            if father is None and needed:
+                father = OBJECT
+            for name in names:
+                if name == OBJECT:
+                    father = None  # for the rest of the group too, as UP reads it
+                declared[name] = father
         self.parent: dict[str, str | None] = {}
-        for t in domain.types:
-            if t.name == OBJECT:
-                self.parent[t.name] = None
-            elif t.type == OBJECT:
-                self.parent[t.name] = OBJECT if uses_object else None
-            else:
-                self.parent[t.name] = t.type
-        for father in [p for p in self.parent.values() if p is not None]:
-            self.parent.setdefault(father, None)  # an undeclared parent: a new root
-        if uses_object:
+
+        def declare(kind: str, father: str | None) -> None:
+            if kind in self.parent:
+                return
+            if father is not None and father not in self.parent:
+                if father in declared and father != kind:
+                    declare(father, declared[father])
+                elif father == OBJECT and not needed:
+                    father = None
+                else:
+                    self.parent[father] = None  # undeclared: a new root
+            self.parent[kind] = father
+
+        for kind, father in declared.items():
+            declare(kind, father)
+        if needed:
             self.parent.setdefault(OBJECT, None)
 
     def chain(self, kind: str) -> list[str]:
@@ -202,8 +226,21 @@ def _effects(
     return add, delete
 
 
+def _groups(types: Iterable[Typed]) -> list[tuple[str | None, list[str]]]:
+    """The groups ``a b - t`` of a typed list, in order: (parent or None, names)."""
+    out: list[tuple[str | None, list[str]]] = []
+    last: int | None | str = "start"
+    for t in types:
+        if t.type_at != last or not out:
+            out.append((t.type if t.type_at is not None else None, []))
+            last = t.type_at
+        out[-1][1].append(t.name)
+    return out
+
+
 def _candidates(kind: str, objects: Iterable[tuple[str, str]], types: _Types) -> tuple[str, ...]:
-    return tuple(sorted(o for o, t in objects if kind == OBJECT or kind in types.chain(t)))
+    """The objects of type ``kind`` or below (``object``: those under it, as in UP)."""
+    return tuple(sorted(o for o, t in objects if kind in types.chain(t)))
 
 
 def lift_outline(domain: DomainOutline, problem: ProblemOutline) -> Lifted:
