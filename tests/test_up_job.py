@@ -18,6 +18,7 @@ import pytest
 from cdp_symbolic.compiler.compile import Options, compile_domain
 from cdp_symbolic.compiler.up_job import UpJob, UpRequest
 from cdp_symbolic.errors import CdpInputError
+from cdp_symbolic.pddl import Source
 
 # an equality between a board and an agent: our checks let it through, UP does not
 UP_ONLY = "(and (at-bench ?b) (at-bench ?t) (not (= ?b ?a)) (not (tightened ?b ?t)))"
@@ -89,7 +90,11 @@ def test_the_worker_parses_and_runs_fast_downward(root, furniture) -> None:
     for request, ran in ((conditions, True), (None, False)):
         job = UpJob()
         try:
-            job.submit(UpRequest(dom / "domain.pddl", dom / "problem.pddl", request, {}))
+            job.submit(
+                UpRequest(
+                    Source.read(dom / "domain.pddl"), Source.read(dom / "problem.pddl"), request, {}
+                )
+            )
             assert job.parse_error() is None
             results, cache = job.fd()
         finally:
@@ -105,3 +110,18 @@ def test_nothing_submitted_means_no_verdict() -> None:
     job = UpJob()
     assert job.parse_error() is None
     job.cancel()
+
+
+def test_a_crashed_worker_does_not_hide_the_users_own_error(root, tmp_path, monkeypatch) -> None:
+    """unified-planning that cannot even import (here: a stand-in that raises) stops the
+    worker; the compile still reports the spec's own error, not the worker's death."""
+    fake = tmp_path / "fake"
+    (fake / "unified_planning").mkdir(parents=True)
+    (fake / "unified_planning" / "__init__.py").write_text("raise MemoryError('no UP')\n")
+    monkeypatch.setenv("PYTHONPATH", str(fake))
+    dom = _furniture(root, tmp_path, precondition=None)
+    spec = tmp_path / "htn_specs" / "furniture" / "seating.yaml"
+    spec.write_text(spec.read_text().replace('"(fetch seat)"', '"(fetch no-such-object)"', 1))
+    with pytest.raises(CdpInputError) as err:
+        compile_domain(dom, tmp_path / "out", opts=Options(fd=False))
+    assert "no-such-object" in err.value.message and "worker" not in err.value.message

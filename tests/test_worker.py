@@ -1,7 +1,9 @@
-"""The compile's worker processes: a chatty or dying worker never hangs the compile."""
+"""The compile's worker processes: a chatty, dying or cancelled worker never hangs the
+compile, leaks nothing, runs our own code, and its log records reach the parent."""
 
 from __future__ import annotations
 
+import logging
 import threading
 
 import pytest
@@ -55,3 +57,47 @@ def test_a_dying_worker_is_an_error_naming_its_last_words(tmp_path, monkeypatch)
         job.take()
     job.cancel()
     job.cancel()
+
+
+SLOW_WITH_CLEANUP = """
+import logging, sys, time
+from pathlib import Path
+from cdp_symbolic.compiler.worker import serve
+
+def handle(request, send):
+    marker = Path(request)
+    logging.getLogger("cdp_symbolic.progress").info("working on %s", marker.name)
+    send(b"k", None)
+    try:
+        time.sleep(60)
+    finally:
+        marker.write_text("cleaned up")
+
+serve(handle)
+"""
+
+
+def test_cancel_lets_the_worker_clean_up_and_logs_reach_the_parent(
+    tmp_path, monkeypatch, caplog
+) -> None:
+    caplog.set_level(logging.INFO, logger="cdp_symbolic")
+    job = Worker(_module(tmp_path, monkeypatch, "slow", SLOW_WITH_CLEANUP), "slow")
+    marker = tmp_path / "marker"
+    job.submit(str(marker))
+    assert job.take() == (b"k", None)  # it is inside its try block now
+    job.cancel()  # SIGTERM first: the finally block runs
+    assert marker.read_text() == "cleaned up"
+    assert job.returncode is not None
+    assert any("working on marker" in r.getMessage() for r in caplog.records)
+
+
+def test_a_cdp_symbolic_in_the_current_folder_does_not_shadow_ours(
+    root, tmp_path, monkeypatch
+) -> None:
+    from cdp_symbolic.compiler.compile import Options, compile_domain
+
+    (tmp_path / "cdp_symbolic").mkdir()
+    (tmp_path / "cdp_symbolic" / "__init__.py").write_text("raise ImportError('shadow')\n")
+    monkeypatch.chdir(tmp_path)
+    rep = compile_domain(root / "domains" / "furniture", tmp_path / "out", opts=Options())
+    assert rep.written

@@ -35,7 +35,7 @@ from cdp_symbolic.errors import CdpInputError
 from cdp_symbolic.grounding.ground import DEFAULT_MAX_GROUND_ACTIONS
 from cdp_symbolic.htn import GoalSet
 from cdp_symbolic.inference.divergence import DIVERGENCES
-from cdp_symbolic.pddl import PddlModel
+from cdp_symbolic.pddl import PddlModel, Source
 from cdp_symbolic.policies.checks import CheckResult, check_executable, input_error
 from cdp_symbolic.policies.deadends import DeadEnds, check_dead_ends
 from cdp_symbolic.policies.gymcompat import GymCompat, check_gym_compat
@@ -94,9 +94,10 @@ def compile_domain(
     if prev is not None:
         return CompileReport({**prev, "timings": dict(timer.timings)}, out_dir, False)
     # the workers import while the specs and the PDDL are read, then get their work
-    table_job = TableJob(_stage_progress(progress, "cdp table"))
-    up_job = UpJob(_stage_progress(progress, "fast downward"))
+    table_job = up_job = None
     try:
+        table_job = TableJob(_stage_progress(progress, "cdp table"))
+        up_job = UpJob(_stage_progress(progress, "fast downward"))
         dom = load(
             domain_dir,
             specs,
@@ -116,13 +117,14 @@ def compile_domain(
     except CdpInputError:
         # unified-planning read the files right after the outline checks: its
         # verdict comes before any later stage's (the order of the stages)
-        earlier = up_job.parse_error()
+        earlier = up_job.parse_error() if up_job is not None else None
         if earlier is not None:
             raise earlier from None
         raise
     finally:
-        table_job.cancel()  # no-ops once they have answered
-        up_job.cancel()
+        for job in (table_job, up_job):
+            if job is not None:
+                job.cancel()  # a no-op once it has answered
     _refuse_fd_failures(dom, fd)
     manifest = _manifest(dom, opts, digest, results, dead, gym, fd, table.summary, timer)
     manifest["distinctiveness"] = distinct
@@ -177,8 +179,8 @@ def _up_request(goals: GoalSet, model: PddlModel, out_dir: Path, opts: Options) 
         cache = {}
     conditions = {g.name: tuple(g.condition) for g in goals.goals} if opts.fd else None
     return UpRequest(
-        model.domain_path,
-        model.problem_path,
+        Source(model.domain_text, model.domain_path),
+        Source(model.problem_text, model.problem_path),
         conditions,
         cache if isinstance(cache, dict) else {},
     )

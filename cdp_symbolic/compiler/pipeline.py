@@ -1,7 +1,11 @@
-"""The compile pipeline, one named stage a line, each timed through ``logging``.
+"""Loading a domain, one named stage a line, each timed through ``logging``:
 
-parse -> ground -> load specs -> static checks -> policy banks
-      -> executability -> Fast Downward reachability -> CDP table -> artifacts
+load specs -> parse (our checks; unified-planning now or later) -> ground
+           -> static checks -> policy banks
+
+Every command loads a domain this way; ``cdp-compile`` goes on from here
+(:mod:`~cdp_symbolic.compiler.compile`: executability, dead ends, pddlgym,
+distinctiveness, and in its workers the CDP table and Fast Downward).
 """
 
 from __future__ import annotations

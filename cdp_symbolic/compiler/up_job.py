@@ -18,11 +18,11 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 from cdp_symbolic.compiler.worker import Send, Worker, serve
-from cdp_symbolic.errors import CdpError
+from cdp_symbolic.errors import CdpError, CdpInputError
+from cdp_symbolic.pddl.source import Source
 
 Condition = tuple[tuple[bool, str], ...]
 FdResults = dict[str, tuple[bool, int | None]]
@@ -30,8 +30,11 @@ FdResults = dict[str, tuple[bool, int | None]]
 
 @dataclass(frozen=True, slots=True)
 class UpRequest:
-    domain: Path
-    problem: Path
+    """The files as the compile read them (text, not paths: a file saved meanwhile
+    cannot split the compile between two versions), and Fast Downward's work."""
+
+    domain: Source
+    problem: Source
     conditions: dict[str, Condition] | None  # None: no Fast Downward (--no-fd)
     cache: dict[str, Any]
 
@@ -63,15 +66,18 @@ class UpJob:
         if self._parse_error is not None:
             raise self._parse_error
 
-    def parse_error(self) -> CdpError | None:
-        """unified-planning's error on the submitted files, or None (also when nothing
-        was submitted: an error before that point comes first)."""
+    def parse_error(self) -> CdpInputError | None:
+        """unified-planning's error on the submitted files, or None: also when nothing
+        was submitted (an error before that point comes first) and when the worker
+        itself failed (the caller's own error is then the one to report)."""
         if not self.submitted:
             return None
         try:
             self.parsed()
-        except CdpError as err:
+        except CdpInputError as err:
             return err
+        except CdpError:
+            return None
         return None
 
     def fd(self) -> tuple[FdResults, dict[str, Any]]:
@@ -84,9 +90,9 @@ class UpJob:
 
 def _handle(request: UpRequest, send: Send) -> None:
     from cdp_symbolic.compiler.reachability import fd_reachable_cached
-    from cdp_symbolic.pddl import read_pddl
+    from cdp_symbolic.pddl.reader import read_sources
 
-    model = read_pddl(request.domain, request.problem)  # our checks again (ms), then UP
+    model = read_sources(request.domain, request.problem)  # our checks again (ms), then UP
     send(b"k", None)
     if request.conditions is None:
         send(b"f", ({}, {}))

@@ -8,7 +8,8 @@ share the GIL with the checks; a process gets the other core.
 
 The parent pickles one request to the worker's stdin. The worker answers on its
 stdout with frames: one kind byte, an 8-byte big-endian length, a pickle. Kind ``p``
-is progress ``(done, total)``, passed to the parent's callback; ``e`` is an error,
+is progress ``(done, total)``, passed to the parent's callback; ``l`` a log record
+``(logger, level, message)``, logged again in the parent; ``e`` is an error,
 a :class:`~cdp_symbolic.errors.CdpError` (re-raised as it is: a bad input keeps its
 location) or the text of any other traceback; every other kind is a reply that
 :meth:`Worker.take` returns.
@@ -16,8 +17,11 @@ location) or the text of any other traceback; every other kind is a reply that
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import os
 import pickle
+import signal
 import struct
 import subprocess
 import sys
@@ -46,7 +50,8 @@ class Worker:
         # a file, not a pipe: a chatty worker can never block on a full stderr pipe
         self._err = tempfile.TemporaryFile()
         self._proc = subprocess.Popen(
-            [sys.executable, "-m", module],
+            # -P: no current folder on sys.path, so no other checkout shadows ours
+            [sys.executable, "-P", "-m", module],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             stderr=self._err,
@@ -78,6 +83,10 @@ class Worker:
                     if self._progress is not None:
                         self._progress(*frame[1])
                     continue
+                if frame[0] == b"l":  # the worker's log record, e.g. a slow-parse notice
+                    name, level, message = frame[1]
+                    logging.getLogger(name).log(level, "%s", message)
+                    continue
                 with self._ready:
                     self._replies.append(frame)
                     self._ready.notify_all()
@@ -107,10 +116,21 @@ class Worker:
             raise CdpError(f"the {self.what} worker failed:\n{value}")
         return frame
 
-    def cancel(self) -> None:
-        """Stop the worker if it still runs and close its pipes (safe to repeat)."""
+    def cancel(self, grace: float = 5.0) -> None:
+        """Stop the worker if it still runs and close its pipes (safe to repeat).
+
+        SIGTERM first: the worker's ``finally`` blocks run (Fast Downward's helper is
+        killed, temporary folders go); SIGKILL only if it is not gone in ``grace``
+        seconds."""
+        if self._proc.stdin is not None and not self._proc.stdin.closed:
+            with contextlib.suppress(OSError):
+                self._proc.stdin.close()  # a worker still waiting for its request ends
         if self._proc.poll() is None:
-            self._proc.kill()
+            self._proc.terminate()
+            try:
+                self._proc.wait(grace)
+            except subprocess.TimeoutExpired:
+                self._proc.kill()
         self._proc.wait()
         self._reader.join()
         for stream in (self._proc.stdin, self._proc.stdout, self._err):
@@ -142,13 +162,29 @@ def _read_frame(stream: IO[bytes]) -> tuple[bytes, Any] | None:
 
 
 def serve(handle: Callable[[Any, Send], None]) -> None:
-    """The worker's side: read the request, let ``handle(request, send)`` answer."""
+    """The worker's side: read the request, let ``handle(request, send)`` answer.
+
+    SIGTERM (the parent's cancel) and SIGINT (Ctrl-C, which reaches the whole process
+    group) raise once, so that the handler's cleanup runs and is not interrupted by a
+    second signal. The package's log records go to the parent as ``l`` frames.
+    """
     out = sys.stdout.buffer
+    lock = threading.Lock()  # the heartbeat thread sends too
 
     def send(kind: bytes, value: object) -> None:
         body = pickle.dumps(value, pickle.HIGHEST_PROTOCOL)
-        out.write(_HEAD.pack(kind, len(body)) + body)
-        out.flush()
+        with lock:
+            out.write(_HEAD.pack(kind, len(body)) + body)
+            out.flush()
+
+    def stop(signum: int, _frame: object) -> None:
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            signal.signal(sig, signal.SIG_IGN)
+        raise KeyboardInterrupt if signum == signal.SIGINT else SystemExit(128 + signum)
+
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, stop)
+    _forward_logs(send)
 
     data = sys.stdin.buffer.read()
     if not data:  # the compile stopped before it had a request
@@ -159,3 +195,21 @@ def serve(handle: Callable[[Any, Send], None]) -> None:
         send(b"e", err)  # it pickles whole (CdpInputError.__reduce__)
     except Exception:  # noqa: BLE001 - reported to the compile, which raises it
         send(b"e", traceback.format_exc())
+
+
+class _Forward(logging.Handler):
+    def __init__(self, send: Send) -> None:
+        super().__init__(logging.INFO)
+        self._send = send
+
+    def emit(self, record: logging.LogRecord) -> None:
+        with contextlib.suppress(Exception):  # a log line never breaks the work
+            self._send(b"l", (record.name, record.levelno, record.getMessage()))
+
+
+def _forward_logs(send: Send) -> None:
+    """The ``cdp_symbolic`` loggers' INFO records and above, to the parent."""
+    log = logging.getLogger("cdp_symbolic")
+    log.setLevel(logging.INFO)
+    log.propagate = False
+    log.addHandler(_Forward(send))

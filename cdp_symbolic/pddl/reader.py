@@ -159,7 +159,21 @@ def read_pddl(
     domain = outline_domain(parse_sexpr(dom_src), dom_src)
     check_domain_fragment(domain, dom_src)
     check_domain(domain, dom_src)
-    prob_src = Source.read(problem_path)
+    return _read_problem(dom_src, domain, Source.read(problem_path), parse_up)
+
+
+def read_sources(domain: Source, problem: Source) -> PddlModel:
+    """:func:`read_pddl` on texts already read (another process's copy of the files:
+    the compile's unified-planning worker reads exactly what the compile read)."""
+    outline = outline_domain(parse_sexpr(domain), domain)
+    check_domain_fragment(outline, domain)
+    check_domain(outline, domain)
+    return _read_problem(domain, outline, problem, parse_up=True)
+
+
+def _read_problem(
+    dom_src: Source, domain: DomainOutline, prob_src: Source, parse_up: bool
+) -> PddlModel:
     problem = outline_problem(parse_sexpr(prob_src), prob_src)
     check_problem_fragment(problem, prob_src)
     check_problem(problem, domain, prob_src)
