@@ -9,6 +9,8 @@ seeds="${1:-20}"
 tests=(tests/test_cdp.py tests/test_belief.py tests/test_policies.py)
 [ -f tests/test_diagnose.py ] && tests+=(tests/test_diagnose.py)
 [ -f tests/test_htn_loader.py ] && tests+=(tests/test_htn_loader.py)
+[ -f tests/test_lifted.py ] && tests+=(tests/test_lifted.py)
+[ -f tests/test_fast_checks.py ] && tests+=(tests/test_fast_checks.py)
 export CDP_HYPOTHESIS_PROFILE=fuzz
 failed=()
 for s in $(seq 1 "$seeds"); do
