@@ -77,7 +77,7 @@ class UpJob:
         except CdpInputError as err:
             return err
         except CdpError:
-            return None
+            pass  # the worker failed, not the files
         return None
 
     def fd(self) -> tuple[FdResults, dict[str, Any]]:

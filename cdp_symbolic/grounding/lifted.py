@@ -24,6 +24,7 @@ from typing import Any
 
 from cdp_symbolic.errors import CdpInputError, UnsupportedError
 from cdp_symbolic.grounding.schema import (
+    AGENT_TYPE,
     EqTest,
     Literal,
     Schema,
@@ -166,7 +167,7 @@ class _Types:
         return out
 
     def is_agent(self, kind: str) -> bool:
-        return "agent" in self.chain(kind)
+        return AGENT_TYPE in self.chain(kind)
 
 
 def _term(node: Atom | SList, params: dict[str, int], where: str) -> Term:

@@ -92,16 +92,6 @@ class Rows:
     def __len__(self) -> int:
         return len(self.words)
 
-    def column(self, k: int, rows: slice = slice(None)) -> np.ndarray:
-        """Column k (goal step ``cols[k]``) as 0/1 uint8 for the given rows."""
-        return ((self.words[rows, k // _WORD] >> np.uint64(k % _WORD)) & np.uint64(1)).astype(
-            np.uint8
-        )
-
-    def matrix(self, rows: slice = slice(None)) -> np.ndarray:
-        """The done-sets as a 0/1 matrix (rows, len(cols))."""
-        return np.stack([self.column(k, rows) for k in range(len(self.cols))], axis=1)
-
     def done_sets(self) -> list[int]:
         """The done-sets as the bank's ``int`` masks, ascending."""
         out = np.zeros((len(self), _nwords(self.vocab_size)), np.uint64)

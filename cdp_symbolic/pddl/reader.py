@@ -77,7 +77,11 @@ class PddlModel:
     def problem(self) -> Any:
         """The unified-planning ``Problem`` (imports and parses on first use)."""
         if self._problem is None:
-            self._problem = parse_with_up(self.domain_path, self.problem_path)
+            # the texts read, not the files again: they may have changed since
+            self._problem = _up_checked(
+                Source(self.domain_text, self.domain_path),
+                Source(self.problem_text, self.problem_path),
+            )
         return self._problem
 
     def lifted(self) -> Any:
@@ -149,26 +153,28 @@ def read_pddl(
     """Check and parse one domain file and one problem file (see the module docstring).
 
     Either file larger than ``max_bytes`` is refused (CdpInputError) unread.
-    ``parse_up=False`` stops after the checks: unified-planning then reads the files
-    on first use of ``problem`` (or another process calls :func:`parse_with_up`).
+    ``parse_up=False`` stops after the checks: unified-planning then reads the texts
+    on first use of ``problem`` (or another process calls :func:`read_sources`).
     """
     domain_path, problem_path = Path(domain_path), Path(problem_path)
     for path in (domain_path, problem_path):
         _check_size(path, max_bytes)
     dom_src = Source.read(domain_path)
-    domain = outline_domain(parse_sexpr(dom_src), dom_src)
-    check_domain_fragment(domain, dom_src)
-    check_domain(domain, dom_src)
+    domain = _read_domain(dom_src)  # before the problem is read: its errors come first
     return _read_problem(dom_src, domain, Source.read(problem_path), parse_up)
 
 
 def read_sources(domain: Source, problem: Source) -> PddlModel:
     """:func:`read_pddl` on texts already read (another process's copy of the files:
     the compile's unified-planning worker reads exactly what the compile read)."""
-    outline = outline_domain(parse_sexpr(domain), domain)
-    check_domain_fragment(outline, domain)
-    check_domain(outline, domain)
-    return _read_problem(domain, outline, problem, parse_up=True)
+    return _read_problem(domain, _read_domain(domain), problem, parse_up=True)
+
+
+def _read_domain(src: Source) -> DomainOutline:
+    outline = outline_domain(parse_sexpr(src), src)
+    check_domain_fragment(outline, src)
+    check_domain(outline, src)
+    return outline
 
 
 def _read_problem(
@@ -183,13 +189,9 @@ def _read_problem(
     return model
 
 
-def parse_with_up(domain_path: Path | str, problem_path: Path | str) -> Any:
-    """unified-planning's ``Problem`` for two files that :func:`read_pddl` has checked,
-    with its problem kind checked too; errors point into the files."""
-    return _up_checked(Source.read(Path(domain_path)), Source.read(Path(problem_path)))
-
-
 def _up_checked(dom_src: Source, prob_src: Source) -> Any:
+    """unified-planning's ``Problem`` for two checked texts, its problem kind checked
+    too; errors point into the files."""
     size = size_text(len(prob_src.text.encode("utf-8")))
     with heartbeat(f"parsing {_shown(prob_src.path)} ({size}) with unified-planning"):
         up_problem = _parse_with_up(dom_src, prob_src)
