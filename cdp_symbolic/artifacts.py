@@ -3,12 +3,18 @@
 The rule (README, "Output folders"):
 
 - A folder the toolkit writes carries a marker file, :data:`MARKER`, naming the
-  command, the toolkit version and the files it wrote.
-- An existing output path is replaced only when it is such a folder, and only after
-  the new content is complete (a sibling temporary folder, then two renames). A
-  marked folder that holds files the toolkit did not write is replaced only with
-  ``force``; an unmarked folder, a file, ``.``, ``..``, ``''``, ``/``, a system folder
-  and anything inside (or containing) the command's inputs are always refused.
+  command, the toolkit version, the files it wrote and the sha256 of each.
+- An existing output path is replaced only when it is such a folder written by the
+  same command, and only after the new content is complete (a sibling temporary
+  folder, then two renames). A marked folder written by another command, or holding
+  files the toolkit did not write, is replaced only with ``force``; an unmarked
+  folder, a file, a symbolic link, ``.``, ``..``, ``''``, ``/``, a system folder and
+  anything inside (or containing) the command's inputs are always refused.
+- A single-file output (a plot, a GIF) never replaces a file of another type nor a
+  file that another command's marker lists; an unlisted file of its type only with
+  ``force``.
+- Whatever is re-used (a compile's artifacts, a cache, a dataset, a model) is first
+  checked against the marker's sha256 (:func:`verify_files`).
 - Temporaries are named ``.<name>.tmp-<pid>-<random>``; a later run removes those
   whose process is gone (a run killed with SIGKILL leaves them behind).
 - Folders and files honour the umask, as ``cp`` does.
@@ -40,6 +46,14 @@ SYSTEM_ROOTS = ("/proc", "/sys", "/dev")
 
 class OutputRefused(CdpInputError):
     """An output path that the rule forbids writing; nothing was changed."""
+
+
+class ArtifactMismatch(CdpInputError):
+    """A file the toolkit wrote is not what it wrote (edited, damaged or missing)."""
+
+
+# single-file outputs by kind: the signature their bytes start with
+FILE_TYPES = {"png": b"\x89PNG\r\n\x1a\n", "gif": b"GIF8"}
 
 
 @dataclass(frozen=True, slots=True)
@@ -130,6 +144,57 @@ def read_marker(folder: Path) -> dict[str, Any] | None:
     return data if isinstance(data, dict) and data.get("tool") == TOOL else None
 
 
+def file_sha256(path: Path | str) -> str:
+    """The sha256 of a file's bytes, read in blocks (datasets can be large)."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        while block := fh.read(1 << 20):
+            h.update(block)
+    return h.hexdigest()
+
+
+def verify_files(folder: Path | str, names: Iterable[str] | None = None) -> tuple[Path, str] | None:
+    """None when each of ``names`` (default: every file the marker lists) has the
+    sha256 that ``folder``'s marker records; else the first bad path and what is wrong.
+    """
+    folder = Path(folder)
+    marker = read_marker(folder)
+    if marker is None:
+        return folder / MARKER, f"no readable {MARKER}: not a folder cdp_symbolic wrote"
+    sums = marker.get("sha256")
+    if not isinstance(sums, dict):
+        return folder / MARKER, "the marker records no sha256 (written by an older cdp_symbolic)"
+    listed = marker.get("files", [])
+    for name in listed if names is None else names:
+        path = folder / name
+        want = sums.get(name)
+        if not isinstance(want, str):
+            return path, f"not among the files {MARKER} lists"
+        try:
+            got = file_sha256(path)
+        except FileNotFoundError:
+            return path, f"missing (listed in {MARKER})"
+        except OSError as err:
+            return path, f"unreadable: {err.strerror or err}"
+        if got != want:
+            return path, "differs from what cdp_symbolic wrote (sha256 mismatch: edited, damaged)"
+    return None
+
+
+def require_verified(folder: Path | str, names: Iterable[str] | None, hint: str) -> None:
+    """Raise :class:`ArtifactMismatch` (exit 2, one line) unless :func:`verify_files`
+    passes; ``hint`` says what to do (``"rebuild it with cdp dataset"``)."""
+    bad = verify_files(folder, names)
+    if bad is not None:
+        raise ArtifactMismatch(f"{bad[1]}; refusing to use it", path=bad[0], hint=hint)
+
+
+def _who(command: str | None) -> str:
+    if command in (None, "python-api"):
+        return "the Python API" if command else "an unknown command"
+    return f"cdp {command}"
+
+
 def _extra_files(folder: Path, marker: dict[str, Any]) -> list[str]:
     written = set(marker.get("files", [])) | {MARKER}
     extra = []
@@ -149,8 +214,8 @@ def check_output(
 ) -> Path:
     """Raise :class:`OutputRefused` unless ``out`` may be written under ``policy``.
 
-    ``kind`` is ``"folder"`` (a marked output folder) or ``"file"`` (a single file
-    such as a GIF: an existing file is replaced only with ``force``).
+    ``kind`` is ``"folder"`` (a marked output folder), or a single file: ``"file"``
+    (any type), ``"png"`` or ``"gif"`` (an existing file must be of that type).
     """
     policy = policy or current_policy()
     opt = policy.option
@@ -168,11 +233,17 @@ def check_output(
     for root in SYSTEM_ROOTS:
         if _is_within(resolved, Path(root)):
             raise OutputRefused(f"refusing to write under {root}: {text}", path=opt)
+    if out.is_symlink():
+        raise OutputRefused(
+            f"{text} is a symbolic link (to {os.readlink(out)}); refusing to replace a link: "
+            f"name the {'folder' if kind == 'folder' else 'file'} itself or a new path",
+            path=opt,
+        )
     # a new file may join a folder the toolkit wrote even when that folder is an input
     # (eval-predictor's plot beside the model it reads); nothing in an input is replaced
-    parent_marker = read_marker(out.parent) if kind == "file" else None
+    parent_marker = read_marker(out.parent) if kind != "folder" else None
     joins_ours = parent_marker is not None and (
-        not out.exists() or out.name in parent_marker.get("added", {})
+        not out.exists() or parent_marker.get("added", {}).get(out.name) == policy.command
     )
     for inp in () if joins_ours else policy.protected:
         inp = Path(inp).resolve()
@@ -180,38 +251,10 @@ def check_output(
             raise OutputRefused(
                 f"refusing to write to {text}: it is or holds the input {inp}", path=opt
             )
-    if kind == "file":
-        if out.is_dir():
-            raise OutputRefused(f"{text} is a folder; expected a file path", path=opt)
-        if out.exists() and not policy.force and not _listed(out):
-            raise OutputRefused(
-                f"{text} exists and was not written by cdp_symbolic; pass --force to replace it",
-                path=opt,
-            )
-    elif out.exists() or out.is_symlink():
-        if out.is_symlink() or not out.is_dir():
-            raise OutputRefused(
-                f"{text} exists and is not a folder; refusing to replace it", path=opt
-            )
-        marker = read_marker(out)
-        if marker is None:
-            if any(out.iterdir()):
-                raise OutputRefused(
-                    f"{text} exists and was not written by cdp_symbolic "
-                    f"(no {MARKER}); refusing to replace it",
-                    path=opt,
-                )
-        else:
-            extra = _extra_files(out, marker)
-            if extra and not policy.force:
-                shown = ", ".join(extra[:3]) + (
-                    f" and {len(extra) - 3} more" if len(extra) > 3 else ""
-                )
-                raise OutputRefused(
-                    f"{text} holds files cdp_symbolic did not write "
-                    f"({shown}); pass --force to replace the folder",
-                    path=opt,
-                )
+    if kind != "folder":
+        _check_file(out, policy, FILE_TYPES.get(kind))
+    elif out.exists():
+        _check_folder(out, policy)
     parent = resolved.parent
     while not parent.exists():
         parent = parent.parent
@@ -220,19 +263,104 @@ def check_output(
     return out
 
 
-def _listed(path: Path) -> bool:
-    """Whether ``path`` is a file the toolkit wrote into one of its marked folders."""
-    marker = read_marker(path.parent)
-    return marker is not None and path.name in marker.get("files", [])
-
-
-def _add_to_marker(path: Path) -> None:
-    """A file written into a marked folder joins the marker's list (it is ours too)."""
-    marker = read_marker(path.parent)
-    if marker is None or path.name in marker.get("files", []):
+def _check_folder(out: Path, policy: OutputPolicy) -> None:
+    """An existing ``out``: only an empty folder, or a marked one (same command or
+    ``force``; files the toolkit did not write: ``force``)."""
+    text, opt = str(out), policy.option
+    if not out.is_dir():
+        raise OutputRefused(f"{text} exists and is not a folder; refusing to replace it", path=opt)
+    marker = read_marker(out)
+    if marker is None:
+        if any(out.iterdir()):
+            raise OutputRefused(
+                f"{text} exists and was not written by cdp_symbolic "
+                f"(no {MARKER}); refusing to replace it",
+                path=opt,
+            )
         return
-    marker["files"] = sorted([*marker.get("files", []), path.name])
-    marker["added"] = {**marker.get("added", {}), path.name: current_policy().command}
+    writer = marker.get("command")
+    if writer != policy.command and not policy.force:
+        raise OutputRefused(
+            f"{text} holds the output of {_who(writer)}, which {_who(policy.command)} "
+            f"does not replace; pass --force to replace it, or choose another path",
+            path=opt,
+        )
+    extra = _extra_files(out, marker)
+    if extra and not policy.force:
+        shown = ", ".join(extra[:3]) + (f" and {len(extra) - 3} more" if len(extra) > 3 else "")
+        raise OutputRefused(
+            f"{text} holds files cdp_symbolic did not write "
+            f"({shown}); pass --force to replace the folder",
+            path=opt,
+        )
+
+
+def _check_file(out: Path, policy: OutputPolicy, signature: bytes | None) -> None:
+    """An existing single-file output: never another command's listed file nor a file
+    of another type; an unlisted file of the right type only with ``force``."""
+    text, opt = str(out), policy.option
+    if out.is_dir():
+        raise OutputRefused(f"{text} is a folder; expected a file path", path=opt)
+    if not out.exists():
+        return
+    owner = _owner(out)
+    if owner is not None and owner != policy.command:
+        raise OutputRefused(
+            f"{text} is part of the output of {_who(owner)} (listed in "
+            f"{out.parent / MARKER}); {_who(policy.command)} never replaces it: "
+            "choose another path",
+            path=opt,
+        )
+    if signature is not None and _head(out, len(signature)) != signature:
+        raise OutputRefused(
+            f"{text} exists and is not a {_type_name(signature)} file; refusing to "
+            "replace it with one (even with --force): choose another path",
+            path=opt,
+        )
+    if owner is None and not policy.force:
+        raise OutputRefused(
+            f"{text} exists and was not written by cdp_symbolic; pass --force to replace it",
+            path=opt,
+        )
+
+
+def _head(path: Path, n: int) -> bytes:
+    try:
+        with open(path, "rb") as fh:
+            return fh.read(n)
+    except OSError:
+        return b""
+
+
+def _type_name(signature: bytes) -> str:
+    return next(k.upper() for k, v in FILE_TYPES.items() if v == signature)
+
+
+def _signature_of(data: bytes) -> bytes | None:
+    return next((v for v in FILE_TYPES.values() if data.startswith(v)), None)
+
+
+def _owner(path: Path) -> str | None:
+    """The command that wrote ``path`` into a marked folder (None: not listed)."""
+    marker = read_marker(path.parent)
+    if marker is None or path.name not in marker.get("files", []):
+        return None
+    owner = marker.get("added", {}).get(path.name, marker.get("command"))
+    return owner if isinstance(owner, str) else ""
+
+
+def _add_to_marker(path: Path, command: str) -> None:
+    """A file written into a marked folder joins the marker's list (it is ours too),
+    with its sha256 (updated when it is redrawn)."""
+    marker = read_marker(path.parent)
+    if marker is None:
+        return
+    if path.name not in marker.get("files", []):
+        marker["files"] = sorted([*marker.get("files", []), path.name])
+        marker["added"] = {**marker.get("added", {}), path.name: command}
+    sums = marker.get("sha256")
+    if isinstance(sums, dict):
+        marker["sha256"] = {**sums, path.name: file_sha256(path)}
     write_file_atomic(path.parent / MARKER, dumps(marker), checked=True)
 
 
@@ -279,11 +407,18 @@ def _fix_modes(root: Path) -> None:
             p.chmod(dmode if p.is_dir() else fmode)
 
 
-def _marker(policy: OutputPolicy, files: Iterable[str]) -> str:
+def _marker(policy: OutputPolicy, root: Path, files: Iterable[str]) -> str:
     from cdp_symbolic import __version__
 
+    names = sorted(files)
     return dumps(
-        {"tool": TOOL, "version": __version__, "command": policy.command, "files": sorted(files)}
+        {
+            "tool": TOOL,
+            "version": __version__,
+            "command": policy.command,
+            "files": names,
+            "sha256": {n: file_sha256(root / n) for n in names},
+        }
     )
 
 
@@ -310,7 +445,7 @@ def staged_dir(out: Path | str, policy: OutputPolicy | None = None) -> Iterator[
     try:
         yield tmp
         written = [p.relative_to(tmp).as_posix() for p in sorted(tmp.rglob("*")) if p.is_file()]
-        (tmp / MARKER).write_text(_marker(policy, written), encoding="utf-8")
+        (tmp / MARKER).write_text(_marker(policy, tmp, written), encoding="utf-8")
         _fix_modes(tmp)
         check_output(out, policy)  # again: the world may have changed while we worked
         if out.exists():
@@ -351,13 +486,23 @@ def write_file_atomic(
 ) -> None:
     """Write one file through a temporary sibling and a rename.
 
-    ``checked=False`` applies the output rule for a single file (an existing file is
-    replaced only with ``force``); inside a folder being staged, pass ``checked=True``.
+    ``checked=False`` applies the output rule for a single file (never over another
+    command's listed file nor a file of another type than ``data``; an unlisted file
+    only with ``force``); inside a folder being staged, pass ``checked=True``.
     """
     policy = policy or current_policy()
     path = Path(path)
+    raw = data.encode("utf-8") if isinstance(data, str) else data
     if not checked:
-        check_output(path, policy, kind="file")
+        sig = _signature_of(raw)
+        kind = next((k for k, v in FILE_TYPES.items() if v == sig), "file")
+        check_output(path, policy, kind=kind)
+        if path.exists() and _signature_of(_head(path, 8)) != _signature_of(raw):
+            raise OutputRefused(
+                f"{path} exists and is another type of file than the one being written; "
+                "refusing to replace it (even with --force): choose another path",
+                path=policy.option,
+            )
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         remove_stale(path.parent, path.name)
@@ -366,11 +511,11 @@ def write_file_atomic(
         raise _os_error(path, err, policy) from err
     try:
         with os.fdopen(fd, "wb") as fh:
-            fh.write(data.encode("utf-8") if isinstance(data, str) else data)
+            fh.write(raw)
         os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
         if path.name != MARKER:
-            _add_to_marker(path)
+            _add_to_marker(path, policy.command)
     except OSError as err:
         Path(tmp).unlink(missing_ok=True)
         raise _os_error(path, err, policy) from err

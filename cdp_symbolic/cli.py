@@ -111,8 +111,9 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     return p
 
 
-# options that name an output: (dest, kind) -- "folder" is a marked output folder
-OUTPUTS = (("out", "folder"), ("gif", "file"), ("plot", "file"))
+# options that name an output: (dest, kind) -- "folder" is a marked output folder, the
+# others single files of that type (artifacts.FILE_TYPES)
+OUTPUTS = (("out", "folder"), ("gif", "gif"), ("plot", "png"))
 
 
 def _common(p: argparse.ArgumentParser) -> None:
