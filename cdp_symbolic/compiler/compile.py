@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from cdp_symbolic import __version__
-from cdp_symbolic.artifacts import dumps, input_hash, write_dir_atomic
+from cdp_symbolic.artifacts import dumps, input_hash, verify_files, write_dir_atomic
 from cdp_symbolic.compiler.pipeline import Domain, default_out, load, rng_for
 from cdp_symbolic.compiler.table_job import TableJob, TableSpec
 from cdp_symbolic.compiler.up_job import UpJob, UpRequest
@@ -88,9 +88,10 @@ def compile_domain(
         )
     timer = Timer()
     out_dir = Path(out) if out is not None else default_out(Path(domain_dir))
+    notes: list[str] = []
     with timer.stage("unchanged?"):
         digest = _input_hash(domain_dir, specs, opts)
-        prev = _previous(out_dir, digest)
+        prev = _previous(out_dir, digest, notes)
     if prev is not None:
         return CompileReport({**prev, "timings": dict(timer.timings)}, out_dir, False)
     # the workers import while the specs and the PDDL are read, then get their work
@@ -104,7 +105,9 @@ def compile_domain(
             timer=timer,
             max_ground_actions=max_ground_actions,
             parse_up=False,
-            on_checked=lambda goals, model: up_job.submit(_up_request(goals, model, out_dir, opts)),
+            on_checked=lambda goals, model: up_job.submit(
+                _up_request(goals, model, out_dir, opts, notes)
+            ),
         )
         table_job.submit(dom.bank, _table_spec(opts))
         results, dead, gym = _checks(dom, opts, rng_for(opts.seed), timer, progress)
@@ -133,7 +136,7 @@ def compile_domain(
     if fd_cache:
         files[FD_CACHE] = dumps(fd_cache)
     write_dir_atomic(out_dir, files)
-    return CompileReport(manifest, out_dir, True, gym.warnings())
+    return CompileReport(manifest, out_dir, True, (*notes, *gym.warnings()))
 
 
 # -- stages ---------------------------------------------------------------------------
@@ -155,28 +158,89 @@ def _options(opts: Options) -> dict[str, Any]:
     return {k: getattr(opts, k) for k in Options.__slots__}
 
 
-def _previous(out_dir: Path, digest: str) -> dict[str, Any] | None:
-    """The manifest already in ``out_dir`` if it was made from exactly these inputs."""
+def _previous(out_dir: Path, digest: str, notes: list[str]) -> dict[str, Any] | None:
+    """The manifest already in ``out_dir`` if it was made from exactly these inputs and
+    the artifacts are what the compile wrote (the marker's sha256); a damaged or edited
+    artifact adds a note to ``notes`` and the compile runs again."""
     try:
         prev = json.loads((out_dir / "manifest.json").read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return None
-    same = (
-        isinstance(prev, dict)
-        and prev.get("input_hash") == digest
-        and prev.get("format") == FORMAT
-        and (out_dir / "cdp_table.json").is_file()
-    )
-    return prev if same else None
+    if not (
+        isinstance(prev, dict) and prev.get("input_hash") == digest and prev.get("format") == FORMAT
+    ):
+        return None
+    bad = verify_files(out_dir, ["manifest.json", "cdp_table.json"])
+    if bad is None and not _well_formed(prev):
+        bad = (out_dir / "manifest.json", "has fields of the wrong type")
+    if bad is not None:
+        notes.append(f"warning: {bad[0]}: {bad[1]}; compiling again")
+        return None
+    return prev
 
 
-def _up_request(goals: GoalSet, model: PddlModel, out_dir: Path, opts: Options) -> UpRequest:
-    """unified-planning's reading, then Fast Downward per goal condition, reusing the
-    last run's plans (``fd_cache.json`` in the output folder)."""
+def _well_formed(m: dict[str, Any]) -> bool:
+    """The manifest has the fields ``cdp-compile`` prints, of the right types."""
+    num, text = (int, float), str
+
+    def ok(x: Any, kind: Any) -> bool:
+        return isinstance(x, kind) and not isinstance(x, bool)
+
+    def strs(xs: Any) -> bool:
+        return isinstance(xs, list) and all(ok(x, text) for x in xs)
+
     try:
-        cache = json.loads((out_dir / FD_CACHE).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        cache = {}
+        c, d = m["cdp"], m.get("distinctiveness", {})
+        return (
+            ok(m["domain"], text)
+            and ok(m["mean_length"], num)
+            and all(
+                ok(g["name"], text)
+                and ok(g["num_steps"], int)
+                and ok(g["num_policies"], text)
+                and g["num_policies"].isdigit()
+                and ok(g["mean_length"], num)
+                and ok(g["executable"], text)
+                for g in m["goals"]
+            )
+            and all(ok(k, text) and ok(v, text) for k, v in m["checks"].items())
+            and all(ok(c[k], text) for k in ("divergence", "state_space"))
+            and all(ok(c[k], num) for k in ("theta", "states", "num_cdps"))
+            and all(ok(c["M"][k], num) for k in ("min", "median", "max"))
+            and all(
+                ok(t["M"], num)
+                and strs(t["done"])
+                and all(ok(x["step"], text) and strs(x["goals"]) for x in t["decisive"])
+                for t in c["top"]
+            )
+            and isinstance(d, dict)
+            and (
+                "wcd_max" not in d
+                or all(strs(p["goals"]) and ok(p["wcd"], int) for p in d["most_ambiguous"])
+            )
+            and ("wcd_max" in d or not d or ok(d["skipped"], text))
+            and all(ok(v, num) for v in m["timings"].values())
+        )
+    except (KeyError, TypeError, AttributeError):
+        return False
+
+
+def _up_request(
+    goals: GoalSet, model: PddlModel, out_dir: Path, opts: Options, notes: list[str]
+) -> UpRequest:
+    """unified-planning's reading, then Fast Downward per goal condition, reusing the
+    last run's plans (``fd_cache.json`` in the output folder, when its sha256 is the
+    one the last compile recorded; otherwise a note, and Fast Downward runs again)."""
+    cache: Any = {}
+    if (out_dir / FD_CACHE).is_file():
+        bad = verify_files(out_dir, [FD_CACHE])
+        if bad is not None:
+            notes.append(f"warning: {bad[0]}: {bad[1]}; Fast Downward runs again")
+        else:
+            try:
+                cache = json.loads((out_dir / FD_CACHE).read_text(encoding="utf-8"))
+            except (OSError, ValueError):
+                cache = {}
     conditions = {g.name: tuple(g.condition) for g in goals.goals} if opts.fd else None
     return UpRequest(
         Source(model.domain_text, model.domain_path),

@@ -377,7 +377,10 @@ def fd_reachable_cached(
     hits = {
         k: v
         for k, v in cache.items()
-        if isinstance(v, list) and len(v) == 2 and isinstance(v[0], bool)
+        if isinstance(v, list)
+        and len(v) == 2
+        and isinstance(v[0], bool)
+        and (v[1] is None or (type(v[1]) is int and v[1] >= 0))
     }
     todo = {name: conditions[name] for name, k in keys.items() if k not in hits}
     fresh = fd_reachable(model.problem, todo, progress) if todo else {}
