@@ -1,7 +1,9 @@
 """Reading datasets written by :mod:`cdp_symbolic.learning.dataset` (JSONL or Parquet).
 
 Every problem with a file is a :class:`CdpInputError` with ``path:line``. Parquet
-needs pyarrow, which is optional: without it, a clear error.
+needs pyarrow, which is optional: without it, a clear error. A dataset is an input:
+the card and each split are checked against the folder's marker (sha256) before
+use, and the records read must be as many as the card counts.
 """
 
 from __future__ import annotations
@@ -18,11 +20,17 @@ from cdp_symbolic.learning.sequences import SequenceSet
 CARD = "dataset.json"
 FORMAT_ID = "cdp-goal-dataset/1"
 _POST_KEY = ', "posteriors": [['
+_REBUILD = "rebuild it with `cdp dataset`"
 
 
 def read_card(data_dir: Path | str) -> dict:
     """The dataset card ``DIR/dataset.json``, checked for the fields readers need."""
+    from cdp_symbolic.artifacts import require_verified
+
     path = Path(data_dir) / CARD
+    if not path.exists():
+        raise CdpInputError("no dataset card here; run `cdp dataset` first", path=path)
+    require_verified(data_dir, [CARD], _REBUILD)
     try:
         card = json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError as err:
@@ -34,6 +42,16 @@ def read_card(data_dir: Path | str) -> dict:
     for key in ("domain_hash", "goals", "vocab", "files", "counts"):
         if key not in card:
             raise CdpInputError(f"dataset card lacks {key!r}", path=path)
+    counts = card["counts"]
+    if not (
+        isinstance(card["files"], dict)
+        and isinstance(counts, dict)
+        and all(
+            type(counts.get(k)) is int and counts[k] >= 0
+            for k in ("train", "val", "train_prefixes", "val_prefixes")
+        )
+    ):
+        raise CdpInputError("dataset card: files or counts of the wrong type", path=path)
     return card
 
 
@@ -63,6 +81,9 @@ def read_split(
     path = Path(data_dir) / name
     if not path.exists():
         raise CdpInputError(f"missing {split} file", path=path)
+    from cdp_symbolic.artifacts import require_verified
+
+    require_verified(data_dir, [name], _REBUILD)
     goals, vocab = tuple(card["goals"]), tuple(card["vocab"])
     keep = None if rows is None else set(np.asarray(rows).tolist())
     reader = _parquet_records if path.suffix == ".parquet" else _jsonl_records
@@ -91,6 +112,7 @@ def read_split(
                 )
             posts.append(p)
     lens = np.fromiter((len(t) for t in tokens), np.int64, len(tokens))
+    _check_counts(card, split, path, len(tokens), int(lens.sum()), keep)
     offsets = np.concatenate([[0], np.cumsum(lens)]).astype(np.int64)
     flat = np.fromiter((s for t in tokens for s in t), np.int32, int(offsets[-1]))
     post_arr = (
@@ -99,6 +121,21 @@ def read_split(
         else None
     )
     return SequenceSet(goals, vocab, flat, offsets, np.array(goal_ids, dtype=np.int32), post_arr)
+
+
+def _check_counts(
+    card: dict, split: str, path: Path, n: int, prefixes: int, keep: set[int] | None
+) -> None:
+    """The records read are the ones the card counts (all of them, or every row asked)."""
+    want, want_prefixes = card["counts"][split], card["counts"][f"{split}_prefixes"]
+    if keep is not None:
+        want = len({k for k in keep if 0 <= k < want})
+    if n != want or (keep is None and prefixes != want_prefixes):
+        raise CdpInputError(
+            f"holds {n} records ({prefixes} prefixes) where the dataset card counts "
+            f"{want} ({want_prefixes} prefixes): cut short or edited; {_REBUILD}",
+            path=path,
+        )
 
 
 def _jsonl_records(
@@ -179,13 +216,19 @@ def _parquet_records(
     path: Path, posteriors: bool, keep: set[int] | None
 ) -> Iterator[tuple[int, str, list, object]]:
     pq = require_pyarrow()
+    import pyarrow as pa
+
     k = 0
-    for batch in pq.ParquetFile(path).iter_batches(batch_size=4096):
-        cols = batch.to_pydict()
-        for i, goal in enumerate(cols["goal"]):
-            if keep is None or k in keep:
-                yield k + 1, goal, cols["steps"][i], cols["posteriors"][i] if posteriors else None
-            k += 1
+    try:
+        for batch in pq.ParquetFile(path).iter_batches(batch_size=4096):
+            cols = batch.to_pydict()
+            for i, goal in enumerate(cols["goal"]):
+                if keep is None or k in keep:
+                    post = cols["posteriors"][i] if posteriors else None
+                    yield k + 1, goal, cols["steps"][i], post
+                k += 1
+    except (pa.ArrowException, OSError, KeyError) as err:
+        raise CdpInputError(f"unreadable Parquet file: {err}", path=path) from err
 
 
 def require_pyarrow():

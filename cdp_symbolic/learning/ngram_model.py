@@ -131,6 +131,24 @@ class NGramPredictor(Predictor):
         m.training = meta.get("training", {})
         return m
 
+    def check_loaded(self) -> None:
+        g = len(self.goals)
+        for k, (fk, fc, ck, cc) in enumerate(self.tables):
+            for keys, counts, what in ((fk, fc, "full"), (ck, cc, "ctx")):
+                if keys.ndim != 1 or keys.dtype.kind not in "iu":
+                    raise ValueError(f"weights.npz: {what}_keys{k} is not a 1-d integer array")
+                if len(keys) > 1 and not (np.diff(keys) > 0).all():
+                    raise ValueError(f"weights.npz: {what}_keys{k} is not sorted")
+                if counts.dtype.kind not in "fiu" or counts.shape != (len(keys), g):
+                    raise ValueError(
+                        f"weights.npz: {what}_counts{k} has shape {counts.shape}, "
+                        f"expected ({len(keys)}, {g})"
+                    )
+                if not (np.isfinite(counts).all() and (counts >= 0).all()):
+                    raise ValueError(
+                        f"weights.npz: {what}_counts{k} holds negative or non-finite counts"
+                    )
+
 
 def _count(keys: np.ndarray, goal: np.ndarray, g: int) -> tuple[np.ndarray, np.ndarray]:
     """Sorted unique keys and their (U, G) counts per goal."""

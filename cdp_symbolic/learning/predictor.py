@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import importlib
 import json
+import zipfile
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from pathlib import Path
@@ -104,6 +105,12 @@ class Predictor(ABC):
         """Rebuild from model.json's content and the folder's weight files."""
         raise NotImplementedError
 
+    def check_loaded(self) -> None:
+        """Raise ``ValueError`` naming what is wrong with loaded weights (a shape, a
+        non-finite value); a model that passes gives a distribution for every prefix.
+        The exact predictor has no weights: nothing to check."""
+        return None
+
 
 def merge_config(defaults: dict[str, Any], config: dict[str, Any] | None) -> dict[str, Any]:
     """``defaults`` overridden by the given options that are not None."""
@@ -155,6 +162,7 @@ def load_predictor(path: Path | str, dom: Any) -> Predictor:
         )
     meta = read_model_meta(path)
     meta_path = Path(path) / MODEL_FILE
+    _verify_model_files(Path(path))
     check_domain(str(meta.get("domain_hash")), expected, meta_path, "the model")
     if (
         tuple(meta.get("goals", ())) != dom.bank.names
@@ -165,6 +173,19 @@ def load_predictor(path: Path | str, dom: Any) -> Predictor:
         )
     cls = predictor_class(str(meta.get("kind")))
     try:
-        return cls.from_files(meta, Path(path), dom.bank)
-    except (KeyError, ValueError, OSError) as err:
+        model = cls.from_files(meta, Path(path), dom.bank)
+        model.check_loaded()
+    except (KeyError, TypeError, ValueError, OSError, EOFError, zipfile.BadZipFile) as err:
         raise CdpInputError(f"broken model files: {err}", path=path) from err
+    return model
+
+
+def _verify_model_files(folder: Path) -> None:
+    """model.json and the weights are the bytes ``cdp train`` wrote (the marker's
+    sha256); files other commands added (a plot) are not part of the model."""
+    from cdp_symbolic.artifacts import read_marker, require_verified
+
+    marker = read_marker(folder) or {}
+    added = marker.get("added", {})
+    names = [f for f in marker.get("files", [MODEL_FILE]) if f not in added]
+    require_verified(folder, names, "train the model again with `cdp train`")

@@ -138,3 +138,19 @@ class SklearnPredictor(Predictor):
             m.coef, m.intercept = z["coef"], z["intercept"]
         m.training = meta.get("training", {})
         return m
+
+    def check_loaded(self) -> None:
+        g = len(self.goals)
+        f = 2 * len(self.vocab) + int(self.config["max_len"]) + 1
+        _check_array("coef", self.coef, (g, f))
+        _check_array("intercept", self.intercept, (g,))
+
+
+def _check_array(name: str, a: Any, shape: tuple[int, ...]) -> None:
+    """``a`` is a float array of ``shape`` with finite values, or ``ValueError``."""
+    if not isinstance(a, np.ndarray) or a.dtype.kind not in "fiu":
+        raise ValueError(f"weights.npz: {name} is not a numeric array")
+    if a.shape != shape:
+        raise ValueError(f"weights.npz: {name} has shape {a.shape}, expected {shape}")
+    if not np.isfinite(a).all():
+        raise ValueError(f"weights.npz: {name} holds non-finite values (NaN or infinity)")

@@ -296,3 +296,10 @@ class TransformerPredictor(Predictor):
         m.temperature = float(meta.get("state", {}).get("temperature", 1.0))
         m.training = meta.get("training", {})
         return m
+
+    def check_loaded(self) -> None:
+        if not (math.isfinite(self.temperature) and self.temperature > 0):
+            raise ValueError(f"model.json: temperature {self.temperature} is not a positive number")
+        for name, t in self.net.state_dict().items():
+            if t.is_floating_point() and not bool(torch.isfinite(t).all()):
+                raise ValueError(f"weights.pt: {name} holds non-finite values (NaN or infinity)")
