@@ -61,6 +61,8 @@ def run(args: argparse.Namespace) -> int:
     for note in study.notices:
         sys.stderr.write(note + "\n")
     plan = plan_sweep(study, Path(args.out), args.max_episodes)
+    for note in plan.notes:
+        sys.stderr.write(note + "\n")
     per = sorted({plan.episodes(j) for j in plan.jobs})
     say(
         f"{args.study}: {len(plan.jobs)} cells x {'/'.join(map(str, per))} episodes = "

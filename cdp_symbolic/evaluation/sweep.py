@@ -9,6 +9,8 @@ toolkit and the domain's input files: its episode seeds come from the runner's
 same bytes on joblib or Ray and at any worker count. A finished cell is stored at once
 in ``.<out-name>.sweep-cache/<key>.json`` next to the out folder, keyed by a hash of
 all of that; a rerun after an interruption (Ctrl-C, a kill) reads it back instead.
+An entry carries the sha256 of its rows; one that does not match, or whose rows are
+not the table's columns with scalar values, is reported in one line and recomputed.
 """
 
 from __future__ import annotations
@@ -52,6 +54,7 @@ class SweepPlan:
     keys: list[str]
     cache_dir: Path
     cached: frozenset[str] = frozenset()
+    notes: tuple[str, ...] = ()  # damaged cache entries, recomputed
 
     def episodes(self, job: CellJob) -> int:
         return len(job.goals) * job.trials
@@ -159,6 +162,7 @@ def plan_sweep(study: Study, out: Path, max_episodes: int = MAX_EPISODES) -> Swe
         }
         keys.append(hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest())
     cache = cache_dir_for(out)
+    found = {k: _read_cached(cache, k) for k in keys}
     plan = SweepPlan(
         study,
         domains,
@@ -166,7 +170,8 @@ def plan_sweep(study: Study, out: Path, max_episodes: int = MAX_EPISODES) -> Swe
         jobs,
         keys,
         cache,
-        frozenset(k for k in keys if _read_cached(cache, k) is not None),
+        frozenset(k for k, (rows, _) in found.items() if rows is not None),
+        tuple(f"warning: {note}; the cell runs again" for _, note in found.values() if note),
     )
     check_output(out, output_policy_for(plan))  # before any cell runs or the cache is made
     return plan
@@ -191,33 +196,78 @@ def _open_cache(cache: Path) -> None:
         for p in cache.glob(".tmp-*"):  # left by a killed run
             p.unlink(missing_ok=True)
         return
-    cache.mkdir(parents=True)
-    (cache / CACHE_MARKER).write_text(
-        "cdp sweep: finished cells of an unfinished or resumable sweep; safe to delete\n",
-        encoding="utf-8",
-    )
+    try:
+        cache.mkdir(parents=True)
+        (cache / CACHE_MARKER).write_text(
+            "cdp sweep: finished cells of an unfinished or resumable sweep; safe to delete\n",
+            encoding="utf-8",
+        )
+    except OSError as err:
+        raise CdpInputError(
+            f"cannot create the sweep cache: {err.strerror or err}", path=cache
+        ) from err
 
 
-def _read_cached(cache: Path, key: str) -> list[dict[str, Any]] | None:
+def _rows_digest(rows: Any) -> str:
+    return hashlib.sha256(json.dumps(rows, sort_keys=True).encode()).hexdigest()
+
+
+def _read_cached(cache: Path, key: str) -> tuple[list[dict[str, Any]] | None, str | None]:
+    """The cell's cached rows, or None and why they cannot be used (None: absent)."""
     p = cache / f"{key}.json"
     if not (cache / CACHE_MARKER).is_file() or not p.is_file():
-        return None
+        return None, None
     try:
         data = json.loads(p.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None  # a damaged entry is recomputed
-    rows = data.get("rows") if data.get("key") == key else None
-    if not isinstance(rows, list) or any(set(columns()) - set(r) for r in rows):
-        return None  # written for other columns: recomputed
-    return rows
+    except (OSError, ValueError) as err:
+        return None, f"{p}: unreadable sweep-cache entry ({err})"
+    if not isinstance(data, dict) or data.get("key") != key:
+        return None, f"{p}: not the sweep-cache entry of its cell"
+    rows = data.get("rows")
+    if data.get("sha256") != _rows_digest(rows):
+        return None, f"{p}: its rows differ from what cdp sweep wrote (sha256 mismatch)"
+    problem = _bad_rows(rows)
+    if problem is not None:
+        return None, f"{p}: {problem}"
+    return rows, None
+
+
+def _bad_rows(rows: Any) -> str | None:
+    """What is wrong with cached rows (None: a list of rows with the table's columns,
+    scalar values, numbers or None in the metric columns)."""
+    from cdp_symbolic.evaluation.metrics import METRICS
+
+    cols = columns()
+    if not isinstance(rows, list) or not all(isinstance(r, dict) for r in rows):
+        return "rows of the wrong type (expected a list of objects)"
+    for r in rows:
+        if set(cols) - set(r):
+            return "rows written for other columns (older code)"
+        for c in cols:
+            v = r[c]
+            if not (v is None or isinstance(v, str | int | float)):
+                return f"column {c!r} holds a {type(v).__name__}, expected a scalar"
+            if c in METRICS and (isinstance(v, bool | str)):
+                return f"column {c!r} holds a {type(v).__name__}, expected a number"
+    return None
 
 
 def _write_cached(cache: Path, key: str, cell: Cell, rows: list[dict[str, Any]]) -> None:
+    """Store a finished cell (a temporary, then a rename); a full disk or a file size
+    limit is one input error naming the entry, and leaves no temporary."""
     tmp = cache / f".tmp-{os.getpid()}-{key}"
+    entry = {"key": key, "cell": cell.factors(), "rows": rows, "sha256": _rows_digest(rows)}
     try:
         with open(tmp, "w", encoding="utf-8") as fh:  # honours the umask, unlike mkstemp
-            json.dump({"key": key, "cell": cell.factors(), "rows": rows}, fh)
+            json.dump(entry, fh)
         os.replace(tmp, cache / f"{key}.json")
+    except OSError as err:
+        Path(tmp).unlink(missing_ok=True)
+        raise CdpInputError(
+            f"cannot store the finished cell {describe(cell)} in the sweep cache: "
+            f"{err.strerror or err}",
+            path=cache / f"{key}.json",
+        ) from err
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
@@ -258,7 +308,7 @@ def run_sweep(
             progress(done, len(todo))
     rows_out: list[dict[str, Any]] = []
     for job, key in zip(plan.jobs, plan.keys, strict=True):
-        rows = _read_cached(plan.cache_dir, key)
+        rows, _ = _read_cached(plan.cache_dir, key)
         if rows is None:
             raise CdpError(
                 f"cell {job.index + 1} {describe(job.cell)} vanished from the cache "
@@ -268,6 +318,6 @@ def run_sweep(
     keep = {f"{k}.json" for k in plan.keys}
     for p in plan.cache_dir.iterdir():  # entries of older studies or older code
         if _is_cache_file(p) and p.name not in keep:
-            p.unlink()
+            p.unlink(missing_ok=True)
     files, notes = build_files(plan, rows_out)
     return SweepResult(rows_out, len(todo), len(plan.jobs) - len(todo), files, notes)
