@@ -4,11 +4,18 @@ Every backend yields ``(job, rows)`` in the order of the jobs it was given, and 
 cell is the same pure function :func:`~cdp_symbolic.evaluation.sweep.run_cell` of the
 domain's task and bank and the cell; so the backend changes only the wall time.
 Ray is imported here, lazily, and only when asked for.
+
+joblib's loky workers outlive their parent by their idle timeout (5 minutes) when the
+parent is killed with SIGKILL (nothing is left to stop them); each worker therefore
+runs a watchdog thread that exits the worker within :data:`WATCH_SECONDS` of the
+parent's death.
 """
 
 from __future__ import annotations
 
 import logging
+import os
+import threading
 import time
 from collections.abc import Iterator, Sequence
 from typing import Any
@@ -19,6 +26,7 @@ from cdp_symbolic.evaluation.sweep_cell import CellJob, run_cell
 log = logging.getLogger("cdp_symbolic")
 
 BACKENDS = ("joblib", "ray")
+WATCH_SECONDS = 0.5  # how often a worker checks that the sweep's process is alive
 Payloads = dict[str, tuple[Any, Any]]  # domain name -> (GroundTask, PolicyBank)
 
 
@@ -45,11 +53,24 @@ def _joblib(
         for job in jobs:
             yield job, run_cell(*payloads[job.cell.domain], job)
         return
-    from joblib import Parallel, delayed
+    from joblib import Parallel, delayed, parallel_config
 
-    par = Parallel(n_jobs=workers, return_as="generator")
+    with parallel_config(backend="loky", initializer=watch_parent, initargs=(os.getpid(),)):
+        par = Parallel(n_jobs=workers, return_as="generator")
     results = par(delayed(run_cell)(*payloads[j.cell.domain], j) for j in jobs)
     yield from zip(jobs, results, strict=True)
+
+
+def watch_parent(parent: int) -> None:
+    """A worker's initializer: a daemon thread that ends the worker (``os._exit``) once
+    ``parent`` is no longer its parent process (it died, and the worker was adopted)."""
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(WATCH_SECONDS)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="cdp-parent-watchdog", daemon=True).start()
 
 
 def _ray(
