@@ -192,3 +192,19 @@ def test_a_nan_prediction_is_never_correct():
     assert res["accuracy_top1"] <= res["bayes_accuracy_top1"]
     assert res["agreement_with_bayes_top1"] == pytest.approx(1 / 4)
     assert all(np.isfinite(v) for k, v in res.items() if isinstance(v, float))
+
+
+def test_a_transformer_with_a_nan_weight_or_bad_temperature_is_refused():
+    torch = pytest.importorskip("torch")
+    from cdp_symbolic.learning.transformer import TransformerPredictor
+
+    m = TransformerPredictor(("a", "b"), ("x", "y", "z"), "h", {"layers": 1, "d_model": 8})
+    m.check_loaded()
+    m.temperature = 0.0
+    with pytest.raises(ValueError, match="temperature"):
+        m.check_loaded()
+    m.temperature = 1.0
+    with torch.no_grad():
+        next(iter(m.net.parameters())).view(-1)[0] = float("nan")
+    with pytest.raises(ValueError, match="non-finite"):
+        m.check_loaded()
