@@ -134,8 +134,9 @@ def _common(p: argparse.ArgumentParser) -> None:
         p.add_argument(
             "--force",
             action="store_true",
-            help="replace an output folder this toolkit wrote even if it holds "
-            "other files (never an unmarked folder; default: off)",
+            help="replace an output folder this toolkit wrote even if another command "
+            "wrote it or it holds other files (never an unmarked folder, nor, for a "
+            "single file, another type of file or another command's file; default: off)",
         )
 
 
