@@ -127,6 +127,11 @@ def run(args: argparse.Namespace) -> int:
             ],
         )
     )
+    if result["invalid_predictions"]:
+        out.print(
+            f"{result['invalid_predictions']} predictions were not distributions (NaN, "
+            "infinity or a negative entry); each counts as wrong"
+        )
     if "plot" in result:
         out.print(f"plot: {result['plot']}")
     return 0
