@@ -1,8 +1,11 @@
 """Exact Bayes filter over goals for turn-based joint histories (Eq. 4/7, SPEC §3, §11).
 
 Human steps are evidence: ``b(g) <- pi_g(s | D) b⁻(g) / Z``. Robot steps only change
-the done-set (no evidence, no switch prior). With ``epsilon`` noise the likelihood is
-``(1 - eps) pi_g(s | D) + eps / n`` with ``n`` the human's applicable steps.
+the done-set (no evidence, no switch prior); ``human``, the steps of D that the human
+did, tells pi which blocks the human has started (SPEC §2). With ``epsilon`` noise the
+likelihood is ``(1 - eps) pi_g(s | D) + eps / n`` with ``n`` the human's applicable
+steps, except for a goal that is complete at D: it explains no further human step
+(likelihood 0, noise or not), so the belief drops it at the next human step.
 
 ``b⁻`` is the goal-switching prior of SPEC §11 with hazard ``h`` (a human who may
 change their mind before each of their steps):
@@ -36,6 +39,14 @@ class GoalModels(Protocol):
     def likelihood(self, bit: int, done: int) -> np.ndarray: ...
 
 
+def _likelihood(bank: GoalModels, bit: int, done: int, human: int | None) -> np.ndarray:
+    """``bank.likelihood``, told who did the steps when ``human`` is given (a
+    :class:`PolicyBank`; other banks have no blocks and never get it)."""
+    if human is None:
+        return bank.likelihood(bit, done)
+    return bank.likelihood(bit, done, human)  # type: ignore[call-arg]
+
+
 @dataclass(frozen=True, slots=True)
 class Update:
     """The outcome of one human step: new belief, likelihoods, and whether all were 0."""
@@ -51,12 +62,22 @@ def uniform(bank: GoalModels) -> np.ndarray:
 
 
 def likelihoods(
-    bank: GoalModels, bit: int, done: int, epsilon: float = 0.0, n_applicable: int = 0
+    bank: GoalModels,
+    bit: int,
+    done: int,
+    epsilon: float = 0.0,
+    n_applicable: int = 0,
+    human: int | None = None,
 ) -> np.ndarray:
-    """pi_g(s | D) for every goal (with the optional epsilon mixture)."""
-    lik = bank.likelihood(bit, done)
+    """pi_g(s | D) for every goal (with the optional epsilon mixture; a goal complete
+    at D keeps likelihood 0). ``human``: the steps of ``done`` the human did (None:
+    all of them)."""
+    lik = _likelihood(bank, bit, done, human)
     if epsilon > 0.0:
         lik = (1.0 - epsilon) * lik + (epsilon / n_applicable if n_applicable else 0.0)
+        finished = getattr(bank, "finished", None)  # PolicyBank's; strategy banks have none
+        if finished is not None:
+            lik[finished(done)] = 0.0
     return lik
 
 
@@ -96,12 +117,14 @@ def update(
     n_applicable: int = 0,
     *,
     hazard: float = 0.0,
+    human: int | None = None,
 ) -> Update:
     """One Bayes step after the human does step ``bit`` at done-set ``done``.
 
-    ``hazard``: the probability that the human switched goal just before this step.
+    ``hazard``: the probability that the human switched goal just before this step;
+    ``human``: the steps of ``done`` that the human did (None: all of them).
     """
-    lik = likelihoods(bank, bit, done, epsilon, n_applicable)
+    lik = likelihoods(bank, bit, done, epsilon, n_applicable, human)
     prior = switch_prior(belief, hazard)
     post = bayes(prior, lik)
     if post is None:
@@ -110,10 +133,17 @@ def update(
 
 
 def update_exact(
-    bank: PolicyBank, belief: list[Fraction], bit: int, done: int, *, hazard: Fraction = Fraction(0)
+    bank: PolicyBank,
+    belief: list[Fraction],
+    bit: int,
+    done: int,
+    *,
+    hazard: Fraction = Fraction(0),
+    human: int | None = None,
 ) -> tuple[list[Fraction], bool]:
-    """The same update in rational arithmetic (noise-free); ``hazard`` as in :func:`update`."""
-    lik = [g.pi_exact(bit, done) for g in bank.goals]
+    """The same update in rational arithmetic (noise-free); ``hazard`` and ``human`` as
+    in :func:`update`."""
+    lik = [g.pi_exact(bit, done, human) for g in bank.goals]
     prior = switch_prior_exact(belief, Fraction(hazard))
     post = [p * b for p, b in zip(lik, prior, strict=True)]
     z = sum(post)

@@ -1,7 +1,9 @@
 """Replay a joint history on the grounded PDDL task while filtering the belief.
 
-The tracker holds the PDDL state, the done-set and the belief; it refuses a step that
-is unknown, already done, or not applicable, naming the first bad step.
+The tracker holds the PDDL state, the done-set (and which of its steps the human did:
+``human_done``, what pi needs at done-sets that robot steps reach, SPEC §2) and the
+belief; it refuses a step that is unknown, already done, or not applicable, naming the
+first bad step.
 """
 
 from __future__ import annotations
@@ -79,6 +81,8 @@ class Tracker:
     predictor: Callable[[list[str]], np.ndarray] | None = None
     # goal-switching hazard of the exact filter (SPEC §11); 0: the human keeps one goal
     hazard: float = 0.0
+    # the steps of ``done`` that the human did (SPEC §2: D records who did each step)
+    human_done: int = 0
 
     def __post_init__(self) -> None:
         if not self.history:
@@ -98,6 +102,7 @@ class Tracker:
             self.inconsistent,
             self.predictor,
             self.hazard,
+            self.human_done,
         )
 
     def human_steps(self) -> list[int]:
@@ -127,13 +132,22 @@ class Tracker:
         if agent == self.human and bit is not None:
             n_app = len(self.human_steps()) if self.epsilon > 0 else 0
             result = update(
-                self.bank, self.belief, bit, self.done, self.epsilon, n_app, hazard=self.hazard
+                self.bank,
+                self.belief,
+                bit,
+                self.done,
+                self.epsilon,
+                n_app,
+                hazard=self.hazard,
+                human=self.human_done,
             )
             self.belief = result.belief
             self.inconsistent += result.inconsistent
         self.state = self.task.successor(self.state, a)
         if bit is not None:
             self.done |= 1 << bit
+            if agent == self.human:
+                self.human_done |= 1 << bit
         self.history.append(Turn(agent, step))
         if self.predictor is not None and agent == self.human:
             # bel(H^{0:t-1}) is over the human's actions only (paper, Sec. 4): the

@@ -1,8 +1,12 @@
 """Policy banks: per goal, exact |P_g|, C_g(D), enabled_g(D) and pi_g(s|D) (SPEC §2-3).
 
-``pi_g(s | D) = C_g(D + {s}) / C_g(D)``: a human who follows a uniformly drawn
-linearization of g. For interleaving chain/clique networks this is computed without
-big integers as a product, over the clique ancestors of s, of
+``pi_g(s | D)`` = (completions of D that start with s) / ``C_g(D)``, D's distinct
+completions as SPEC §2 defines them (:mod:`cdp_symbolic.policies.compiled`): a human
+who follows a uniformly drawn completion. At a human-only prefix set this is
+``C_g(D + {s}) / C_g(D)``. Who did a step matters only for non-interleaving cliques,
+so every method takes ``human``, the steps of D that the human did (None: all of
+them). For interleaving chain/clique networks ``pi`` is computed without big integers
+as a product, over the clique ancestors of s, of
 ``(remaining steps in s's child) / (remaining steps in the clique)``.
 """
 
@@ -16,7 +20,15 @@ import numpy as np
 
 from cdp_symbolic.grounding.task import iter_bits
 from cdp_symbolic.htn.model import Goal, GoalSet, NodeKind
-from cdp_symbolic.policies.compiled import CNode, compile_node, count_poly, enabled_bits
+from cdp_symbolic.policies.compiled import (
+    CNode,
+    Completions,
+    compile_node,
+    complete,
+    count_poly,
+    count_simple,
+    kept,
+)
 from cdp_symbolic.types import DoneSet
 
 _CACHE_LIMIT = 1 << 17
@@ -115,15 +127,16 @@ class GoalBank:
                 entry = (pred | (1 << c), pred, 1 << c)
                 self._unlocks[b] = self._unlocks.get(b, ()) + (entry,)
         self._waits: np.ndarray | None = None  # enabled_rows' predecessor matrix
-        self._count: dict[int, int] = {}
-        self._dist: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._count: dict[int, int] = {}  # fast goals: D -> C_g(D)
+        self._next: dict[tuple[int, int], tuple[int, dict[int, int]]] = {}
+        self._dist: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
         self._lengths = count_poly(self.root, 0)
 
     # -- counts ---------------------------------------------------------------
     @property
     def num_policies(self) -> int:
         """|P_g|, exact."""
-        return self.count(0)
+        return self.count(DoneSet(0))
 
     @property
     def mean_length(self) -> float:
@@ -136,59 +149,112 @@ class GoalBank:
         """Steps of the longest policy (choices: the longest branch)."""
         return max(self._lengths)
 
-    def count(self, done: DoneSet) -> int:
-        """C_g(D): linearizations of g restricted to its steps not in ``done``."""
-        key = done & self.mask
-        got = self._count.get(key)
+    def _key(self, done: int, human: int | None) -> tuple[int, int]:
+        """The cache key of (D, who did what): who did a step matters only for the
+        blocks of non-interleaving cliques; ``human`` None: the human did all of D."""
+        d = done & self.mask
+        if not self.root.has_block:
+            return d, 0
+        return d, (d if human is None else human & d)
+
+    def count(self, done: DoneSet, human: int | None = None) -> int:
+        """C_g(D): the distinct completions of ``done`` (SPEC §2), 1 when g is complete
+        (the empty one). ``human``: the steps of ``done`` that the human did (None:
+        all of them, a human-only history)."""
+        if self.fast is not None:
+            key = done & self.mask
+            got = self._count.get(key)
+            if got is None:
+                got = count_simple(self.root, key)[1]
+                if len(self._count) >= _CACHE_LIMIT:
+                    self._count.clear()
+                self._count[key] = got
+            return got
+        return self.next_counts(done, human)[0]
+
+    def next_counts(self, done: DoneSet, human: int | None = None) -> tuple[int, dict[int, int]]:
+        """(C_g(D), {step bit s: completions of D that start with s}), exact integers
+        (SPEC §2); the second part sums to the first unless g is complete (C = 1, no
+        step) or has no completion (C = 0). ``human`` as in :meth:`count`."""
+        if self.fast is not None:
+            d = done & self.mask
+            if not self.mask & ~d:
+                return 1, {}
+            return self.count(DoneSet(d)), {
+                b: self.count(DoneSet(d | (1 << b))) for b in self.enabled(DoneSet(d))
+            }
+        key = self._key(done, human)
+        got = self._next.get(key)
         if got is None:
-            got = sum(count_poly(self.root, key).values())
-            if len(self._count) >= _CACHE_LIMIT:
-                self._count.clear()
-            self._count[key] = got
+            got = self._completions(*key)
+            if len(self._next) >= _CACHE_LIMIT:
+                self._next.clear()
+            self._next[key] = got
         return got
 
+    def _completions(self, d: int, h: int) -> tuple[int, dict[int, int]]:
+        if complete(self.root, d):
+            return 1, {}
+        comp = Completions(d, h)
+        total = sum(comp.lang(self.root)[1].values())
+        firsts: dict[int, int] = {}
+        if total:
+            for b in self.bits:
+                if not (d >> b) & 1:
+                    k = sum(comp.first(self.root, b)[1].values())
+                    if k:
+                        firsts[b] = k
+        return total, firsts
+
     def realized_length(self, done: DoneSet) -> int:
-        """Steps of the branch that ``done`` completes (choices: the first complete one)."""
+        """Steps of the resolution that ``done`` completes (choices: of the alternatives
+        R(D) keeps, the first complete one; else the first kept)."""
 
         def need(n: CNode) -> int:
             if n.kind is NodeKind.STEP:
                 return 1
             if n.kind is NodeKind.CHOICE:
-                done_kids = [c for c in n.children if 0 in count_poly(c, done & c.mask)]
-                return need((done_kids or list(n.children))[0])
+                keep = kept(n, done)
+                return need(next((c for c in keep if complete(c, done)), keep[0]))
             return sum(need(c) for c in n.children)
 
         return need(self.root) if self.root.has_choice else len(self.bits)
 
-    def remaining(self, done: DoneSet) -> int:
-        """How many of g's steps are still to do (on the shortest consistent branch)."""
-        lens = count_poly(self.root, done & self.mask)
+    def remaining(self, done: DoneSet, human: int | None = None) -> int:
+        """How many of g's steps are still to do (on the shortest completion of D)."""
+        if self.is_complete(done):
+            return 0
+        if self.fast is not None:
+            return (self.mask & ~done).bit_count()
+        d, h = self._key(done, human)
+        lens = Completions(d, h).lang(self.root)[1]
         return min(lens) if lens else 0
 
     def is_complete(self, done: DoneSet) -> bool:
-        """All of g's steps (of one consistent branch, with choices) are done."""
+        """All of g's steps (with choices: of one resolution that R(D) keeps) are done;
+        who did them does not matter."""
         if not self.root.has_choice:
             return not self.mask & ~done
-        lens = count_poly(self.root, done & self.mask)
-        return 0 in lens
+        return complete(self.root, done & self.mask)
 
     # -- next-step distribution -----------------------------------------------
-    def enabled(self, done: DoneSet) -> list[int]:
-        """enabled_g(D) as step bits, ascending."""
+    def enabled(self, done: DoneSet, human: int | None = None) -> list[int]:
+        """enabled_g(D) as step bits, ascending: the steps that start a completion."""
         if self.fast is not None:
             rem = ~done
             return [b for b in self.bits if (rem >> b) & 1 and not self.fast[b][0] & rem]
-        return sorted(enabled_bits(self.root, done & self.mask))
+        return sorted(self.next_counts(done, human)[1])
 
-    def enabled_mask(self, done: DoneSet) -> int:
+    def enabled_mask(self, done: DoneSet, human: int | None = None) -> int:
         """enabled_g(D) as one bitmask over the step bits."""
         out = 0
-        for b in self.enabled(done):
+        for b in self.enabled(done, human):
             out |= 1 << b
         return out
 
     def enabled_after(self, enabled: int, done: DoneSet, bit: int) -> int:
-        """``enabled_mask(done | 1 << bit)``, given ``enabled == enabled_mask(done)``.
+        """``enabled_mask(done | 1 << bit)`` (a human-only history), given ``enabled ==
+        enabled_mask(done)``.
 
         With a fast table only the steps that wait on ``bit`` can join: a step enabled
         at ``done | bit`` but not at ``done`` has ``bit`` among its predecessors.
@@ -203,9 +269,9 @@ class GoalBank:
         return out
 
     def enabled_rows(self, done: np.ndarray) -> np.ndarray:
-        """enabled_g(D) for many D at once: ``done`` holds each D as a uint64 mask over
-        :attr:`bits` (bit j: step ``bits[j]``; at most 64 steps); the answer is boolean,
-        a row per D and a column per step of :attr:`bits`."""
+        """enabled_g(D) for many human-only D at once: ``done`` holds each D as a uint64
+        mask over :attr:`bits` (bit j: step ``bits[j]``; at most 64 steps); the answer is
+        boolean, a row per D and a column per step of :attr:`bits`."""
         bits, fast = self.bits, self.fast
         if fast is None:
             out = np.zeros((len(done), len(bits)), bool)
@@ -222,8 +288,10 @@ class GoalBank:
         own = np.uint64(1) << np.arange(len(bits), dtype=np.uint64)
         return ((d & own) == 0) & ((d & self._waits) == self._waits)
 
-    def pi(self, bit: int, done: DoneSet) -> float:
-        """pi_g(s | D) for step bit ``s`` (0 when s is not enabled)."""
+    def pi(self, bit: int, done: DoneSet, human: int | None = None) -> float:
+        """pi_g(s | D) for step bit ``s``: the share of D's completions that start with s
+        (SPEC §2; 0 when none does, and for every s once g is complete). ``human``: the
+        steps of ``done`` the human did (None: all of them)."""
         fast = self.fast
         if fast is not None:
             entry = fast.get(bit)
@@ -234,36 +302,30 @@ class GoalBank:
             for child, clique in entry[1]:
                 p *= (child & rem).bit_count() / (clique & rem).bit_count()
             return p
-        num, den = self._ratio(bit, done)
-        return num / den if den else 0.0
+        total, firsts = self.next_counts(done, human)
+        k = firsts.get(bit, 0)
+        return k / total if k else 0.0
 
-    def pi_exact(self, bit: int, done: DoneSet) -> Fraction:
+    def pi_exact(self, bit: int, done: DoneSet, human: int | None = None) -> Fraction:
         """pi_g(s | D) as an exact rational."""
-        num, den = self._ratio(bit, done)
-        return Fraction(num, den) if den else Fraction(0)
+        total, firsts = self.next_counts(done, human)
+        k = firsts.get(bit, 0)
+        return Fraction(k, total) if k else Fraction(0)
 
-    def _ratio(self, bit: int, done: DoneSet) -> tuple[int, int]:
-        en = enabled_bits(self.root, done & self.mask)
-        if bit not in en:
-            return 0, 1
-        den = sum(self.count(done | (1 << b)) for b in en)
-        return self.count(done | (1 << bit)), den
-
-    def distribution(self, done: DoneSet) -> dict[int, float]:
-        """The next-step distribution {step bit: probability} at ``done``."""
-        en = self.enabled(done)
+    def distribution(self, done: DoneSet, human: int | None = None) -> dict[int, float]:
+        """The next-step distribution {step bit: probability} at ``done`` ({} once g is
+        complete or when D has no completion)."""
         if self.fast is not None:
-            return {b: self.pi(b, done) for b in en}
-        counts = [self.count(done | (1 << b)) for b in en]
-        total = sum(counts)
-        return {b: c / total for b, c in zip(en, counts, strict=True)} if total else {}
+            return {b: self.pi(b, done) for b in self.enabled(done)}
+        total, firsts = self.next_counts(done, human)
+        return {b: k / total for b, k in sorted(firsts.items())}
 
-    def support(self, done: DoneSet) -> tuple[np.ndarray, np.ndarray]:
-        """The next-step distribution as arrays (bits, probabilities), cached per D & mask."""
-        key = done & self.mask
+    def support(self, done: DoneSet, human: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """The next-step distribution as arrays (bits, probabilities), cached per D."""
+        key = self._key(done, human)
         got = self._dist.get(key)
         if got is None:
-            d = self.distribution(key)
+            d = self.distribution(DoneSet(key[0]), key[1])
             got = (np.fromiter(d, np.intp, len(d)), np.fromiter(d.values(), float, len(d)))
             if len(self._dist) >= _CACHE_LIMIT:
                 self._dist.clear()
@@ -293,8 +355,9 @@ class PolicyBank:
             for b in g.bits:
                 self._owners[b] = self._owners.get(b, ()) + (i,)
 
-    def likelihood(self, bit: int, done: DoneSet) -> np.ndarray:
-        """pi_g(s | D) for every goal g, as one vector (Eq. 2's likelihood)."""
+    def likelihood(self, bit: int, done: DoneSet, human: int | None = None) -> np.ndarray:
+        """pi_g(s | D) for every goal g, as one vector (Eq. 2's likelihood); ``human``:
+        the steps of ``done`` that the human did (None: all of them)."""
         out = np.zeros(len(self.goals))
         rem = ~done
         if not (rem >> bit) & 1:
@@ -303,7 +366,7 @@ class PolicyBank:
             g = self.goals[i]
             fast = g.fast
             if fast is None:
-                out[i] = g.pi(bit, done)
+                out[i] = g.pi(bit, done, human)
                 continue
             pred, ratios = fast[bit]
             if pred & rem:
@@ -314,13 +377,17 @@ class PolicyBank:
             out[i] = p
         return out
 
-    def mixture(self, done: DoneSet, weights: np.ndarray) -> np.ndarray:
+    def mixture(self, done: DoneSet, weights: np.ndarray, human: int | None = None) -> np.ndarray:
         """sum_g w_g pi_g(. | D) as a dense vector over the step vocabulary."""
         out = np.zeros(len(self.vocab))
         for i in np.flatnonzero(weights):
-            bits, probs = self.goals[i].support(done)
+            bits, probs = self.goals[i].support(done, human)
             out[bits] += weights[i] * probs
         return out
+
+    def finished(self, done: DoneSet) -> np.ndarray:
+        """Per goal, whether it is complete at ``done`` (it then explains no human step)."""
+        return np.array([g.is_complete(done) for g in self.goals], bool)
 
     def __len__(self) -> int:
         return len(self.goals)

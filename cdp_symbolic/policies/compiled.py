@@ -1,13 +1,25 @@
-"""A goal's CC-HTN compiled onto step bits, with exact linearization counts (SPEC §2).
+"""A goal's CC-HTN compiled onto step bits, with exact completion counts (SPEC §2).
 
-The done-set ``D`` is an ``int`` over the domain's step vocabulary. ``count(D)`` is
-``C_g(D)``: the number of linearizations of g's network restricted to its steps not
-in ``D``. Chains multiply, interleaving cliques multiply by a multinomial,
-non-interleaving cliques by the factorial of the blocks still to order (a block
-already started must be finished first), choices add over the alternatives still
-consistent with ``D``: doing a step of an alternative commits to it; if steps of
-several alternatives are done (a robot's doing), any of those may be completed and
-the others' steps count as extra.
+The done-set ``D`` is an ``int`` over the domain's step vocabulary, and ``human`` the
+part of it that the human did (the rest is the robot's). :class:`Completions` counts
+the *distinct completions* of ``D``: keep R(D), the resolutions of g's choices whose
+steps include the most steps of D (a step in one alternative commits to it; the steps
+outside every kept resolution are extra); prune them of D's steps; in a
+non-interleaving clique a child in which the human has done some but not all steps
+is finished before any other child (robot steps start no block). ``C_g(D)`` is the
+number of distinct linearizations of these pruned networks, ``pi_g(s | D)`` the share
+of them that start with s.
+
+Two resolutions can give the same sequence only where they differ in alternatives
+that D has finished; they then differ only in which blocks the human has started.
+So each node's remaining words are counted by length in two classes: those that some
+kept resolution gives with *no* human step in the node (``untouched``), and all of
+them (``every``). A chain or a clique multiplies its children's words (each child's
+word is the projection of the node's word onto its steps, so distinct words stay
+distinct), a choice adds its kept alternatives (their non-empty words share no step;
+the empty word counts once), and a non-interleaving clique orders its non-empty
+blocks: ``k!`` orders when every block may be unstarted, ``(k - 1)!`` when one block
+can only be the human's started one (it goes first), none for two.
 """
 
 from __future__ import annotations
@@ -17,12 +29,16 @@ from math import comb, factorial
 
 from cdp_symbolic.htn.model import Node, NodeKind
 
-Poly = dict[int, int]  # remaining length -> number of linearizations
+Poly = dict[int, int]  # remaining length -> number of distinct words
+Lang = tuple[Poly, Poly]  # (untouched, every): see the module docstring
+_NONE: Lang = ({}, {})
+_ONE_STEP: Lang = ({1: 1}, {1: 1})
 
 
 @dataclass(frozen=True, slots=True)
 class CNode:
-    """A CC-HTN node over step bits; ``mask`` holds the bits of its subtree."""
+    """A CC-HTN node over step bits; ``mask`` holds the bits of its subtree;
+    ``has_choice`` / ``has_block``: a choice / a non-interleaving clique in it."""
 
     kind: NodeKind
     mask: int
@@ -30,6 +46,7 @@ class CNode:
     bit: int = -1
     interleave: bool = True
     has_choice: bool = False
+    has_block: bool = False
 
 
 def compile_node(node: Node, index: dict[str, int]) -> CNode:
@@ -41,56 +58,47 @@ def compile_node(node: Node, index: dict[str, int]) -> CNode:
     mask = 0
     for k in kids:
         mask |= k.mask
+    block = node.kind is NodeKind.CLIQUE and not node.interleave
     return CNode(
         node.kind,
         mask,
         kids,
         interleave=node.interleave,
         has_choice=node.kind is NodeKind.CHOICE or any(k.has_choice for k in kids),
+        has_block=block or any(k.has_block for k in kids),
     )
 
 
-def _in_progress(c: CNode, done: int) -> bool:
-    """A block already started and not finished (for choices: of the committed branch)."""
-    if not c.mask & done:
-        return False
-    if not c.has_choice:
-        return bool(c.mask & ~done)
-    lengths = count_poly(c, done)
-    return bool(lengths) and all(ln > 0 for ln in lengths)
+# -- R(D): the resolutions that include the most steps of D -----------------------
+def hits(n: CNode, done: int) -> int:
+    """The most steps of ``done`` that one resolution of ``n``'s choices includes."""
+    if not n.has_choice:
+        return (n.mask & done).bit_count()
+    if n.kind is NodeKind.CHOICE:
+        return max(hits(c, done) for c in n.children)
+    return sum(hits(c, done) for c in n.children)
 
 
-def count_simple(n: CNode, done: int) -> tuple[int, int]:
-    """(remaining length, count) of a choice-free subtree."""
-    if n.kind is NodeKind.STEP:
-        return (0, 1) if n.mask & done else (1, 1)
-    total, cnt = 0, 1
-    if n.kind is NodeKind.CHAIN:
-        for c in n.children:
-            ln, k = count_simple(c, done)
-            total += ln
-            cnt *= k
-        return total, cnt
-    if n.interleave:
-        for c in n.children:
-            ln, k = count_simple(c, done)
-            total += ln
-            cnt *= k * comb(total, ln)
-        return total, cnt
-    started = free = 0
-    for c in n.children:
-        ln, k = count_simple(c, done)
-        total += ln
-        cnt *= k
-        if ln:
-            if _in_progress(c, done):
-                started += 1
-            else:
-                free += 1
-    return total, cnt * factorial(started) * factorial(free)
+def kept(n: CNode, done: int) -> list[CNode]:
+    """The alternatives of choice ``n`` that R(D) keeps (those with the most hits)."""
+    h = [hits(c, done) for c in n.children]
+    top = max(h)
+    return [c for c, x in zip(n.children, h, strict=True) if x == top]
 
 
+def complete(n: CNode, done: int) -> bool:
+    """Some resolution in R(D) has all its steps (of ``n``) in ``done``."""
+    if not n.has_choice:
+        return not n.mask & ~done
+    if n.kind is NodeKind.CHOICE:
+        return any(complete(c, done) for c in kept(n, done))
+    return all(complete(c, done) for c in n.children)
+
+
+# -- polynomial arithmetic over remaining lengths -----------------------------------
 def _conv(a: Poly, b: Poly, multinomial: bool) -> Poly:
+    """Words of two step-disjoint parts put together: concatenated, or interleaved
+    (``multinomial``: every shuffle)."""
     out: Poly = {}
     for la, ca in a.items():
         for lb, cb in b.items():
@@ -99,58 +107,190 @@ def _conv(a: Poly, b: Poly, multinomial: bool) -> Poly:
     return out
 
 
-def count_poly(n: CNode, done: int) -> Poly:
-    """Linearization counts by remaining length (choices make the length vary)."""
-    if not n.has_choice:
-        ln, k = count_simple(n, done)
-        return {ln: k}
-    if n.kind is NodeKind.CHOICE:
-        committed = [c for c in n.children if c.mask & done]
-        out: Poly = {}
-        for c in committed or n.children:
-            for ln, k in count_poly(c, done).items():
-                out[ln] = out.get(ln, 0) + k
-        return out
-    if n.kind is NodeKind.CHAIN or n.interleave:
-        acc: Poly = {0: 1}
-        for c in n.children:
-            acc = _conv(acc, count_poly(c, done), n.kind is NodeKind.CLIQUE)
-        return acc
-    # non-interleaving clique: track (length, number of free non-empty blocks)
-    started_poly: Poly = {0: 1}
-    started = 0
-    free: dict[tuple[int, int], int] = {(0, 0): 1}
-    for c in n.children:
-        p = count_poly(c, done)
-        if c.mask & done and p and all(ln > 0 for ln in p):
-            started += 1
-            started_poly = _conv(started_poly, p, False)
-            continue
-        nxt: dict[tuple[int, int], int] = {}
-        for (ln, kb), cnt in free.items():
-            for lc, cc in p.items():
-                key = (ln + lc, kb + (1 if lc else 0))
-                nxt[key] = nxt.get(key, 0) + cnt * cc
-        free = nxt
-    flat: Poly = {}
-    for (ln, kb), cnt in free.items():
-        flat[ln] = flat.get(ln, 0) + cnt * factorial(kb)
-    return {ln: k * factorial(started) for ln, k in _conv(started_poly, flat, False).items()}
+def _scale(a: Poly, k: int) -> Poly:
+    return {ln: c * k for ln, c in a.items()} if k else {}
 
 
-def enabled_bits(n: CNode, done: int) -> list[int]:
-    """Steps that can come next: not done, all of their g-predecessors done."""
+def _shift(a: Poly, by: int) -> Poly:
+    return {ln + by: c for ln, c in a.items()}
+
+
+def count_simple(n: CNode, done: int, human: int = -1) -> tuple[int, int]:
+    """(remaining length, count) of a choice-free subtree; ``human`` (default: all of
+    ``done``) decides which blocks of its non-interleaving cliques are started."""
     if n.kind is NodeKind.STEP:
-        return [] if n.mask & done else [n.bit]
-    if n.kind is NodeKind.CHAIN:
+        return (0, 1) if n.mask & done else (1, 1)
+    total, cnt = 0, 1
+    if n.kind is NodeKind.CHAIN or n.interleave:
         for c in n.children:
-            if c.mask & ~done and not (c.has_choice and 0 in count_poly(c, done)):
-                return enabled_bits(c, done)
-        return []
-    kids = list(n.children)
-    if n.kind is NodeKind.CHOICE:
-        kids = [c for c in kids if c.mask & done] or kids
-    elif not n.interleave:
-        started = [c for c in kids if _in_progress(c, done)]
-        kids = started or kids
-    return [b for c in kids for b in enabled_bits(c, done)]
+            ln, k = count_simple(c, done, human)
+            total += ln
+            cnt *= k * (comb(total, ln) if n.kind is NodeKind.CLIQUE else 1)
+        return total, cnt
+    blocks = started = 0
+    for c in n.children:
+        ln, k = count_simple(c, done, human)
+        total += ln
+        cnt *= k
+        if ln:
+            blocks += 1
+            started += bool(c.mask & done & human)
+    if started > 1:
+        return total, 0
+    return total, cnt * factorial(blocks - started)
+
+
+# -- the distinct completions of one done-set -------------------------------------------
+class Completions:
+    """The distinct completions of done-set ``done`` (``human``: the steps the human
+    did) in a goal's network, by node (memoised): :meth:`lang` counts a node's words,
+    :meth:`first` those that start with a given step."""
+
+    __slots__ = ("done", "human", "_memo", "_kept")
+
+    def __init__(self, done: int, human: int) -> None:
+        self.done = done
+        self.human = human & done
+        self._memo: dict[int, Lang] = {}
+        self._kept: dict[int, list[CNode]] = {}
+
+    def kept(self, n: CNode) -> list[CNode]:
+        """:func:`kept`, memoised."""
+        got = self._kept.get(id(n))
+        if got is None:
+            got = self._kept[id(n)] = kept(n, self.done)
+        return got
+
+    def lang(self, n: CNode) -> Lang:
+        """(untouched, every) remaining words of ``n`` by length."""
+        key = id(n)
+        got = self._memo.get(key)
+        if got is None:
+            got = self._memo[key] = self._lang(n)
+        return got
+
+    def _lang(self, n: CNode) -> Lang:
+        done = self.done
+        if not n.has_choice:  # one resolution: its count, touched iff a human step is in it
+            ln, k = count_simple(n, done, self.human)
+            every = {ln: k} if k else {}
+            return ({} if n.mask & self.human else every), every
+        if n.kind is NodeKind.CHOICE:
+            untouched: Poly = {}
+            every = {}
+            for c in self.kept(n):
+                ca, ct = self.lang(c)
+                for src, dst in ((ca, untouched), (ct, every)):
+                    for ln, k in src.items():
+                        dst[ln] = 1 if ln == 0 else dst.get(ln, 0) + k
+            return untouched, every
+        if n.kind is NodeKind.CHAIN or n.interleave:
+            multi = n.kind is NodeKind.CLIQUE
+            ua, ut = {0: 1}, {0: 1}
+            for c in n.children:
+                ca, ct = self.lang(c)
+                ua, ut = _conv(ua, ca, multi), _conv(ut, ct, multi)
+            return ua, ut
+        return self._blocks(n)
+
+    def _blocks(self, n: CNode) -> Lang:
+        """A non-interleaving clique: its children's words as blocks in a valid order."""
+        # every: (length, non-empty blocks, blocks that can only be started) -> words
+        every: dict[tuple[int, int, int], int] = {(0, 0, 0): 1}
+        untouched: dict[tuple[int, int], int] = {(0, 0): 1}
+        for c in n.children:
+            ca, ct = self.lang(c)
+            nxt: dict[tuple[int, int, int], int] = {}
+            for (ln, k, st), cnt in every.items():
+                for lc, wc in ct.items():
+                    if lc == 0:
+                        nxt[ln, k, st] = nxt.get((ln, k, st), 0) + cnt * wc
+                        continue
+                    free = ca.get(lc, 0)
+                    if free:
+                        key = (ln + lc, k + 1, st)
+                        nxt[key] = nxt.get(key, 0) + cnt * free
+                    if wc > free and st == 0:
+                        key = (ln + lc, k + 1, 1)
+                        nxt[key] = nxt.get(key, 0) + cnt * (wc - free)
+            every = nxt
+            nu: dict[tuple[int, int], int] = {}
+            for (ln, k), cnt in untouched.items():
+                for lc, wc in ca.items():
+                    key = (ln + lc, k + (1 if lc else 0))
+                    nu[key] = nu.get(key, 0) + cnt * wc
+            untouched = nu
+        ut: Poly = {}
+        for (ln, k, st), cnt in every.items():
+            ut[ln] = ut.get(ln, 0) + cnt * factorial(k - st)
+        ua: Poly = {}
+        for (ln, k), cnt in untouched.items():
+            ua[ln] = ua.get(ln, 0) + cnt * factorial(k)
+        return _prune(ua), _prune(ut)
+
+    def first(self, n: CNode, bit: int) -> Lang:
+        """(untouched, every) words of ``n`` by length that start with step ``bit``
+        (``bit`` must be in ``n``'s subtree)."""
+        if n.kind is NodeKind.STEP:
+            return _NONE if n.mask & self.done else _ONE_STEP
+        j = next(i for i, c in enumerate(n.children) if c.mask >> bit & 1)
+        child = n.children[j]
+        if n.kind is NodeKind.CHOICE:
+            return self.first(child, bit) if any(c is child for c in self.kept(n)) else _NONE
+        if n.kind is NodeKind.CHAIN:
+            pa = pt = 1  # the children before j must have nothing left
+            for c in n.children[:j]:
+                ca, ct = self.lang(c)
+                pa, pt = pa * ca.get(0, 0), pt * ct.get(0, 0)
+            if not pt:
+                return _NONE
+            fa, ft = self.first(child, bit)
+            fa, ft = _scale(fa, pa), _scale(ft, pt)
+            for c in n.children[j + 1 :]:
+                ca, ct = self.lang(c)
+                fa, ft = _conv(fa, ca, False), _conv(ft, ct, False)
+            return fa, ft
+        fa, ft = self.first(child, bit)
+        if not ft:
+            return _NONE
+        others = [self.lang(c) for i, c in enumerate(n.children) if i != j]
+        if n.interleave:  # s first, the rest of child j's word shuffled with the others
+            fa, ft = _shift(fa, -1), _shift(ft, -1)
+            for ca, ct in others:
+                fa, ft = _conv(fa, ca, True), _conv(ft, ct, True)
+            return _shift(fa, 1), _shift(ft, 1)
+        # child j's block first; every other block must be one that may be unstarted
+        ua: dict[tuple[int, int], int] = {(0, 0): 1}
+        ut: dict[tuple[int, int], int] = {(0, 0): 1}
+        for ca, ct in others:
+            free = {ln: k for ln, k in ca.items() if ln} | ({0: ct[0]} if ct.get(0) else {})
+            ua, ut = _blocks_step(ua, ca), _blocks_step(ut, free)
+        return _after(fa, ua), _after(ft, ut)
+
+
+def _blocks_step(acc: dict[tuple[int, int], int], words: Poly) -> dict[tuple[int, int], int]:
+    out: dict[tuple[int, int], int] = {}
+    for (ln, k), cnt in acc.items():
+        for lc, wc in words.items():
+            key = (ln + lc, k + (1 if lc else 0))
+            out[key] = out.get(key, 0) + cnt * wc
+    return out
+
+
+def _after(head: Poly, rest: dict[tuple[int, int], int]) -> Poly:
+    """``head`` words as the first block, then the ``k`` other blocks in any order."""
+    out: Poly = {}
+    for lh, ch in head.items():
+        for (ln, k), cnt in rest.items():
+            out[lh + ln] = out.get(lh + ln, 0) + ch * cnt * factorial(k)
+    return _prune(out)
+
+
+def _prune(p: Poly) -> Poly:
+    return {ln: c for ln, c in p.items() if c}
+
+
+def count_poly(n: CNode, done: int, human: int = -1) -> Poly:
+    """Distinct completions of ``done`` in ``n`` by remaining length (SPEC §2);
+    ``human`` defaults to all of ``done`` (a human-only history)."""
+    return Completions(done, human).lang(n)[1]
