@@ -141,3 +141,33 @@ def test_cdp_eval_takes_the_options_and_old_names(capsys, root, tmp_path) -> Non
     md = (tmp_path / "o" / "results.md").read_text()
     assert "Paired against cdp" in md and "ties random" in md and "belief model" in md
     assert not (tmp_path / "o" / "ablation.png").exists()  # no ablation ran
+
+
+def test_default_methods_are_the_papers_with_floor_and_ceiling(capsys, root, tmp_path) -> None:
+    """No --methods: the paper's four plus passive and oracle; expectimax is opt-in
+    (issue 20: all 13 took 320 s for --trials 3)."""
+    from cdp_symbolic.commands.evaluate import DEFAULT_METHODS
+
+    assert DEFAULT_METHODS == (
+        "cdp",
+        "igm-original",
+        "vanilla-cdp",
+        "bd-original",
+        "passive",
+        "oracle",
+    )
+    assert all(m in METHODS for m in DEFAULT_METHODS)
+    expectimax = {m for m, spec in METHODS.items() if spec.human is not None}
+    assert expectimax == {"expect-entropy", "expect-cdp"} and not expectimax & {*DEFAULT_METHODS}
+    argv = ["eval", str(root / "domains" / "furniture"), "--goals", "Stool", "--trials", "1"]
+    assert _run([*argv, "--out", str(tmp_path / "o")], None) == 0
+    res = json.loads((tmp_path / "o" / "results.json").read_text())
+    assert list(res["methods"]) == list(DEFAULT_METHODS)
+    assert res["config"]["goals"] == ["Stool"]
+    # an expectimax method runs when it is named
+    assert _run([*argv, "--methods", "expect-cdp", "--out", str(tmp_path / "x")], None) == 0
+    res = json.loads((tmp_path / "x" / "results.json").read_text())
+    assert list(res["methods"]) == ["expect-cdp"]
+    capsys.readouterr()
+    readme = (root / "README.md").read_text()
+    assert "Without `--methods`, `cdp eval` runs the\npaper's four" in readme

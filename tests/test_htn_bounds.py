@@ -7,16 +7,18 @@ MemoryError, a RecursionError, a traceback or a kill.
 
 from __future__ import annotations
 
+import os
 import re
 import resource
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 
-from cdp_symbolic.htn.yamlread import MAX_YAML_DEPTH, MAX_YAML_NODES
+from cdp_symbolic.htn.yamlread import MAX_SPEC_BYTES, MAX_YAML_DEPTH, MAX_YAML_NODES
 
 DATA = Path(__file__).parent / "data"
 BAD = DATA / "bad" / "htn"
@@ -118,3 +120,123 @@ def test_just_under_the_node_limit_loads(tmp_path: Path) -> None:
 
     with pytest.raises(CdpInputError, match="past 100000 nodes"):
         load_specs(tmp_path / "g.yaml")
+
+
+# -- bounded reading of spec and study files (issue 20) ---------------------------------
+#
+# /dev/zero grew to 24 GB, a FIFO hung and /proc/self/environ gave a traceback: each is
+# refused before it is read, by every command that reads specs or a study, in a
+# subprocess limited to 2 GB and 60 s. "{p}" in the message is the path given.
+
+FURNITURE = Path(__file__).resolve().parents[1] / "domains" / "furniture"
+
+
+def _fifo(tmp: Path) -> Path:
+    os.mkfifo(tmp / "pipe.yaml")
+    return tmp / "pipe.yaml"
+
+
+def _fifo_in_a_folder(tmp: Path) -> Path:
+    (tmp / "specs").mkdir()
+    (tmp / "specs" / "a.yaml").write_text("goals: []\n")
+    os.mkfifo(tmp / "specs" / "b.yaml")
+    return tmp / "specs"
+
+
+def _link_to_zero(tmp: Path) -> Path:
+    (tmp / "zero.yaml").symlink_to("/dev/zero")
+    return tmp / "zero.yaml"
+
+
+def _sparse(tmp: Path) -> Path:
+    with open(tmp / "big.yaml", "wb") as fh:
+        fh.truncate(MAX_SPEC_BYTES + 1)  # a sparse file: no disk used
+    return tmp / "big.yaml"
+
+
+UNREADABLE: dict[str, tuple[Callable[[Path], Path], str, str]] = {
+    "dev_zero": (lambda t: Path("/dev/zero"), "{p}", "found a character device"),
+    "link_to_dev_zero": (_link_to_zero, "{p}", "found a character device"),
+    "fifo": (_fifo, "{p}", "found a named pipe (FIFO)"),
+    "fifo_in_a_folder": (_fifo_in_a_folder, "{p}/b.yaml", "found a named pipe (FIFO)"),
+    "proc_environ": (
+        lambda t: Path("/proc/self/environ"),
+        "{p}",
+        "found a kernel pseudo-file under /proc",
+    ),
+    "too_large": (
+        _sparse,
+        "{p}",
+        f"too large: expected at most {MAX_SPEC_BYTES:,} bytes, found {MAX_SPEC_BYTES + 1:,} bytes",
+    ),
+    "folder": (lambda t: t, "{p}", "found a folder"),
+}
+
+
+def _argv(command: str, path: Path, tmp: Path) -> list[str]:
+    out = ["--out", str(tmp / "out")]
+    if command == "sweep":
+        return ["sweep", str(path), *out]
+    if command == "compile":
+        return ["compile", str(FURNITURE), "--specs", str(path), *out, "--no-fd"]
+    return [command, str(FURNITURE), "--specs", str(path)]
+
+
+@pytest.mark.parametrize("command", ["compile", "diagnose", "sweep"])
+@pytest.mark.parametrize("case", sorted(UNREADABLE))
+def test_spec_and_study_files_are_read_bounded(case: str, command: str, tmp_path: Path) -> None:
+    make, where, found = UNREADABLE[case]
+    if command == "sweep" and case == "fifo_in_a_folder":
+        pytest.skip("a study is one file: a folder of specs is the spec loader's case")
+    work = tmp_path / "w"
+    work.mkdir()
+    path = make(work)
+    what = "study file" if command == "sweep" else "spec file"
+    proc = subprocess.run(
+        [sys.executable, "-m", "cdp_symbolic.cli", *_argv(command, path, tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        preexec_fn=_limit_memory,
+    )
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip() and not _PROGRESS.search(ln)]
+    assert proc.returncode == 2, (proc.returncode, proc.stderr[-2000:])
+    if case == "folder" and command != "sweep":
+        expected = f"{path}: error: expected one or more *.yaml spec files in this folder"
+    elif "too large" in found:
+        expected = f"{path}: error: {what} {found}"
+    else:
+        expected = f"{where.format(p=path)}: error: expected a regular {what}, {found}"
+    assert lines == [expected], proc.stderr[-2000:]
+    assert not (tmp_path / "out").exists()
+
+
+def test_read_text_bounds_are_exact(tmp_path: Path) -> None:
+    """A file of exactly ``limit`` bytes reads; one byte more is refused unread."""
+    from cdp_symbolic.errors import CdpInputError
+    from cdp_symbolic.textfile import read_bytes, read_text
+
+    f = tmp_path / "f.yaml"
+    f.write_bytes(b"a" * 10)
+    assert read_bytes(f, limit=10, what="spec file") == b"a" * 10
+    with pytest.raises(CdpInputError, match="expected at most 9 bytes, found 10 bytes"):
+        read_bytes(f, limit=9, what="spec file")
+    f.write_bytes(b"\xef\xbb\xbfgoals: []\n")  # a BOM is dropped, as for PDDL files
+    assert read_text(f, limit=100, what="spec file") == "goals: []\n"
+    f.write_bytes(b"goals:\n  - x\xff\n")
+    with pytest.raises(CdpInputError) as info:
+        read_text(f, limit=100, what="spec file")
+    assert (info.value.line, info.value.col) == (2, 6) and "byte 0xff" in info.value.message
+    with pytest.raises(CdpInputError, match="spec file not found"):
+        read_text(tmp_path / "missing.yaml", limit=100, what="spec file")
+
+
+def test_a_pseudo_file_that_reports_size_zero_is_still_bounded() -> None:
+    """/proc files say size 0 and may be endless: refused by path, never read."""
+    from cdp_symbolic.errors import CdpInputError
+    from cdp_symbolic.textfile import read_bytes
+
+    for path in ("/proc/self/environ", "/proc/self/pagemap", "/sys/kernel/mm/transparent_hugepage"):
+        if Path(path).exists():
+            with pytest.raises(CdpInputError, match="pseudo-file|a folder"):
+                read_bytes(path, limit=100, what="spec file")

@@ -10,10 +10,11 @@ from __future__ import annotations
 import argparse
 import math
 import os
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
-from cdp_symbolic.errors import CdpInputError
+from cdp_symbolic.errors import CdpInputError, suggest
 
 MAX_SAMPLES = 1_000_000  # `cdp sample -n`: the sequences are held and printed at once
 MAX_COUNT = 10**9  # any other count: past this nothing finishes on a workstation
@@ -146,6 +147,51 @@ def check_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -> lis
         )
         args.workers = cpus
     return warnings
+
+
+def parse_names(
+    text: str | None,
+    known: Iterable[str],
+    option: str,
+    what: str,
+    default: Iterable[str] = (),
+    canonical: Callable[[str], str] | None = None,
+) -> list[str]:
+    """A comma-separated name list (``--goals``, ``--methods``, ...), in its order.
+
+    ``None`` (the option not given) is ``default``; anything given must name at least
+    one entry. An empty entry (``""``, ``"a,,b"``, ``"a,"``), an unknown name (with a
+    did-you-mean) and a name given twice are refused, the latter also when two
+    spellings mean one entry (``canonical``: an old alias -> its new name).
+    """
+    if text is None:
+        return list(default)
+    names = [t.strip() for t in text.split(",")]
+    if not any(names):
+        raise CdpInputError(
+            f"expected one or more comma-separated {what} names, found {text!r}", path=option
+        )
+    valid = list(known)
+    seen: dict[str, str] = {}
+    for i, name in enumerate(names, 1):
+        if not name:
+            raise CdpInputError(
+                f"expected a {what} name at position {i} of {text!r}, found nothing",
+                path=option,
+            )
+        if name not in valid:
+            listed = ", ".join(valid) if len(valid) <= 16 else f"the {len(valid)} {what} names"
+            raise CdpInputError(
+                f"unknown {what} {name!r}; expected one of {listed}",
+                path=option,
+                hint=suggest(name, valid),
+            )
+        key = canonical(name) if canonical else name
+        if key in seen:
+            same = "" if seen[key] == name else f" (as {seen[key]!r}: the same {what})"
+            raise CdpInputError(f"{what} {name!r} is named twice{same}", path=option)
+        seen[key] = name
+    return names
 
 
 PATH_INPUTS = ("domain_dir", "specs", "data", "belief", "study")

@@ -201,18 +201,9 @@ def with_robot(
 
 
 def _parse_goals(text: str | None, names: tuple[str, ...]) -> list[int]:
-    from cdp_symbolic.errors import CdpInputError, suggest
+    from cdp_symbolic.commands.args import parse_names
 
-    if text is None:
-        return list(range(len(names)))
-    picked = [g.strip() for g in text.split(",") if g.strip()]
-    if not picked:
-        raise CdpInputError("no goal given", path="--goals")
-    for g in picked:
-        if g not in names:
-            raise CdpInputError(f"unknown goal {g!r}", path="--goals", hint=suggest(g, names))
-    if len(set(picked)) != len(picked):
-        raise CdpInputError("a goal is named twice", path="--goals")
+    picked = parse_names(text, names, "--goals", "goal", names)
     return [names.index(g) for g in picked]
 
 

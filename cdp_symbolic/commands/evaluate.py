@@ -7,7 +7,8 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from cdp_symbolic.commands.output import console, parse_methods, progress_bar
+from cdp_symbolic.commands.args import parse_names
+from cdp_symbolic.commands.output import console, progress_bar
 
 if TYPE_CHECKING:
     from cdp_symbolic.planning.tree import TreeConfig
@@ -16,6 +17,9 @@ MAIN = ("cdp", "igm-best-leaf", "igm-original", "vanilla-cdp", "recursive-bayes"
 ABLATION = ("cdp", "generality-only", "similarity-only")
 TIME_ABLATION = ("cdp", "vanilla-cdp")
 PANELS = ("first_correct", "last_incorrect", "extra_steps", "pct_correct")
+# no --methods: the paper's four (ours, its baselines, its time ablation) with the floor
+# and ceiling; the rest (the other baselines, the ablations, expectimax) are opt-in
+DEFAULT_METHODS = ("cdp", "igm-original", "vanilla-cdp", "bd-original", "passive", "oracle")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -23,7 +27,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--methods",
         default=None,
-        help="comma-separated method names (default: all of the scenario's)",
+        help="comma-separated method names (default: on a task domain the paper's "
+        f"{', '.join(DEFAULT_METHODS)}; on a hide-and-seek map cdp, random-explore, "
+        "min-distance)",
     )
     p.add_argument("--trials", type=int, default=3, help="trials per goal (collaborative)")
     p.add_argument("--episodes", type=int, default=20, help="episodes per map (hide-and-seek)")
@@ -147,12 +153,19 @@ def run_collaborative(args: argparse.Namespace) -> int:
     from cdp_symbolic.artifacts import dumps, jsonl, write_dir_atomic
     from cdp_symbolic.baselines.registry import ALIASES, METHODS, resolve
     from cdp_symbolic.compiler.pipeline import load
-    from cdp_symbolic.errors import CdpInputError, suggest
+    from cdp_symbolic.errors import CdpInputError
     from cdp_symbolic.evaluation.options import EvalOptions
     from cdp_symbolic.evaluation.report import bar_chart, markdown, results
     from cdp_symbolic.evaluation.runner import plan_jobs, run_jobs
 
-    methods = parse_methods(args.methods, [*METHODS, *ALIASES], METHODS)
+    methods = parse_names(
+        args.methods,
+        [*METHODS, *ALIASES],
+        "--methods",
+        "method",
+        DEFAULT_METHODS,
+        canonical=lambda m: resolve(m)[0],
+    )
     for i, m in enumerate(methods):
         methods[i], notice = resolve(m)
         if notice:
@@ -162,10 +175,6 @@ def run_collaborative(args: argparse.Namespace) -> int:
         sys.stderr.write(
             f"warning: --human-model does not apply to {', '.join(exact)}: expectimax weighs"
             " every human reply exactly\n"
-        )
-    if len(set(methods)) != len(methods):
-        raise CdpInputError(
-            "a method is named twice (an old name and its new one)", path="--methods"
         )
     options = EvalOptions.from_mapping(
         {
@@ -184,14 +193,9 @@ def run_collaborative(args: argparse.Namespace) -> int:
         raise CdpInputError(f"expected --trials >= 1, found {args.trials}", path="--trials")
     dom = load(args.domain_dir, args.specs, max_ground_actions=args.max_ground_actions)
     goals = None
-    if args.goals:
-        goals = []
-        for name in (g.strip() for g in args.goals.split(",")):
-            if name not in dom.bank.names:
-                raise CdpInputError(
-                    f"unknown goal {name!r}", path="--goals", hint=suggest(name, dom.bank.names)
-                )
-            goals.append(dom.bank.index(name))
+    if args.goals is not None:
+        picked = parse_names(args.goals, dom.bank.names, "--goals", "goal")
+        goals = [dom.bank.index(name) for name in picked]
     jobs = plan_jobs(methods, len(dom.bank), args.trials, goals)
     predictor = None
     if args.belief:

@@ -81,20 +81,8 @@ def sci(n: int) -> str:
 def parse_methods(
     text: str | None, registry: Iterable[str], default: Iterable[str], option: str = "--methods"
 ) -> list[str]:
-    """A comma-separated method list checked against ``registry`` (input errors, exit 2)."""
-    from cdp_symbolic.errors import CdpInputError, suggest
+    """A comma-separated method list checked against ``registry`` (input errors, exit 2);
+    see :func:`cdp_symbolic.commands.args.parse_names`."""
+    from cdp_symbolic.commands.args import parse_names
 
-    known = list(registry)
-    names = [m.strip() for m in text.split(",") if m.strip()] if text else list(default)
-    if not names:
-        raise CdpInputError("no method given", path=option)
-    for m in names:
-        if m not in known:
-            raise CdpInputError(
-                f"unknown method {m!r}; expected one of {sorted(known)}",
-                path=option,
-                hint=suggest(m, known),
-            )
-    if len(set(names)) != len(names):
-        raise CdpInputError("a method is named twice", path=option)
-    return names
+    return parse_names(text, registry, option, "method", default)

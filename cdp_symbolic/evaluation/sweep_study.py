@@ -34,7 +34,8 @@ import yaml
 
 from cdp_symbolic.errors import CdpInputError, suggest
 from cdp_symbolic.evaluation.options import EvalOptions
-from cdp_symbolic.htn.yamlread import compose
+from cdp_symbolic.htn.yamlread import MAX_SPEC_BYTES, compose
+from cdp_symbolic.textfile import read_text
 
 TOP_KEYS = ("description", "seed", "trials", "domains", "goals", "grid", "exclude")
 DOMAIN_KEYS = ("path", "specs", "goals")
@@ -171,12 +172,7 @@ def _kind(node: yaml.Node) -> str:
 def load_study(path: Path | str) -> Study:
     """Parse and check a study file (domains are checked when loaded, see ``sweep``)."""
     path = Path(path)
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except FileNotFoundError as err:
-        raise CdpInputError("study file not found", path=path) from err
-    except (OSError, UnicodeDecodeError) as err:
-        raise CdpInputError(f"cannot read the study file: {err}", path=path) from err
+    text = read_text(path, limit=MAX_SPEC_BYTES, what="study file")  # regular, bounded
     doc = compose(text, path)  # bounded: aliases and nesting have limits, no recursion
     if doc is None:
         raise CdpInputError(
@@ -208,7 +204,12 @@ def load_study(path: Path | str) -> Study:
 
 
 def _goal_list(r: _Reader, node: yaml.Node) -> tuple[tuple[str, str], ...]:
-    return tuple((str(v), r.where(n)) for n, v in r.values(node, "goals"))
+    pairs = r.values(node, "goals")
+    for n, v in pairs:
+        if v is None or not str(v).strip():
+            found = _kind(n) if str(v if v is not None else "") else "nothing"
+            raise r.err(n, f"goals: expected a goal name, found {found}")
+    return tuple((str(v), r.where(n)) for n, v in pairs)
 
 
 def _domains(
@@ -216,12 +217,13 @@ def _domains(
 ) -> tuple[DomainRef, ...]:
     if not isinstance(node, yaml.SequenceNode) or not node.value:
         raise r.err(node, "expected 'domains' to be a non-empty list of domain folders")
-    out = []
+    out: list[DomainRef] = []
     for item in node.value:
         if isinstance(item, yaml.ScalarNode):
             out.append(
                 DomainRef(base / str(r.value(item, "a domain folder")), None, goals, r.where(item))
             )
+            _once(r, item, out)
             continue
         m = r.mapping(item, "a domain", DOMAIN_KEYS)
         if "path" not in m:
@@ -236,7 +238,20 @@ def _domains(
                 r.where(m["path"][1]),
             )
         )
+        _once(r, m["path"][1], out)
     return tuple(out)
+
+
+def _once(r: _Reader, node: yaml.Node, refs: list[DomainRef]) -> None:
+    """Refuse the last domain of ``refs`` when an earlier one names the same folder."""
+    last = refs[-1]
+    for ref in refs[:-1]:
+        if ref.path.resolve() == last.path.resolve():
+            raise r.err(
+                node,
+                f"domains: {str(r.value(node, 'a domain folder'))!r} is listed "
+                f"twice (first at {ref.where})",
+            )
 
 
 def _methods(r: _Reader, node: yaml.Node) -> list[str]:
@@ -248,7 +263,8 @@ def _methods(r: _Reader, node: yaml.Node) -> list[str]:
     pairs = r.values(node, "method")
     if len(pairs) == 1 and pairs[0][1] == ALL_METHODS:
         return known
-    out = []
+    out: list[str] = []
+    given: list[str] = []
     for n, v in pairs:
         name = aliases.get(str(v), str(v))
         if name != str(v):
@@ -260,8 +276,10 @@ def _methods(r: _Reader, node: yaml.Node) -> list[str]:
                 hint=suggest(str(v), [*known, *aliases]),
             )
         if name in out:
-            raise r.err(n, f"method {v!r} is listed twice (as {name!r})")
+            first = given[out.index(name)]
+            raise r.err(n, f"method {v!r} is listed twice (first as {first!r}: the same method)")
         out.append(name)
+        given.append(str(v))
     return out
 
 

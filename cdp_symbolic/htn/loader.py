@@ -18,16 +18,18 @@ Variants edit a copy of their base in this order: ``wrap``, ``insert``, ``remove
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import yaml
 
-from cdp_symbolic.errors import CdpInputError, suggest
+from cdp_symbolic.errors import CdpInputError, Location, line_col_of, suggest
 from cdp_symbolic.htn.edits import read_insert, read_remove, read_wrap
 from cdp_symbolic.htn.model import Goal, GoalSet
 from cdp_symbolic.htn.network import parse_node
 from cdp_symbolic.htn.sexpr import SExprError, parse_condition
-from cdp_symbolic.htn.yamlread import Ctx, compose
+from cdp_symbolic.htn.yamlread import MAX_SPEC_BYTES, Ctx, compose
+from cdp_symbolic.textfile import check_file, read_text
 
 _GOAL_KEYS = {
     "name",
@@ -44,15 +46,39 @@ _GOAL_KEYS = {
 
 
 def spec_files(path: Path | str) -> list[Path]:
+    """The spec files of a file or folder, each checked to be a regular file within
+    :data:`MAX_SPEC_BYTES` (so hashing or reading them is bounded)."""
     p = Path(path)
     if p.is_dir():
         files = sorted([*p.glob("*.yaml"), *p.glob("*.yml")])
         if not files:
             raise CdpInputError("expected one or more *.yaml spec files in this folder", path=p)
-        return files
-    if not p.exists():
+    elif not p.exists() and not p.is_symlink():
         raise CdpInputError("spec file or folder not found", path=p)
-    return [p]
+    else:
+        files = [p]
+    for f in files:
+        check_file(f, limit=MAX_SPEC_BYTES, what="spec file")
+    return files
+
+
+def _check_name(ctx: Ctx, node: yaml.Node, name: str) -> None:
+    """A goal name must be selectable by ``--goals a,b`` and printable on one line."""
+    if not name.strip():
+        raise ctx.err(node, "expected a goal name, found an empty one")
+    if name != name.strip():
+        raise ctx.err(
+            node, f"goal name {name!r} starts or ends with a space: expected {name.strip()!r}"
+        )
+    if "," in name:
+        raise ctx.err(
+            node,
+            f"goal name {name!r} holds a comma: expected a name without one "
+            "(--goals separates names with commas)",
+        )
+    bad = next((c for c in name if not c.isprintable()), None)
+    if bad is not None:
+        raise ctx.err(node, f"goal name {name!r} holds the control character U+{ord(bad):04X}")
 
 
 class _Raw:
@@ -66,6 +92,7 @@ class _Raw:
             raise ctx.err(y, "a goal needs a name")
         self.name_node = self.m["name"][1]
         self.name = ctx.scalar(self.name_node, "a goal name")
+        _check_name(ctx, self.name_node, self.name)
         self.abstract = "abstract" in self.m and ctx.boolean(self.m["abstract"][1], "abstract")
 
     def base(self, raws: dict[str, _Raw]) -> _Raw | None:
@@ -81,11 +108,29 @@ class _Raw:
         return raws[base_name]
 
 
-def _condition(ctx: Ctx, y: yaml.Node) -> tuple[tuple[bool, str], ...]:
+def _condition(
+    ctx: Ctx, key: yaml.Node, y: yaml.Node
+) -> tuple[tuple[tuple[bool, str], ...], tuple[Location, ...]]:
+    """The literals of a ``condition``/``add_condition`` value, each with its atom's
+    own ``line:col`` in the file (the key's, where the atom cannot be found there)."""
     try:
-        return parse_condition(ctx.scalar(y, "a PDDL condition string"))
+        literals = parse_condition(ctx.scalar(y, "a PDDL condition string"))
     except SExprError as err:
         raise ctx.err(y, str(err)) from err
+    raw = ctx.text[y.start_mark.index : y.end_mark.index] if ctx.text else ""
+    where: list[Location] = []
+    cursor = 0
+    for _, atom in literals:
+        words = atom[1:-1].split()
+        pattern = re.compile(r"\(\s*" + r"\s+".join(map(re.escape, words)) + r"\s*\)", re.I)
+        hit = pattern.search(raw, cursor) or pattern.search(raw)
+        if hit is None:
+            where.append(ctx.loc(key))
+            continue
+        cursor = hit.end()
+        line, col = line_col_of(ctx.text, y.start_mark.index + hit.start())
+        where.append(Location(ctx.path, line, col))
+    return literals, tuple(where)
 
 
 def _build(raw: _Raw, done: dict[str, Goal]) -> Goal:
@@ -115,12 +160,15 @@ def _build(raw: _Raw, done: dict[str, Goal]) -> Goal:
                 raise ctx.err(m[key][0], f"{key} is only valid together with extends")
         htn, cond, cond_where = parse_node(ctx, m["htn"][1]), (), ()
     if "condition" in m:
-        cond = _condition(ctx, m["condition"][1])
-        cond_where = (ctx.loc(m["condition"][0]),) * len(cond)
+        cond, cond_where = _condition(ctx, *m["condition"])
     if "add_condition" in m:
-        new = tuple(c for c in _condition(ctx, m["add_condition"][1]) if c not in cond)
-        cond = cond + new
-        cond_where = cond_where + (ctx.loc(m["add_condition"][0]),) * len(new)
+        added = [
+            (c, w)
+            for c, w in zip(*_condition(ctx, *m["add_condition"]), strict=True)
+            if c not in cond
+        ]
+        cond = cond + tuple(c for c, _ in added)
+        cond_where = cond_where + tuple(w for _, w in added)
     return Goal(raw.name, htn, cond, ctx.loc(raw.name_node), cond_where)
 
 
@@ -147,13 +195,8 @@ def load_specs(path: Path | str) -> GoalSet:
     raws: dict[str, _Raw] = {}
     files = spec_files(path)
     for f in files:
-        ctx = Ctx(f)
-        try:
-            text = f.read_bytes().decode("utf-8")
-        except UnicodeDecodeError as err:
-            raise CdpInputError(
-                f"expected UTF-8 text, found byte {err.object[err.start]:#04x}", path=f
-            ) from err
+        text = read_text(f, limit=MAX_SPEC_BYTES, what="spec file")
+        ctx = Ctx(f, text)
         doc = compose(text, f)
         if doc is None:
             raise CdpInputError("empty spec file: expected a mapping with a 'goals' list", path=f)

@@ -89,13 +89,16 @@ def check_goal(task: GroundTask, goal: Goal) -> None:
     dup = next((i for i in ids if ids.count(i) > 1), None)
     if dup:
         raise _err(goal, f"goal {goal.name!r}: node id {dup!r} is used twice")
-    for _, atom in goal.condition:
+    wheres = (*goal.condition_where, *(goal.where,) * len(goal.condition))
+    for (_, atom), w in zip(goal.condition, wheres, strict=False):
         if task.atom_index(atom) is None:
-            raise _err(
-                goal,
+            raise CdpInputError(
                 f"goal {goal.name!r}: condition atom {atom} can never be true "
                 "(unknown or unreachable)",
-                suggest(atom, list(task.atoms)),
+                path=w.path,
+                line=w.line,
+                col=w.col,
+                hint=suggest(atom, list(task.atoms)),
             )
 
 

@@ -18,9 +18,11 @@ from pathlib import Path
 import yaml
 from yaml.constructor import SafeConstructor
 
-from cdp_symbolic.errors import CdpInputError, Location
+from cdp_symbolic.errors import CdpInputError, Location, line_col_of
 from cdp_symbolic.htn.model import MAX_DEPTH
 
+MAX_SPEC_BYTES = 1_000_000
+"""Bytes a spec file (or a study file) may hold: 40 times the kitchen's 30 recipes."""
 MAX_YAML_NODES = 100_000
 """Nodes (scalars, lists, mappings and mapping keys) a spec file may expand to."""
 MAX_YAML_DEPTH = 256
@@ -48,7 +50,16 @@ class _Open:
 
 def compose(text: str, path: Path) -> yaml.Node | None:
     """The root node of the one YAML document in ``text`` (None if there is none)."""
-    loader = yaml.SafeLoader(text)
+    try:
+        loader = yaml.SafeLoader(text)  # refuses a control character (NUL) at once
+    except yaml.reader.ReaderError as err:
+        line, col = line_col_of(text, err.position)
+        raise CdpInputError(
+            f"expected YAML text, found the control character U+{err.character:04X}",
+            path,
+            line,
+            col,
+        ) from err
     try:
         return _compose(loader, path)
     except yaml.MarkedYAMLError as err:
@@ -185,8 +196,8 @@ def describe(node: yaml.Node) -> str:
 class Ctx:
     """Typed reading of one spec file's nodes; every error carries ``path:line:col``."""
 
-    def __init__(self, path: Path) -> None:
-        self.path = path
+    def __init__(self, path: Path, text: str = "") -> None:
+        self.path, self.text = path, text  # the file's text: atoms are found in it
 
     def err(self, node: yaml.Node | None, msg: str, hint: str | None = None) -> CdpInputError:
         mark = node.start_mark if node is not None else None
