@@ -131,7 +131,7 @@ MESSAGES: dict[str, Row] = {
     "study domain twice": lambda t: (
         [
             "sweep",
-            _study(t, "grid: {method: [cdp]}", f"[{FURNITURE}, {FURNITURE}/.]"),
+            _study(t, "grid: {method: [cdp]}", f"{FURNITURE}, {FURNITURE}/."),
             "--out",
             f"{t}/w",
         ],

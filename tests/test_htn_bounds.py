@@ -182,12 +182,18 @@ def _argv(command: str, path: Path, tmp: Path) -> list[str]:
     return [command, str(FURNITURE), "--specs", str(path)]
 
 
-@pytest.mark.parametrize("command", ["compile", "diagnose", "sweep"])
-@pytest.mark.parametrize("case", sorted(UNREADABLE))
+# a study is one file: a folder of specs is only the spec loader's case
+READERS = [
+    (case, command)
+    for case in sorted(UNREADABLE)
+    for command in ("compile", "diagnose", "sweep")
+    if not (command == "sweep" and case == "fifo_in_a_folder")
+]
+
+
+@pytest.mark.parametrize(("case", "command"), READERS)
 def test_spec_and_study_files_are_read_bounded(case: str, command: str, tmp_path: Path) -> None:
     make, where, found = UNREADABLE[case]
-    if command == "sweep" and case == "fifo_in_a_folder":
-        pytest.skip("a study is one file: a folder of specs is the spec loader's case")
     work = tmp_path / "w"
     work.mkdir()
     path = make(work)

@@ -516,3 +516,50 @@ def test_long_extends_chains_and_deep_conditions_load(tmp_path) -> None:
     goals = _one(tmp_path, "\n".join(lines) + "\n")
     last = goals.get("G999")
     assert len(last.steps) == 1000 and last.condition == ((False, "(x)"),)
+
+
+# -- issue 20: where each condition atom sits, and which goal names are refused --------
+
+
+def test_each_condition_atom_keeps_its_own_line_and_column(tmp_path) -> None:
+    text = (
+        "goals:\n"
+        "  - name: Base\n"
+        "    condition: >-\n"
+        "      (and (a x)\n"
+        "           (not (b  y)) (C z))\n"
+        "    htn: {chain: ['(s1)']}\n"
+        "  - name: Plus\n"
+        "    extends: Base\n"
+        '    add_condition: "(and (a x) (d\n      w))"\n'
+    )
+    goals = _one(tmp_path, text)
+    base, plus = goals.get("Base"), goals.get("Plus")
+    assert base.condition == ((True, "(a x)"), (False, "(b y)"), (True, "(c z)"))
+    assert [(w.line, w.col) for w in base.condition_where] == [(4, 12), (5, 17), (5, 25)]
+    # the variant inherits its base's atoms where they are, and adds its own (a x is kept once)
+    assert plus.condition[-1] == (True, "(d w)")
+    assert [(w.line, w.col) for w in plus.condition_where] == [(4, 12), (5, 17), (5, 25), (9, 32)]
+    assert all(str(w.path) == str(tmp_path / "g.yaml") for w in plus.condition_where)
+
+
+@pytest.mark.parametrize(
+    ("name", "needle"),
+    [
+        ("''", "expected a goal name, found an empty one"),
+        ("'  '", "expected a goal name, found an empty one"),
+        ("' Chair'", "starts or ends with a space: expected 'Chair'"),
+        ("'Chair '", "starts or ends with a space: expected 'Chair'"),
+        ("'Chair,Stool'", "holds a comma"),
+        ('"Ch\\nair"', "holds the control character U+000A"),
+    ],
+)
+def test_goal_names_that_cannot_be_selected_are_refused(tmp_path, name, needle) -> None:
+    with pytest.raises(CdpInputError) as info:
+        _one(tmp_path, f"goals:\n  - name: {name}\n    htn: {{chain: ['(x)']}}\n")
+    assert (info.value.line, info.value.col) == (2, 11) and needle in info.value.message
+
+
+def test_goal_names_with_inner_spaces_and_punctuation_still_load(tmp_path) -> None:
+    goals = _one(tmp_path, "goals:\n  - name: Kale & Tomato (v2)\n    htn: {chain: ['(x)']}\n")
+    assert goals.names() == ("Kale & Tomato (v2)",)

@@ -123,7 +123,7 @@ def _condition(
     for _, atom in literals:
         words = atom[1:-1].split()
         pattern = re.compile(r"\(\s*" + r"\s+".join(map(re.escape, words)) + r"\s*\)", re.I)
-        hit = pattern.search(raw, cursor) or pattern.search(raw)
+        hit = pattern.search(raw, cursor)  # the literals come in the text's order
         if hit is None:
             where.append(ctx.loc(key))
             continue
