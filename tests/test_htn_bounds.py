@@ -97,6 +97,7 @@ def test_limits_are_the_documented_ones() -> None:
     readme = (Path(__file__).resolve().parents[1] / "htn_specs" / "README.md").read_text()
     assert MAX_YAML_NODES == 100_000 and "100,000 YAML nodes" in readme
     assert MAX_YAML_DEPTH == 256 and f"at most **{MAX_YAML_DEPTH}** deep" in readme
+    assert MAX_SPEC_BYTES == 1_000_000 and "at most\n  **1,000,000 bytes**" in readme
 
 
 def test_just_under_the_node_limit_loads(tmp_path: Path) -> None:
