@@ -247,3 +247,17 @@ def test_a_pseudo_file_that_reports_size_zero_is_still_bounded() -> None:
         if Path(path).exists():
             with pytest.raises(CdpInputError, match="pseudo-file|a folder"):
                 read_bytes(path, limit=100, what="spec file")
+
+
+def test_a_hide_and_seek_strategy_file_is_read_bounded(tmp_path: Path) -> None:
+    """The strategy reader refuses before it reads (so before the grid is needed)."""
+    from cdp_symbolic.errors import CdpInputError
+    from cdp_symbolic.scenarios.hide_seek.strategies import load_strategy_spec
+
+    fifo = _fifo(tmp_path)
+    for path, found in ((Path("/dev/zero"), "a character device"), (fifo, "a named pipe")):
+        with pytest.raises(CdpInputError) as info:
+            load_strategy_spec(path, None)  # type: ignore[arg-type]
+        assert str(info.value).startswith(
+            f"{path}: error: expected a regular strategy file, found {found}"
+        )

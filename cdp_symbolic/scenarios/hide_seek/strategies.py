@@ -25,11 +25,12 @@ import numpy as np
 import yaml
 
 from cdp_symbolic.errors import CdpInputError, suggest
-from cdp_symbolic.htn.yamlread import compose
+from cdp_symbolic.htn.yamlread import MAX_SPEC_BYTES, compose
 from cdp_symbolic.inference.divergence import COUNT_THETA, DIVERGENCES
 from cdp_symbolic.scenarios.hide_seek.grid import Cell, GridMap
 from cdp_symbolic.scenarios.hide_seek.visibility import VisibilityTable, visibility_table
 from cdp_symbolic.scenarios.hide_seek.world import TIE_EPS, World
+from cdp_symbolic.textfile import read_text
 
 _TOP_KEYS = ("strategies", "evasion", "cdp")
 DEFAULT_EVASION_STEPS = 2
@@ -113,7 +114,8 @@ def load_strategy_spec(
     ``vis`` (default: ``visibility_table(grid)``) resolves object references.
     """
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        # a regular file, at most MAX_SPEC_BYTES, UTF-8 (a pipe or /dev/zero is refused)
+        text = read_text(path, limit=MAX_SPEC_BYTES, what="strategy file")
         # the bounded composer first: it refuses alias bombs and deep nesting, after
         # which safe_load's expansion is bounded too
         try:
