@@ -261,3 +261,7 @@ def test_a_hide_and_seek_strategy_file_is_read_bounded(tmp_path: Path) -> None:
         assert str(info.value).startswith(
             f"{path}: error: expected a regular strategy file, found {found}"
         )
+    from cdp_symbolic.scenarios.hide_seek.mapfile import load_map
+
+    with pytest.raises(CdpInputError, match="expected a regular map file, found a named pipe"):
+        load_map(fifo)

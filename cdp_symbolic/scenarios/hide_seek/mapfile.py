@@ -22,6 +22,7 @@ import re
 from pathlib import Path
 
 from cdp_symbolic.errors import CdpInputError, suggest
+from cdp_symbolic.htn.yamlread import MAX_SPEC_BYTES
 from cdp_symbolic.scenarios.hide_seek.grid import (
     FLOOR,
     RESERVED,
@@ -30,6 +31,7 @@ from cdp_symbolic.scenarios.hide_seek.grid import (
     GridMap,
     MapObject,
 )
+from cdp_symbolic.textfile import read_text
 
 _NAME = re.compile(r"[a-z][a-z0-9-]*")  # valid PDDL object names
 
@@ -173,8 +175,5 @@ def load_map(path: Path | str) -> GridMap:
     """Load ``<dir>/map.txt`` (or the given file); the default name is the folder name."""
     p = Path(path)
     file = p / "map.txt" if p.is_dir() else p
-    try:
-        text = file.read_text(encoding="utf-8")
-    except OSError as err:
-        raise CdpInputError(f"cannot read map: {err.strerror}", path=file) from err
+    text = read_text(file, limit=MAX_SPEC_BYTES, what="map file")  # regular, bounded
     return parse_map(text, file, default_name=file.parent.name or "map")
