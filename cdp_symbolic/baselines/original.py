@@ -90,7 +90,7 @@ class BdOriginalPolicy:
         root = Root(tr.state, tr.done, b, tuple(t.step for t in tr.history))
         plan = search(ex, root, DelegationCost(ex.bank), rng, ctx.tie_rng)
         terms = dict(plan.terms, leaves=plan.leaves, ties=plan.ties, b_map=float(b.max()))
-        return Decision(plan.move, terms, _considered(plan))
+        return Decision(plan.move, terms, _considered(plan), plan.alternatives)
 
 
 @dataclass(frozen=True, slots=True)

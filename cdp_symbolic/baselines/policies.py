@@ -36,7 +36,10 @@ class RhpPolicy:
         root = Root(tr.state, tr.done, tr.belief, tuple(t.step for t in tr.history))
         plan = search(ctx.expander, root, self.cost, rng, ctx.tie_rng)
         return Decision(
-            plan.move, dict(plan.terms, leaves=plan.leaves, ties=plan.ties), _considered(plan)
+            plan.move,
+            dict(plan.terms, leaves=plan.leaves, ties=plan.ties),
+            _considered(plan),
+            plan.alternatives,
         )
 
 

@@ -9,7 +9,7 @@ tied first moves (``Ties.RANDOM``), so a search is deterministic.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -40,6 +40,8 @@ class Plan:
     by_first: tuple[tuple[str, float], ...]
     leaves: int
     ties: int = 1  # first moves tied at the best cost (1: the cost alone decided)
+    # the terms of each first move's best leaf (a live session's reasons)
+    alternatives: dict[str, dict[str, float]] = field(default_factory=dict)
 
 
 def search(
@@ -171,7 +173,8 @@ def search(
         j, node, terms = best_of[pick]
         first = _root_move(node, expander.robot)
     ranked = tuple(sorted(by_first.items(), key=lambda t: (t[1], t[0])))
-    return Plan(first, j, terms, ranked, leaves, max(1, len(tied)) if first else 1)
+    alternatives = {s: t for s, (_, _, t) in best_of.items()}
+    return Plan(first, j, terms, ranked, leaves, max(1, len(tied)) if first else 1, alternatives)
 
 
 def _root_move(node: Node, robot: str) -> Move | None:

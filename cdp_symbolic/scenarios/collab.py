@@ -41,6 +41,9 @@ class Decision:
     move: Move | None
     terms: dict[str, float]
     considered: tuple[tuple[str, float], ...] = ()
+    # the cost terms of each first move's best leaf, where the planner has them (RHP);
+    # read by a live session's reasons, never written to an episode
+    alternatives: dict[str, dict[str, float]] = field(default_factory=dict)
 
 
 @dataclass
@@ -238,6 +241,181 @@ def human_step(ctx: Context, goal: int, rng: np.random.Generator, epsilon: float
     return moves[int(rng.choice(len(moves), p=probs))]
 
 
+class Play:
+    """One collaborative episode in progress: the single turn loop behind
+    :func:`run_episode`, ``cdp eval``, ``cdp play`` and a live ``session.CollabSession``.
+
+    ``goal`` is the simulated (or assigned) human's goal; None: unknown (a live human),
+    then the episode ends when a goal the belief allows is complete. A simulated human
+    draws its steps (:meth:`human_draw`), a live one is told (:meth:`apply`); the robot's
+    decision (:meth:`decide`) is drawn once per turn and kept until a step is applied,
+    so asking twice consumes no randomness twice. The random streams are spawned from
+    ``rng`` exactly as before this class existed: the tie stream first, then (when the
+    human may switch) the switch stream; human draws and the robot's own draws share
+    ``rng`` in turn order.
+    """
+
+    def __init__(
+        self,
+        ctx: Context,
+        policy: RobotPolicy,
+        goal: int | None,
+        rng: np.random.Generator,
+        method: str = "",
+        trial: int = 0,
+        epsilon: float = 0.0,
+        switching: Switching | None = None,
+    ) -> None:
+        self.ctx, self.policy, self.goal, self.rng = ctx, policy, goal, rng
+        self.method, self.trial, self.epsilon = method, trial, epsilon
+        self.bank = ctx.expander.bank
+        if ctx.tie_rng is None:
+            ctx.tie_rng = rng.spawn(1)[0]  # spawning leaves rng's own stream untouched
+        self.switching = switching if switching is not None and switching.active else None
+        self.switch_rng = rng.spawn(1)[0] if self.switching is not None else None
+        self.switches: list[Switch] = []
+        # (t, agent, step, belief after the turn, terms, considered): ranked against the
+        # final goal once the episode is over
+        self.raw: list[
+            tuple[
+                int,
+                str,
+                str | None,
+                np.ndarray,
+                dict[str, float] | None,
+                tuple[tuple[str, float], ...],
+            ]
+        ] = []
+        self.robot_bits: list[tuple[int, int | None]] = []
+        # every human turn does a new step and a step is done at most once, so this bound
+        # can only be reached by a bug: it turns a would-be endless loop into an error
+        self.limit = 2 * len(self.bank.vocab) + 2
+        self.human_next = True
+        self.human_turns = 0
+        self.pending: Decision | None = None
+
+    @property
+    def human(self) -> str:
+        return self.ctx.expander.human
+
+    @property
+    def robot(self) -> str:
+        return self.ctx.expander.robot
+
+    def target(self) -> int | None:
+        """The goal the episode is measured against: the human's, else (unknown) the
+        most likely complete goal, else the most likely goal."""
+        if self.goal is not None:
+            return self.goal
+        tr = self.ctx.tracker
+        done = self.complete_goals()
+        pool = done or list(range(len(self.bank)))
+        return min(pool, key=lambda i: (-tr.belief[i], i))
+
+    def complete_goals(self) -> list[int]:
+        """Goals the belief allows that are complete now."""
+        tr = self.ctx.tracker
+        return [
+            i for i, g in enumerate(self.bank.goals) if tr.belief[i] > 0 and g.is_complete(tr.done)
+        ]
+
+    @property
+    def complete(self) -> bool:
+        if self.goal is not None:
+            return self.bank.goals[self.goal].is_complete(self.ctx.tracker.done)
+        return bool(self.complete_goals())
+
+    def _check_limit(self) -> None:
+        if len(self.raw) >= self.limit:
+            name = self.bank.names[self.goal] if self.goal is not None else "(unknown)"
+            raise StuckError(
+                f"goal {name!r} did not finish within {self.limit} "
+                f"turns with method {self.method!r}"
+            )
+
+    def human_draw(self) -> Move:
+        """The simulated human's next step (a switch of goal first, if one is drawn);
+        the caller applies it with :meth:`apply`."""
+        if self.goal is None:
+            raise ValueError("a simulated human needs a goal")
+        self._check_limit()
+        self.human_turns += 1
+        k, sw, bank, tr = self.human_turns, self.switching, self.bank, self.ctx.tracker
+        if (
+            sw is not None
+            and self.switch_rng is not None
+            and len(self.switches) < sw.max_switches
+            and (k == sw.at or (sw.prob > 0 and self.switch_rng.random() < sw.prob))
+        ):
+            others = switch_targets(bank, self.goal, tr.done)
+            if others:
+                new = others[randbelow(self.switch_rng, len(others))]
+                self.switches.append(
+                    Switch(len(self.raw) + 1, k, bank.names[new], bank.names[self.goal])
+                )
+                self.goal = new
+                self.ctx.true_goal = new  # the oracle follows the human's current goal
+        return human_step(self.ctx, self.goal, self.rng, self.epsilon)
+
+    def decide(self) -> Decision:
+        """The robot's decision for the current state (drawn once, then kept)."""
+        if self.pending is None:
+            self._check_limit()
+            self.pending = self.policy.decide(self.ctx, self.rng)
+        return self.pending
+
+    def apply(self, agent: str, step: str | None, decision: Decision | None = None) -> None:
+        """Do one turn (the tracker validates the step; ``None``: the robot passes) and
+        record it with the decision's terms (the robot's)."""
+        tr = self.ctx.tracker
+        if step is not None:
+            tr.apply(agent, step)
+        if agent == self.robot:
+            if step is not None:
+                self.robot_bits.append((len(self.raw) + 1, self.bank.vocab.index.get(step)))
+            d = decision or Decision(None, {})
+            self.raw.append(
+                (len(self.raw) + 1, agent, step, tr.belief.copy(), d.terms, d.considered)
+            )
+        else:
+            self.raw.append((len(self.raw) + 1, agent, step, tr.belief.copy(), None, ()))
+        self.pending = None
+        self.human_next = not self.human_next
+
+    def human_turn(self) -> Move:
+        """A simulated human's turn: draw, apply, return the move."""
+        mv = self.human_draw()
+        self.apply(mv.agent, mv.step)
+        return mv
+
+    def robot_turn(self) -> Decision:
+        """The robot's turn: decide, apply, return the decision."""
+        dec = self.decide()
+        self.apply(self.robot, dec.move.step if dec.move else None, dec)
+        return dec
+
+    def episode(self) -> Episode:
+        """The episode so far, every turn ranked against :meth:`target`."""
+        bank, tr = self.bank, self.ctx.tracker
+        goal = self.target()
+        assert goal is not None
+        g = bank.goals[goal]
+        turns = tuple(
+            _record(t, a, s, bank, b, goal, terms, c) for t, a, s, b, terms, c in self.raw
+        )
+        off = tuple(t for t, bit in self.robot_bits if bit is None or not (g.mask >> bit) & 1)
+        return Episode(
+            g.name,
+            self.method,
+            self.trial,
+            g.realized_length(tr.done),
+            turns,
+            tuple(self.switches),
+            off,
+            self.human,
+        )
+
+
 def run_episode(
     ctx: Context,
     policy: RobotPolicy,
@@ -250,73 +428,10 @@ def run_episode(
 ) -> Episode:
     """Play until every step of the human's (final) goal is done; human first, one step
     per turn. ``switching``: the human may change goal (see the module docstring)."""
-    tr, bank = ctx.tracker, ctx.expander.bank
-    if ctx.tie_rng is None:
-        ctx.tie_rng = rng.spawn(1)[0]  # spawning leaves rng's own stream untouched
-    sw = switching if switching is not None and switching.active else None
-    switch_rng = rng.spawn(1)[0] if sw is not None else None
-    switches: list[Switch] = []
-    # (t, agent, step, belief after the turn, terms, considered): ranked against the
-    # final goal once the episode is over
-    raw: list[
-        tuple[
-            int, str, str | None, np.ndarray, dict[str, float] | None, tuple[tuple[str, float], ...]
-        ]
-    ] = []
-    robot_bits: list[tuple[int, int | None]] = []
-    # every human turn does a new step and a step is done at most once, so this bound
-    # can only be reached by a bug: it turns a would-be endless loop into an error
-    limit = 2 * len(bank.vocab) + 2
-    human_turn, k = True, 0
-    while not bank.goals[goal].is_complete(tr.done):
-        if len(raw) >= limit:
-            raise StuckError(
-                f"goal {bank.goals[goal].name!r} did not finish within {limit} "
-                f"turns with method {method!r}"
-            )
-        if human_turn:
-            k += 1
-            if (
-                sw is not None
-                and switch_rng is not None
-                and len(switches) < sw.max_switches
-                and (k == sw.at or (sw.prob > 0 and switch_rng.random() < sw.prob))
-            ):
-                others = switch_targets(bank, goal, tr.done)
-                if others:
-                    new = others[randbelow(switch_rng, len(others))]
-                    switches.append(Switch(len(raw) + 1, k, bank.names[new], bank.names[goal]))
-                    goal = new
-                    ctx.true_goal = new  # the oracle follows the human's current goal
-            mv = human_step(ctx, goal, rng, epsilon)
-            tr.apply(mv.agent, mv.step)
-            raw.append((len(raw) + 1, mv.agent, mv.step, tr.belief.copy(), None, ()))
+    play = Play(ctx, policy, goal, rng, method, trial, epsilon, switching)
+    while not play.complete:
+        if play.human_next:
+            play.human_turn()
         else:
-            dec = policy.decide(ctx, rng)
-            if dec.move is not None:
-                tr.apply(dec.move.agent, dec.move.step)
-                robot_bits.append((len(raw) + 1, dec.move.bit))
-            raw.append(
-                (
-                    len(raw) + 1,
-                    ctx.expander.robot,
-                    dec.move.step if dec.move else None,
-                    tr.belief.copy(),
-                    dec.terms,
-                    dec.considered,
-                )
-            )
-        human_turn = not human_turn
-    g = bank.goals[goal]
-    turns = tuple(_record(t, a, s, bank, b, goal, terms, c) for t, a, s, b, terms, c in raw)
-    off = tuple(t for t, bit in robot_bits if bit is None or not (g.mask >> bit) & 1)
-    return Episode(
-        g.name,
-        method,
-        trial,
-        g.realized_length(tr.done),
-        turns,
-        tuple(switches),
-        off,
-        ctx.expander.human,
-    )
+            play.robot_turn()
+    return play.episode()
