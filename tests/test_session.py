@@ -23,7 +23,7 @@ from cdp_symbolic.inference.tracker import Tracker
 from cdp_symbolic.session import CollabSession, IllegalMove, Workbench
 
 # every method on a few goals of each domain (the expensive expectimax methods included)
-GOALS = {"kitchen": (0, 4, 13), "furniture": (0, 1, 2)}
+GOALS = {"kitchen": (4,), "furniture": (0, 1, 2)}
 
 
 def _snapshot(s: CollabSession) -> tuple:

@@ -19,7 +19,7 @@ import numpy as np
 from cdp_symbolic.scenarios.hide_seek.game import Observation, Scenario, SeekerPolicy, sample
 from cdp_symbolic.scenarios.hide_seek.grid import Cell, Heading
 from cdp_symbolic.scenarios.hide_seek.grounded import IllegalMoveError
-from cdp_symbolic.scenarios.hide_seek.hider import HiderState, advance, hider_turn_distribution
+from cdp_symbolic.scenarios.hide_seek.hider import HiderState, advance, move_distribution, perceive
 from cdp_symbolic.scenarios.hide_seek.world import Pose, World, turn
 from cdp_symbolic.stats import mean_se
 
@@ -28,6 +28,7 @@ MAX_STEPS = 100
 __all__ = [
     "MAX_STEPS",
     "CatchStats",
+    "Chase",
     "EpisodeResult",
     "Frame",
     "IllegalMoveError",
@@ -74,6 +75,133 @@ def draw_starts(world: World, rng: np.random.Generator) -> tuple[Pose, Pose]:
     )
 
 
+class Chase:
+    """One hide-and-seek episode in progress: the single loop behind :func:`run_episode`,
+    ``cdp eval``, ``cdp play`` and a live ``session.HideSeekSession``.
+
+    Each time step is the hider's move (:meth:`hider_draw` for the simulated hider,
+    any legal destination for a person: :meth:`apply_hider`), then, unless the hider
+    stepped onto the seeker, the seeker's (:meth:`seeker_decide`, drawn once and kept,
+    then :meth:`apply_seeker`). The random draws are those of :func:`run_episode`: the
+    strategy and the starts when not given, then per step the simulated hider's draw
+    and the seeker's own, in that order, from ``rng``; a person's moves draw nothing.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        seeker: SeekerPolicy,
+        rng: np.random.Generator,
+        max_steps: int = MAX_STEPS,
+        strategy: int | None = None,
+        starts: tuple[Pose, Pose] | None = None,
+        simulated_hider: bool = True,
+    ) -> None:
+        self.scenario, self.seeker, self.rng, self.max_steps = scenario, seeker, rng, max_steps
+        self.world = world = scenario.world
+        if strategy is None and simulated_hider:
+            strategy = int(rng.integers(len(scenario.policies)))
+        self.strategy = strategy
+        if starts is None:
+            starts = draw_starts(world, rng)
+        self.starts = starts
+        self.state = world.pddl.state(starts[0].cell, starts[1].cell)
+        self.hider, self.seeker_pose = HiderState(starts[0]), starts[1]
+        seeker.reset(self.seeker_pose)
+        self.trace: list[Frame] = []
+        self.sightings = 0
+        self.t = 0  # time steps begun (the hider's moves)
+        self.hider_next = True
+        self.caught = False
+        self._seen: HiderState | None = None  # the hider after perceiving (this step)
+        self._hider_action: str = ""
+        self.observation: Observation | None = None  # the seeker's, at its turn
+        self.pending: Cell | None = None
+
+    @property
+    def finished(self) -> bool:
+        """Caught, or ``max_steps`` time steps (both moves) are over."""
+        return self.caught or (self.hider_next and self.t >= self.max_steps)
+
+    def hider_moves(self) -> tuple[Cell, ...]:
+        """The hider's legal destinations now (neighbours in heading order, then stay)."""
+        return self.world.moves(self.hider.cell)
+
+    def _perceive(self) -> HiderState:
+        if self._seen is None:
+            self._seen = perceive(
+                self.world, self.scenario.spec.evasion, self.hider, self.seeker_pose
+            )
+        return self._seen
+
+    def hider_draw(self) -> Cell:
+        """The simulated hider's next cell (its strategy, or evasion when it sees the
+        seeker)."""
+        if self.strategy is None:
+            raise ValueError("a simulated hider needs a strategy")
+        seen = self._perceive()
+        policy = self.scenario.policies[self.strategy]
+        return sample(move_distribution(policy, self.world, seen), self.rng)
+
+    def apply_hider(self, dst: Cell) -> None:
+        """Move the hider to ``dst`` (IllegalMoveError if it is not a legal move); the
+        seeker's turn follows unless the hider stepped onto it."""
+        gt = self.world.pddl
+        src = self.hider.cell
+        self.state = gt.move(self.state, "hider", dst)
+        self.hider = advance(self._perceive(), gt.cell_of(self.state, "hider"))
+        self._seen = None
+        self._hider_action = gt.task.actions[gt.action[("hider", src, self.hider.cell)]].name
+        self.t += 1
+        if self.hider.cell == self.seeker_pose.cell:
+            self._frame(None, False)
+            return
+        visible = self.world.sees(self.seeker_pose, self.hider.cell)
+        self.sightings += visible
+        self.observation = Observation(
+            self.t, self.seeker_pose, self.hider.pose if visible else None
+        )
+        self.hider_next = False
+
+    def seeker_decide(self) -> Cell:
+        """The seeker's next cell (chosen once per turn, then kept)."""
+        if self.pending is None:
+            assert self.observation is not None
+            self.pending = self.seeker.choose(self.observation, self.rng)
+        return self.pending
+
+    def apply_seeker(self) -> None:
+        """Do the seeker's decided move and close the time step."""
+        gt = self.world.pddl
+        dst = self.seeker_decide()
+        try:
+            self.state = gt.move(self.state, "seeker", dst)
+        except IllegalMoveError as err:
+            raise IllegalMoveError(f"seeker {self.seeker.name}: {err}") from err
+        src = self.seeker_pose.cell
+        action = gt.task.actions[gt.action[("seeker", src, dst)]].name
+        self.seeker_pose = turn(self.seeker_pose, gt.cell_of(self.state, "seeker"))
+        assert self.observation is not None
+        self._frame(action, self.observation.hider is not None)
+        self.pending, self.observation = None, None
+
+    def _frame(self, seeker_action: str | None, seen: bool) -> None:
+        belief = getattr(self.seeker, "belief", None)
+        probs = None if belief is None else tuple(float(b) for b in belief)
+        self.trace.append(
+            Frame(self.hider.pose, self.seeker_pose, self._hider_action, seeker_action, seen, probs)
+        )
+        self.caught = self.hider.cell == self.seeker_pose.cell
+        self.hider_next = True
+
+    def result(self) -> EpisodeResult:
+        name = "" if self.strategy is None else self.scenario.policies[self.strategy].name
+        steps = self.t if self.caught else self.max_steps
+        return EpisodeResult(
+            name, self.caught, steps, self.sightings, self.starts, tuple(self.trace)
+        )
+
+
 def run_episode(
     scenario: Scenario,
     seeker: SeekerPolicy,
@@ -83,41 +211,13 @@ def run_episode(
     starts: tuple[Pose, Pose] | None = None,
 ) -> EpisodeResult:
     """Play one episode; ``strategy`` / ``starts`` (hider, seeker) override the draws."""
-    world, evasion = scenario.world, scenario.spec.evasion
-    gt, actions = world.pddl, world.pddl.task.actions
-    g = int(rng.integers(len(scenario.policies))) if strategy is None else strategy
-    policy = scenario.policies[g]
-    if starts is None:
-        starts = draw_starts(world, rng)
-    state = gt.state(starts[0].cell, starts[1].cell)
-    hider, seeker_pose = HiderState(starts[0]), starts[1]
-    seeker.reset(seeker_pose)
-    trace: list[Frame] = []
-    sightings = 0
-    for t in range(1, max_steps + 1):
-        seen, dist = hider_turn_distribution(policy, world, evasion, hider, seeker_pose)
-        src = hider.cell
-        state = gt.move(state, "hider", sample(dist, rng))
-        hider = advance(seen, gt.cell_of(state, "hider"))
-        hider_action = actions[gt.action[("hider", src, hider.cell)]].name
-        seeker_action, visible = None, False
-        if hider.cell != seeker_pose.cell:
-            visible = world.sees(seeker_pose, hider.cell)
-            sightings += visible
-            obs = Observation(t, seeker_pose, hider.pose if visible else None)
-            dst = seeker.choose(obs, rng)
-            try:
-                state = gt.move(state, "seeker", dst)
-            except IllegalMoveError as err:
-                raise IllegalMoveError(f"seeker {seeker.name}: {err}") from err
-            seeker_action = actions[gt.action[("seeker", seeker_pose.cell, dst)]].name
-            seeker_pose = turn(seeker_pose, gt.cell_of(state, "seeker"))
-        belief = getattr(seeker, "belief", None)
-        probs = None if belief is None else tuple(float(b) for b in belief)
-        trace.append(Frame(hider.pose, seeker_pose, hider_action, seeker_action, visible, probs))
-        if hider.cell == seeker_pose.cell:
-            return EpisodeResult(policy.name, True, t, sightings, starts, tuple(trace))
-    return EpisodeResult(policy.name, False, max_steps, sightings, starts, tuple(trace))
+    chase = Chase(scenario, seeker, rng, max_steps, strategy, starts)
+    while not chase.finished:
+        if chase.hider_next:
+            chase.apply_hider(chase.hider_draw())
+        else:
+            chase.apply_seeker()
+    return chase.result()
 
 
 @dataclass(frozen=True, slots=True)

@@ -22,11 +22,10 @@ from cdp_symbolic.scenarios.hide_seek.episode import (
     EpisodeResult,
     catch_time_stats,
     draw_starts,
-    run_episode,
 )
 from cdp_symbolic.scenarios.hide_seek.game import Scenario
 from cdp_symbolic.scenarios.hide_seek.grid import GridMap
-from cdp_symbolic.scenarios.hide_seek.seekers import SEEKERS, make_seeker
+from cdp_symbolic.scenarios.hide_seek.seekers import SEEKERS
 from cdp_symbolic.scenarios.hide_seek.world import Pose
 from cdp_symbolic.timing import Progress
 
@@ -65,11 +64,20 @@ def draw_episodes(scenario: Scenario, episodes: int, seed: int) -> list[Draw]:
 def play(
     scenario: Scenario, method: str, draw: Draw, seed: int, max_steps: int = MAX_STEPS
 ) -> Record:
-    """Episode ``draw.episode`` with a fresh seeker of ``method``."""
-    seeker = make_seeker(method, scenario)
-    rng = np.random.default_rng([seed, draw.episode])
-    res = run_episode(scenario, seeker, rng, max_steps, draw.strategy, draw.starts)
-    return Record(method, draw, res)
+    """Episode ``draw.episode`` with a fresh seeker of ``method``: a simulated-hider
+    :class:`~cdp_symbolic.session.hide_seek.HideSeekSession` played to the end (the loop
+    a person's session runs)."""
+    from cdp_symbolic.session.hide_seek import HideSeekSession
+
+    s = HideSeekSession(
+        scenario, method, None, seed, None, True, draw.episode, max_steps=max_steps, draw=draw
+    )
+    while not s.finished:
+        if s.turn == "hider":
+            s.human_turn()
+        else:
+            s.robot_turn()
+    return s.record()
 
 
 def _chunk(
