@@ -24,12 +24,12 @@ def _scenario(args: argparse.Namespace):
     )
 
 
-def _methods(text: str | None) -> list[str]:
+def _methods(text: str | None, option: str = "--methods") -> list[str]:
     from cdp_symbolic.commands.output import parse_methods
     from cdp_symbolic.scenarios.hide_seek.experiment import METHODS
     from cdp_symbolic.scenarios.hide_seek.seekers import SEEKERS
 
-    return parse_methods(text, SEEKERS, METHODS)
+    return parse_methods(text, SEEKERS, METHODS, option)
 
 
 def _config(scenario, args: argparse.Namespace, methods: list[str]) -> dict:
@@ -134,10 +134,16 @@ def run_hide_and_seek(args: argparse.Namespace) -> int:
 def play_hide_and_seek(args: argparse.Namespace) -> int:
     """Episode ``--trial`` of ``--seed`` (as in ``cdp eval``) with ``--method``."""
     from cdp_symbolic.artifacts import write_file_atomic
+    from cdp_symbolic.errors import CdpInputError
     from cdp_symbolic.scenarios.hide_seek import experiment as ex
     from cdp_symbolic.scenarios.hide_seek.render import ascii_frames, gif_bytes, legend, render_all
 
-    (method,) = _methods(args.method)
+    methods = _methods(args.method, "--method")
+    if len(methods) != 1:
+        raise CdpInputError(
+            f"expected one method, found {len(methods)}: {args.method}", path="--method"
+        )
+    (method,) = methods
     scenario = _scenario(args)
     draw = ex.draw_episodes(scenario, args.trial + 1, args.seed)[args.trial]
     rec = ex.play(scenario, method, draw, args.seed)

@@ -37,8 +37,13 @@ def play_collaborative(args: argparse.Namespace) -> int:
     from cdp_symbolic.errors import CdpInputError, suggest
     from cdp_symbolic.evaluation.metrics import episode_metrics
     from cdp_symbolic.evaluation.options import EvalOptions
-    from cdp_symbolic.evaluation.runner import Job, run_here
+    from cdp_symbolic.session import CollabSession
 
+    if args.gif:
+        raise CdpInputError(
+            "--gif draws hide-and-seek episodes only; this is a collaborative domain",
+            path="--gif",
+        )
     args.method, notice = resolve(args.method)
     if notice:
         sys.stderr.write(notice + "\n")
@@ -46,21 +51,23 @@ def play_collaborative(args: argparse.Namespace) -> int:
         raise CdpInputError(
             f"unknown method {args.method!r}",
             path="--method",
-            hint=suggest(args.method, list(METHODS)),
+            hint=suggest(args.method, list(METHODS)) or "choose one of " + ", ".join(METHODS),
         )
+    options = EvalOptions.from_mapping({"epsilon": args.epsilon, **switching_options(args)})
     dom = load(args.domain_dir, args.specs, max_ground_actions=args.max_ground_actions)
     goal = args.goal or dom.bank.names[0]
     if goal not in dom.bank.names:
         raise CdpInputError(
             f"unknown goal {goal!r}", path="--goal", hint=suggest(goal, dom.bank.names)
         )
-    (ep,) = run_here(
-        dom.task,
-        dom.bank,
-        [Job(args.method, dom.bank.index(goal), args.trial)],
-        args.seed,
-        EvalOptions.from_mapping({"epsilon": args.epsilon, **switching_options(args)}),
-    )
+    # the episode cdp eval plays for (goal, trial): a simulated-human session
+    session = CollabSession(dom, args.method, options, args.seed, goal, True, args.trial)
+    while not session.finished:
+        if session.turn == "human":
+            session.human_turn()
+        else:
+            session.robot_turn()
+    ep = session.episode()
     if args.json:
         print_json(ep.to_json())
         return 0
@@ -71,8 +78,8 @@ def play_collaborative(args: argparse.Namespace) -> int:
             f"turn {w.t} (its turn {w.human_turn})"
         )
     out.print(
-        f"[bold]{ep.goal}[/bold] ({ep.goal_steps} steps) with [bold]{args.method}[/bold]: "
-        f"{METHODS[args.method].description}"
+        f"[bold]{ep.goal}[/bold] ({goal_length(dom.bank.goals[dom.bank.index(ep.goal)], ep)})"
+        f" with [bold]{args.method}[/bold]: {METHODS[args.method].description}"
     )
     rows = []
     for t in ep.turns:
@@ -99,3 +106,16 @@ def play_collaborative(args: argparse.Namespace) -> int:
     m = episode_metrics(ep)
     out.print(", ".join(f"{k} {v:g}" for k, v in m.items()))
     return 0
+
+
+def goal_length(goal, episode) -> str:
+    """The goal's length as played: the steps of the branch the episode resolved and,
+    for a goal whose choices differ in length, the range of its branches."""
+    from cdp_symbolic.policies.compiled import count_poly
+
+    lengths = count_poly(goal.root, 0)  # length -> linearizations
+    lo, hi = min(lengths), max(lengths)
+    text = f"{episode.goal_steps} steps"
+    if lo != hi:
+        text += f" as resolved; its branches take {lo}-{hi}"
+    return text
