@@ -62,6 +62,7 @@ def load(
     max_ground_actions: int = DEFAULT_MAX_GROUND_ACTIONS,
     parse_up: bool = True,
     on_checked: Callable[[GoalSet, Any], None] | None = None,
+    build: Path | str | None = None,
 ) -> Domain:
     """load specs -> parse -> ground -> static checks -> policy banks.
 
@@ -71,9 +72,17 @@ def load(
     It reads the checked outlines of the files; ``parse_up=False`` leaves
     unified-planning's reading to the first use of ``model.problem`` (or to
     ``on_checked(goals, model)``, called once the files have passed the checks).
+
+    Fast from a compile: with ``parse_up``, unified-planning reads the files only
+    when ``build`` (default ``build/<name>``, :func:`default_out`) holds no compile of
+    exactly these files (:func:`~cdp_symbolic.compiler.loaded.check_build`: the
+    recorded input hash, the toolkit version); one notice on the progress logger
+    says why. A fresh compile already passed that reading and every check, so the
+    load then never imports unified-planning (``model.problem`` still parses on first
+    use). The task, goals and bank are the same either way: both ground the outlines.
     """
     from cdp_symbolic.pddl import load_domain
-    from cdp_symbolic.pddl.progress import heartbeat
+    from cdp_symbolic.pddl.progress import PROGRESS_LOGGER, heartbeat
 
     timer = timer or Timer()
     domain_dir = Path(domain_dir)
@@ -82,7 +91,17 @@ def load(
         with heartbeat(f"loading specs {specs_path}"):
             goals = load_specs(specs_path)
     with timer.stage("parse"):
-        model = load_domain(domain_dir, problem, parse_up=parse_up)
+        model = load_domain(domain_dir, problem, parse_up=False)
+    if parse_up:
+        from cdp_symbolic.compiler.loaded import check_build, input_files
+
+        with timer.stage("compiled?"):
+            files = input_files(model.domain_path, model.problem_path, spec_files(specs_path))
+            status = check_build(domain_dir, files, build)
+        if not status.fresh:
+            logging.getLogger(PROGRESS_LOGGER).info("%s", status.notice())
+            with timer.stage("parse (unified-planning)"):
+                model.problem  # noqa: B018 - unified-planning's reading and its checks, now
     if on_checked is not None:
         on_checked(goals, model)
     with timer.stage("ground"):

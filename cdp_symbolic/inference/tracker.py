@@ -6,7 +6,6 @@ is unknown, already done, or not applicable, naming the first bad step.
 
 from __future__ import annotations
 
-import re
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 
@@ -14,51 +13,16 @@ import numpy as np
 
 from cdp_symbolic.errors import CdpInputError
 from cdp_symbolic.grounding.task import GroundTask
-from cdp_symbolic.htn.sexpr import SExprError, parse_step
 from cdp_symbolic.inference.belief import Update, uniform, update
+from cdp_symbolic.inference.history import Turn, parse_history  # noqa: F401 - re-exported
 from cdp_symbolic.policies.bank import PolicyBank
 from cdp_symbolic.policies.moves import open_moves
-
-_TURN = re.compile(r"\s*([A-Za-z_][\w-]*)\s*:\s*(\([^()]*\))\s*(?:,|$)")
-
-
-@dataclass(frozen=True, slots=True)
-class Turn:
-    """One joint-history entry: ``agent`` did ``step``."""
-
-    agent: str
-    step: str
-
-    def __str__(self) -> str:
-        return f"{self.agent}:{self.step}"
 
 
 def _normalised(p: np.ndarray, fallback: np.ndarray) -> np.ndarray:
     p = np.clip(np.nan_to_num(np.asarray(p, float), nan=0.0), 0.0, None)
     z = p.sum()
     return p / z if z > 0 else fallback
-
-
-def parse_history(text: str) -> list[Turn]:
-    """``"human:(gather yogurt), robot:(gather glass)"`` -> turns."""
-    turns: list[Turn] = []
-    pos = 0
-    text = text.strip()
-    while pos < len(text):
-        m = _TURN.match(text, pos)
-        if not m:
-            raise CdpInputError(
-                f"expected 'agent:(step ...)' at character {pos + 1} of the "
-                f"history, found {text[pos : pos + 30]!r}",
-                path="--history",
-            )
-        try:
-            name, args = parse_step(m.group(2))
-        except SExprError as err:
-            raise CdpInputError(str(err), path="--history") from err
-        turns.append(Turn(m.group(1).lower(), "(" + " ".join((name, *args)) + ")"))
-        pos = m.end()
-    return turns
 
 
 @dataclass
