@@ -26,6 +26,8 @@ COMMANDS: dict[str, str] = {
     "eval-predictor": "eval_predictor",
     "diagnose": "diagnose",
     "sweep": "sweep",
+    "serve": "serve",
+    "sessions": "sessions",
 }
 
 HELP: dict[str, str] = {
@@ -40,6 +42,8 @@ HELP: dict[str, str] = {
     "eval-predictor": "measure a goal predictor against the exact Bayes belief",
     "diagnose": "exact goal ambiguity: wcd per pair, identification time, revealing steps",
     "sweep": "run a study file's grid of cells (joblib or Ray), resumable, into one table",
+    "serve": "a browser page and JSON API for live sessions with people, stored in SQLite",
+    "sessions": "export and report live sessions (cdp serve's database) like cdp eval",
 }
 
 
