@@ -5,8 +5,8 @@ parsed as JSON; the Service's work (a robot's search) runs in the thread pool. E
 error is a 4xx JSON ``{"error": "..."}``; the page is three static files, no CDN.
 """
 
-from __future__ import annotations
-
+# no ``from __future__ import annotations``: FastAPI reads the path functions'
+# annotations (``Request``, imported lazily inside build_app) at definition time
 import json
 import logging
 from importlib import resources
@@ -31,6 +31,7 @@ def static_files() -> dict[str, tuple[bytes, str]]:
 def build_app(service: Service) -> Any:
     """The ASGI app over ``service`` (FastAPI is imported here, lazily)."""
     from fastapi import FastAPI, Request
+    from fastapi.exceptions import RequestValidationError
     from fastapi.responses import JSONResponse, Response
     from starlette.concurrency import run_in_threadpool
     from starlette.exceptions import HTTPException
@@ -45,6 +46,10 @@ def build_app(service: Service) -> Any:
     @app.exception_handler(HTTPException)
     async def http_error(_: Request, err: HTTPException) -> JSONResponse:
         return JSONResponse({"error": str(err.detail)}, status_code=err.status_code)
+
+    @app.exception_handler(RequestValidationError)
+    async def invalid(_: Request, err: RequestValidationError) -> JSONResponse:
+        return JSONResponse({"error": f"invalid request: {err.errors()[:1]}"}, status_code=400)
 
     @app.exception_handler(Exception)
     async def crash(_: Request, err: Exception) -> JSONResponse:

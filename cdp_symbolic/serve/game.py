@@ -8,7 +8,7 @@ rebuilding a stored episode. A change of the Session API is a change here only.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -18,18 +18,28 @@ from cdp_symbolic.serve.view import state_after, state_view
 
 COLLAB, HIDESEEK = "collab", "hideseek"
 SEATS = {COLLAB: ("human", "robot"), HIDESEEK: ("hider", "seeker")}
+WORKBENCHES = 16
 
 
 @dataclass(frozen=True, slots=True)
 class RobotMove:
-    """The robot's step (None: it passed), its one-line why, and its internals."""
+    """The robot's step (None: it passed), the Session's one-line why (it names the
+    belief), a why that does not, and the robot's internals."""
 
     step: str | None
     why: str
+    plain_why: str
     internals: dict[str, Any]
 
-    def public(self) -> dict[str, Any]:
-        return {"step": self.step, "why": self.why}
+    def public(self, internals: bool) -> dict[str, Any]:
+        return {"step": self.step, "why": self.why if internals else self.plain_why}
+
+
+def plain_why(step: str | None) -> str:
+    """A why that shows neither the belief nor the robot's search."""
+    if step is None:
+        return "I wait: none of my steps helps now."
+    return f"I do {step}: of the steps I can take, it helps most with what you may be making."
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -44,6 +54,9 @@ class Domain:
     methods: tuple[str, ...]
     aliases: Aliases
     vocab: frozenset[str]
+    # the Session API's shared search caches, one per (method options, seed): they
+    # change only speed, never a decision (bounded by WORKBENCHES)
+    workbenches: dict[Any, Any] = field(default_factory=dict)
 
     @property
     def seats(self) -> tuple[str, str]:
@@ -70,11 +83,16 @@ def load_domain(domain_dir: str | Path, max_ground_actions: int | None = None) -
             Aliases(),
             moves,
         )
-    from cdp_symbolic.baselines.registry import METHODS
     from cdp_symbolic.compiler.pipeline import load
 
     kw = {} if max_ground_actions is None else {"max_ground_actions": max_ground_actions}
-    dom = load(domain_dir, **kw)
+    return collab_domain(load(domain_dir, **kw), domain_dir)
+
+
+def collab_domain(dom: Any, domain_dir: str | Path) -> Domain:
+    """A loaded cooking domain (compiler.pipeline.load) as the server's Domain."""
+    from cdp_symbolic.baselines.registry import METHODS
+
     return Domain(
         COLLAB,
         dom.name,
@@ -82,7 +100,7 @@ def load_domain(domain_dir: str | Path, max_ground_actions: int | None = None) -
         tuple(dom.bank.names),
         tuple(METHODS),
         load_aliases(domain_dir),
-        frozenset(dom.bank.vocab.steps) | frozenset(a.step for a in dom.task.actions),
+        frozenset(dom.bank.vocab.steps),
     )
 
 
@@ -112,13 +130,22 @@ class LiveGame:
         from cdp_symbolic import session as api
 
         if domain.kind == COLLAB:
+            key = (id(options), seed)
+            wb = domain.workbenches.get(key)
+            if wb is None:
+                if len(domain.workbenches) >= WORKBENCHES:
+                    domain.workbenches.pop(next(iter(domain.workbenches)))
+                wb = api.Workbench(domain.loaded.task, domain.loaded.bank, options, seed)
+                domain.workbenches[key] = wb
+            kw = {"workbench": wb}
             cls_ = api.CollabSession
         else:
+            kw = {}
             cls_ = api.HideSeekSession
         if turns is None:
-            s = cls_(domain.loaded, method, options, seed, goal=goal, trial=trial)
+            s = cls_(domain.loaded, method, options, seed, goal=goal, trial=trial, **kw)
         else:
-            s = cls_.resume(domain.loaded, method, options, seed, goal, turns, trial=trial)
+            s = cls_.resume(domain.loaded, method, options, seed, goal, turns, trial=trial, **kw)
         return cls(domain, s)
 
     # -- the turn ---------------------------------------------------------------------
@@ -157,8 +184,11 @@ class LiveGame:
             "M": round(float(p.M), 6),
             "is_cdp": bool(p.is_cdp),
             "terms": {k: round(float(v), 6) for k, v in p.chosen_terms.items()},
+            "runner_up": None
+            if p.runner_up is None
+            else [p.runner_up[0], {k: round(float(v), 6) for k, v in p.runner_up[1].items()}],
         }
-        return RobotMove(p.step, p.why, internals)
+        return RobotMove(p.step, p.why, plain_why(p.step), internals)
 
     # -- what the page draws ----------------------------------------------------------
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from cdp_symbolic.errors import CdpInputError, suggest
-from cdp_symbolic.serve.game import Domain, LiveGame, RobotMove
+from cdp_symbolic.serve.game import Domain, LiveGame, RobotMove, plain_why
 from cdp_symbolic.serve.store import SessionRow, Store
 from cdp_symbolic.serve.study import Study
 from cdp_symbolic.serve.text import MAX_TEXT, match
@@ -41,8 +41,7 @@ class _Live:
     row: SessionRow
     lock: threading.Lock = field(default_factory=threading.Lock)
     turns: int = 0
-    robot_last: dict[str, Any] | None = None
-    internals: dict[str, Any] | None = None
+    last: RobotMove | None = None  # the robot's latest move
 
 
 class Service:
@@ -60,6 +59,9 @@ class Service:
     ) -> None:
         self.domain, self.store, self.method, self.options = domain, store, method, options
         self.study, self.max_open = study, max_open
+        # the belief and the robot's search are shown only when the study says so; a
+        # server without a study is a researcher's or a robot stack's: it shows them
+        self.show_internals = study is None or study.show_internals
         self._live: OrderedDict[str, _Live] = OrderedDict()
         self._lock = threading.Lock()
         self._create_lock = threading.Lock()
@@ -145,7 +147,7 @@ class Service:
                 self.store.add_turns(row.id, len(opening) + 1, [], True)
         live = _Live(game, row, turns=len(opening))
         if opening:
-            live.robot_last, live.internals = opening[-1].public(), opening[-1].internals
+            live.last = opening[-1]
         self._remember(row.id, live)
         return {"id": row.id, "token": token, "state": self._state(live)}
 
@@ -201,8 +203,8 @@ class Service:
                 self._commit(live, [_turn_record(game, r) for r in replies])
             robot = None
             if replies:
-                live.robot_last, live.internals = replies[-1].public(), replies[-1].internals
-                robot = live.robot_last
+                live.last = replies[-1]
+                robot = live.last.public(self.show_internals)
             return {"parsed": step, "candidates": cands, "robot": robot, "state": self._state(live)}
 
     def log(self, sid: str, token: str | None) -> dict[str, Any]:
@@ -258,13 +260,13 @@ class Service:
             "done": [list(t) for t in game.done()],
             "legal": game.legal(),
             "finished": game.finished,
-            "robot_last": live.robot_last,
+            "robot_last": live.last.public(self.show_internals) if live.last else None,
             "agent": game.human,
             "goal": live.row.goal,
             "view": game.view(),
         }
-        if self.study is None or self.study.show_internals:
-            out["internals"] = live.internals
+        if self.show_internals:
+            out["internals"] = live.last.internals if live.last else None
         if self.study is not None and self.study.items:
             out["questionnaire"] = game.finished and not self.store.answers(live.row.id)
         return out
@@ -309,13 +311,13 @@ class Service:
             live = _Live(game, row, turns=len(turns))
             robot = [t for t in turns if t.agent == game.robot]
             if robot:
-                live.robot_last = {"step": robot[-1].step, "why": robot[-1].why}
-                live.internals = robot[-1].proposal
+                t = robot[-1]
+                live.last = RobotMove(t.step, t.why or "", plain_why(t.step), t.proposal or {})
             replies = self._robot_turns(game)
             if replies or (game.finished and row.finished is None):
                 self._commit(live, [_turn_record(game, r) for r in replies])
             if replies:
-                live.robot_last, live.internals = replies[-1].public(), replies[-1].internals
+                live.last = replies[-1]
             self._remember(sid, live)
             return live
 
