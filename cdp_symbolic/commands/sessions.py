@@ -60,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
             "pass --domain DIR",
             path="--domain",
         )
-    dom = load(domain_dir)
+    dom = load(domain_dir, parse_up=False)
     files = export_files(dom, meta, sessions)
     write_dir_atomic(Path(args.out), files)
     n = files["episodes.jsonl"].count("\n")

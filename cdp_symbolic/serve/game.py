@@ -19,6 +19,21 @@ from cdp_symbolic.serve.view import state_after, state_view
 COLLAB, HIDESEEK = "collab", "hideseek"
 SEATS = {COLLAB: ("human", "robot"), HIDESEEK: ("hider", "seeker")}
 WORKBENCHES = 16
+# hide-and-seek's moves (the Session API's names) and the words a person may type
+MOVES = frozenset(["N", "NE", "E", "SE", "S", "SW", "W", "NW", "stay"])
+COMPASS = Aliases(
+    steps={
+        "N": ("north", "up"),
+        "NE": ("north east", "northeast", "up right"),
+        "E": ("east", "right"),
+        "SE": ("south east", "southeast", "down right"),
+        "S": ("south", "down"),
+        "SW": ("south west", "southwest", "down left"),
+        "W": ("west", "left"),
+        "NW": ("north west", "northwest", "up left"),
+        "stay": ("stay", "wait", "stay here", "hide"),
+    }
+)
 
 
 @dataclass(frozen=True, slots=True)
@@ -69,24 +84,17 @@ def load_domain(domain_dir: str | Path, max_ground_actions: int | None = None) -
 
     entry = detect(domain_dir)
     if entry.name == "hide-and-seek":
+        from cdp_symbolic.scenarios.hide_seek.game import load_scenario
         from cdp_symbolic.scenarios.hide_seek.seekers import SEEKERS
-        from cdp_symbolic.session import load_hide_seek
 
-        loaded = load_hide_seek(domain_dir)
-        moves = frozenset(loaded.move_names) if hasattr(loaded, "move_names") else frozenset()
-        return Domain(
-            HIDESEEK,
-            Path(domain_dir).name,
-            loaded,
-            tuple(loaded.names),
-            tuple(SEEKERS),
-            Aliases(),
-            moves,
-        )
+        kw = {} if max_ground_actions is None else {"max_ground_actions": max_ground_actions}
+        scenario = load_scenario(domain_dir, **kw)
+        # a person follows no strategy of the bank: a session names no goal
+        return Domain(HIDESEEK, Path(domain_dir).name, scenario, (), tuple(SEEKERS), COMPASS, MOVES)
     from cdp_symbolic.compiler.pipeline import load
 
     kw = {} if max_ground_actions is None else {"max_ground_actions": max_ground_actions}
-    return collab_domain(load(domain_dir, **kw), domain_dir)
+    return collab_domain(load(domain_dir, parse_up=False, **kw), domain_dir)
 
 
 def collab_domain(dom: Any, domain_dir: str | Path) -> Domain:
@@ -166,6 +174,13 @@ class LiveGame:
         if self.finished or self.turn != "human":
             return []
         return list(self.session.legal(self.human))
+
+    def canonical(self, step: str) -> str:
+        """A step as the Session API spells it (hide-and-seek: ``n`` is ``N``)."""
+        step = " ".join(step.split())
+        if self.domain.kind == HIDESEEK:
+            return "stay" if step.lower() == "stay" else step.upper()
+        return step
 
     def is_step(self, step: str) -> bool:
         """Whether ``step`` names a step of this domain at all (legal now or not)."""

@@ -188,7 +188,7 @@ class Service:
                 step, cands = body["step"], []
                 if not isinstance(step, str):
                     raise ApiError(400, f"step: expected a string, found {_show(step)}")
-                step = " ".join(step.split())
+                step = game.canonical(step)
                 if step not in game.legal():
                     if not game.is_step(step):
                         raise ApiError(400, f"unknown step {_show(step)}")

@@ -145,38 +145,31 @@ function drawKitchen(v) {
 }
 
 function drawGrid(v) {
-  // v.rows: strings, one char per cell: '#' wall, '.' seen floor, ' ' unseen; v.hider
-  // {row, col, heading}; v.seeker {row, col, heading} only when the hider sees it
+  // the hider's first-person view: the cells it sees now are lit, the rest is dark;
+  // the seeker is drawn only when the hider sees it
   const g = $("grid");
   g.replaceChildren();
-  const rows = v.rows || [];
-  g.style.gridTemplateColumns = "repeat(" + (rows[0] || "").length + ", 1.6em)";
-  rows.forEach((line, r) => [...line].forEach((ch, c) => {
-    const cell = el("div", { class: "cell " + ({ "#": "wall", ".": "seen" }[ch] || "unseen") });
-    if (v.hider && v.hider.row === r && v.hider.col === c) { cell.textContent = arrow(v.hider.heading); cell.classList.add("me"); }
+  g.style.gridTemplateColumns = "repeat(" + v.cols + ", 1.6em)";
+  const seen = new Set(v.visible.map(([r, c]) => r + "," + c));
+  for (let r = 0; r < v.rows; r++) for (let c = 0; c < v.cols; c++) {
+    const cell = el("div", { class: "cell " + (seen.has(r + "," + c) ? "seen" : "unseen"), "data-cell": r + "," + c });
+    if (v.hider.row === r && v.hider.col === c) { cell.textContent = arrow(v.hider.heading); cell.classList.add("me"); }
     if (v.seeker && v.seeker.row === r && v.seeker.col === c) { cell.textContent = "S"; cell.classList.add("seeker"); }
     g.append(cell);
-  }));
-}
-
-function arrow(h) { return { N: "\u2191", E: "\u2192", S: "\u2193", W: "\u2190" }[String(h)[0]] || "\u25cf"; }
-
-const KEYS = { ArrowUp: ["forward", "ahead", "north", "up"], ArrowLeft: ["left", "west"], ArrowRight: ["right", "east"], ArrowDown: ["stay", "wait", "back", "south", "down"] };
-
-function keyStep(key) {
-  const words = KEYS[key];
-  if (!words || !state) return null;
-  for (const w of words) {
-    const st = state.legal.find((s) => s.toLowerCase().includes(w));
-    if (st) return st;
   }
-  return null;
+  $("hider-status").textContent = "time " + v.t + " of " + v.max_steps + (v.seeker ? ": the seeker is in sight!" : "") + (v.caught ? " You were caught." : "");
 }
+
+const ARROWS = { N: "\u2191", NE: "\u2197", E: "\u2192", SE: "\u2198", S: "\u2193", SW: "\u2199", W: "\u2190", NW: "\u2196" };
+function arrow(h) { return ARROWS[h] || "\u25cf"; }
+
+// arrow keys move N/S/W/E; Home, PageUp, End, PageDown the diagonals; space stays
+const KEYS = { ArrowUp: "N", ArrowDown: "S", ArrowLeft: "W", ArrowRight: "E", Home: "NW", PageUp: "NE", End: "SW", PageDown: "SE", " ": "stay", ".": "stay" };
 
 document.addEventListener("keydown", (ev) => {
   if (!state || state.view.kind === "collab" || ev.target === $("say-input")) return;
-  const st = keyStep(ev.key);
-  if (st) { ev.preventDefault(); play({ step: st }); }
+  const st = KEYS[ev.key];
+  if (st && state.legal.includes(st)) { ev.preventDefault(); play({ step: st }); }
 });
 
 function finish(s) {
