@@ -113,6 +113,7 @@ class ServerProcess:
         log: Path | None = None,
     ) -> None:
         self.port = port or free_port()
+        self.db = Path(db)
         self.base = f"http://127.0.0.1:{self.port}"
         root = str(Path(__file__).resolve().parents[2])
         env = {**os.environ, "PYTHONPATH": root + os.pathsep + os.environ.get("PYTHONPATH", "")}
