@@ -116,7 +116,7 @@ def test_kitchen_episode_by_clicks(servers, page, kitchen, tmp_path):
         if k + 1 < len(turns):
             assert page.inner_text("#robot-step") == turns[k + 1][1]
             assert page.inner_text("#robot-why").startswith("I ")
-        if shot is None and k >= 6 and page.locator("#view .container").count() > 1:
+        if shot is None and k >= 4 and page.locator("#view .container").count() > 0:
             shot = tmp_path / "live-kitchen.png"
             page.screenshot(path=str(shot), full_page=True)
             assert shot.stat().st_size > 10_000
