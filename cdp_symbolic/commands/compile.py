@@ -10,6 +10,7 @@ from cdp_symbolic.commands.output import console, print_json, progress_bar, sci,
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     from cdp_symbolic.inference.divergence import DIVERGENCES
+    from cdp_symbolic.policies.deadends import DEAD_END_LIMIT
 
     p.add_argument("domain_dir", help="domains/<name> (its specs: htn_specs/<name> beside it)")
     p.add_argument("--out", help="artifact folder (default: build/<name> beside domains/)")
@@ -43,6 +44,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--theta", type=float, help="CDP threshold (default: the 95th percentile of M(s,{}))"
     )
     p.add_argument("--no-fd", action="store_true", help="skip the Fast Downward reachability")
+    p.add_argument(
+        "--allow-unproved",
+        action="store_true",
+        help=f"accept a goal whose dead-end search passes its bound ({DEAD_END_LIMIT:,} "
+        "positions) on sampled histories (its check line then says 'unproved: sampled N')",
+    )
     p.add_argument("--json", action="store_true", help="print the manifest as JSON")
 
 
@@ -64,6 +71,7 @@ def compile_cooking(args: argparse.Namespace) -> int:
         divergence=args.divergence or "tv",
         theta=args.theta,
         fd=not args.no_fd,
+        allow_unproved=args.allow_unproved,
     )
     with progress_bar() as prog:
         rep = compile_domain(

@@ -36,6 +36,7 @@ from cdp_symbolic.grounding.ground import DEFAULT_MAX_GROUND_ACTIONS
 from cdp_symbolic.htn import GoalSet
 from cdp_symbolic.inference.divergence import DIVERGENCES
 from cdp_symbolic.pddl import PddlModel, Source
+from cdp_symbolic.pddl.progress import hold
 from cdp_symbolic.policies.checks import CheckResult, check_executable, input_error
 from cdp_symbolic.policies.deadends import DeadEnds, check_dead_ends
 from cdp_symbolic.policies.gymcompat import GymCompat, check_gym_compat
@@ -58,6 +59,7 @@ class Options:
     theta: float | None = None
     fd: bool = True
     top: int = 10
+    allow_unproved: bool = False  # accept goals past the dead-end search's bound, sampled
 
 
 @dataclass(frozen=True, slots=True)
@@ -93,39 +95,45 @@ def compile_domain(
         prev = _previous(out_dir, digest)
     if prev is not None:
         return CompileReport({**prev, "timings": dict(timer.timings)}, out_dir, False)
-    # the workers import while the specs and the PDDL are read, then get their work
-    table_job = up_job = None
-    try:
-        table_job = TableJob(_stage_progress(progress, "cdp table"))
-        up_job = UpJob(_stage_progress(progress, "fast downward"))
-        dom = load(
-            domain_dir,
-            specs,
-            timer=timer,
-            max_ground_actions=max_ground_actions,
-            parse_up=False,
-            on_checked=lambda goals, model: up_job.submit(_up_request(goals, model, out_dir, opts)),
-        )
-        table_job.submit(dom.bank, _table_spec(opts))
-        results, dead, gym = _checks(dom, opts, rng_for(opts.seed), timer, progress)
-        with timer.stage("distinctiveness"):
-            distinct = _distinctiveness(dom)
-        with timer.stage("unified-planning, fast downward (wait)"):
-            fd, fd_cache = up_job.fd()
-        with timer.stage("cdp table (wait)"):
-            table = table_job.result()
-    except CdpInputError:
-        # unified-planning read the files right after the outline checks: its
-        # verdict comes before any later stage's (the order of the stages)
-        earlier = up_job.parse_error() if up_job is not None else None
-        if earlier is not None:
-            raise earlier from None
-        raise
-    finally:
-        for job in (table_job, up_job):
-            if job is not None:
-                job.cancel()  # a no-op once it has answered
-    _refuse_fd_failures(dom, fd)
+    # the workers import while the specs and the PDDL are read, then get their work;
+    # progress is held until every check that can refuse the input has passed, so that
+    # a refusal is the first line on stderr (the workers stop before it is dropped)
+    with hold(progress) as held:
+        table_job = up_job = None
+        try:
+            table_job = TableJob(_stage_progress(held, "cdp table"))
+            up_job = UpJob(_stage_progress(held, "fast downward"))
+            dom = load(
+                domain_dir,
+                specs,
+                timer=timer,
+                max_ground_actions=max_ground_actions,
+                parse_up=False,
+                on_checked=lambda goals, model: up_job.submit(
+                    _up_request(goals, model, out_dir, opts)
+                ),
+            )
+            table_job.submit(dom.bank, _table_spec(opts))
+            results, dead, gym = _checks(dom, opts, rng_for(opts.seed), timer, held)
+            with timer.stage("distinctiveness"):
+                distinct = _distinctiveness(dom)
+            with timer.stage("unified-planning, fast downward (wait)"):
+                fd, fd_cache = up_job.fd()
+            _refuse_fd_failures(dom, fd)
+            held.release()
+            with timer.stage("cdp table (wait)"):
+                table = table_job.result()
+        except CdpInputError:
+            # unified-planning read the files right after the outline checks: its
+            # verdict comes before any later stage's (the order of the stages)
+            earlier = up_job.parse_error() if up_job is not None else None
+            if earlier is not None:
+                raise earlier from None
+            raise
+        finally:
+            for job in (table_job, up_job):
+                if job is not None:
+                    job.cancel()  # a no-op once it has answered
     manifest = _manifest(dom, opts, digest, results, dead, gym, fd, table.summary, timer)
     manifest["distinctiveness"] = distinct
     manifest["timings"] = dict(timer.timings)
@@ -152,7 +160,13 @@ def _input_hash(domain_dir: Path | str, specs: Path | str | None, opts: Options)
 
 
 def _options(opts: Options) -> dict[str, Any]:
-    return {k: getattr(opts, k) for k in Options.__slots__}
+    # allow_unproved is recorded (and hashed) only when set: the artifacts and input
+    # hashes of compiles made without it, before the flag existed, stay the same
+    return {
+        k: getattr(opts, k)
+        for k in Options.__slots__
+        if k != "allow_unproved" or opts.allow_unproved
+    }
 
 
 def _previous(out_dir: Path, digest: str) -> dict[str, Any] | None:
@@ -211,7 +225,9 @@ def _checks(
     if failed:
         raise input_error(dom.bank, failed)
     with timer.stage("dead ends"):
-        dead = check_dead_ends(dom.task, dom.bank, rng, opts.samples // 4 or 1)
+        dead = check_dead_ends(
+            dom.task, dom.bank, rng, opts.samples // 4 or 1, allow_unproved=opts.allow_unproved
+        )
     if dead.failures:
         raise input_error(dom.bank, list(dead.failures))
     with timer.stage("pddlgym"):

@@ -156,6 +156,36 @@ def _check_agents(checker: _Checker, sig: Signature, trail: tuple[str, ...]) -> 
         )
 
 
+def check_agents(domain: DomainOutline, src: Source) -> None:
+    """Every action has exactly one agent parameter: a step is one agent's ground action
+    with that argument removed (``htn_specs/README.md``), and every command that plays
+    or evaluates needs to know who does it. Run after :func:`check_domain` (which
+    refuses two agent parameters), for domain folders only: pddlgym's domains, read as
+    plain PDDL, have no agents."""
+    checker = _Checker(domain, src)
+    for action in domain.actions:
+        sig = action.sig
+        if any(checker.is_subtype(p.type, AGENT_TYPE) for p in sig.params):
+            continue
+        what = (
+            "no parameters"
+            if not sig.params
+            else "no parameter of type "
+            + AGENT_TYPE
+            + " ("
+            + " ".join(f"{p.name} - {p.type}" for p in sig.params)
+            + ")"
+        )
+        raise src.error(
+            f"{what}: every action needs exactly one agent parameter (the agent that"
+            " does the step)",
+            sig.at,
+            trail=(f"action {sig.name}", "parameters"),
+            hint=f"add '?a - {AGENT_TYPE}' to its :parameters (by convention the last)"
+            + ("" if AGENT_TYPE in checker.parents else f" and declare the type {AGENT_TYPE}"),
+        )
+
+
 def check_domain(domain: DomainOutline, src: Source) -> None:
     """Types, constants, predicates and action bodies refer only to declared names."""
     checker = _Checker(domain, src)

@@ -32,6 +32,15 @@ REFUSED_REQUIREMENTS = frozenset(
     " :derived-predicates :preferences :constraints :hierarchy :method-preconditions"
     " :non-deterministic :probabilistic-effects :contingent".split()
 )
+# The flags the grounding honours: a bitmask STRIPS task with types, negative
+# preconditions, equality and unit action costs (what the walk below lets through).
+SUPPORTED_REQUIREMENTS = (
+    ":strips",
+    ":typing",
+    ":negative-preconditions",
+    ":equality",
+    ":action-costs",
+)
 # The flags unified-planning's grammar accepts (the refused ones are caught first).
 KNOWN_REQUIREMENTS = (
     frozenset(
@@ -42,6 +51,11 @@ KNOWN_REQUIREMENTS = (
     )
     | REFUSED_REQUIREMENTS
 )
+_REQUIREMENT_HINTS = {
+    ":fluents": "unit action costs need only :action-costs",
+    ":numeric-fluents": "unit action costs need only :action-costs",
+    ":adl": "declare the parts used: :strips :typing :negative-preconditions :equality",
+}
 REFUSED_CONDITIONS = {
     "or": "disjunctive preconditions (or)",
     "imply": "implications (imply)",
@@ -163,8 +177,17 @@ def _check_sections(walk: _Walk, sections: Iterable[SList]) -> None:
             raise walk.refuse(REFUSED_SECTIONS[sec.head], sec)
         if sec.head == ":requirements":
             for flag in sec.items[1:]:
-                if isinstance(flag, Atom) and flag.text in REFUSED_REQUIREMENTS:
-                    raise walk.refuse(f"requirement {flag.text}", flag)
+                if isinstance(flag, Atom) and flag.text in SUPPORTED_REQUIREMENTS:
+                    continue
+                if isinstance(flag, Atom) and flag.text in KNOWN_REQUIREMENTS:
+                    raise walk.src.error(
+                        f"unsupported requirement {flag.text}: the grounding honours only "
+                        + " ".join(SUPPORTED_REQUIREMENTS),
+                        flag.start,
+                        trail=("requirements",),
+                        hint=_REQUIREMENT_HINTS.get(flag.text),
+                        kind=UnsupportedError,
+                    )
                 if not isinstance(flag, Atom) or flag.text not in KNOWN_REQUIREMENTS:
                     word = flag.text if isinstance(flag, Atom) else "(...)"
                     raise walk.src.error(

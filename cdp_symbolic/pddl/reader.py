@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from cdp_symbolic.errors import CdpInputError, UnsupportedError, suggest
-from cdp_symbolic.pddl.checks import check_domain, check_problem
+from cdp_symbolic.pddl.checks import check_agents, check_domain, check_problem
 from cdp_symbolic.pddl.fragment import check_domain_fragment, check_problem_fragment
 from cdp_symbolic.pddl.outline import (
     DomainOutline,
@@ -28,7 +28,7 @@ from cdp_symbolic.pddl.outline import (
     outline_problem,
 )
 from cdp_symbolic.pddl.progress import heartbeat, size_text
-from cdp_symbolic.pddl.sexpr import parse_sexpr
+from cdp_symbolic.pddl.sexpr import blank_comments, parse_sexpr
 from cdp_symbolic.pddl.source import Source
 
 DOMAIN_FILE = "domain.pddl"
@@ -127,7 +127,10 @@ def load_domain(
     parse_up: bool = True,
 ) -> PddlModel:
     """Read ``domain_dir/domain.pddl`` with the problem named ``problem`` (file name or
-    stem among :func:`problem_files`; default: the first); see :func:`read_pddl`."""
+    stem among :func:`problem_files`; default: the first); see :func:`read_pddl`.
+
+    A domain folder is what the commands run, so every action must have exactly one
+    agent parameter (:func:`~cdp_symbolic.pddl.checks.check_agents`)."""
     folder = Path(domain_dir)
     files = problem_files(folder)
     chosen = files[0]
@@ -140,7 +143,9 @@ def load_domain(
                 f"no problem named '{problem}' in the domain folder", folder, hint=hint
             )
         chosen = matches[0]
-    return read_pddl(folder / DOMAIN_FILE, chosen, max_bytes=max_bytes, parse_up=parse_up)
+    return read_pddl(
+        folder / DOMAIN_FILE, chosen, max_bytes=max_bytes, parse_up=parse_up, agents=True
+    )
 
 
 def read_pddl(
@@ -149,10 +154,13 @@ def read_pddl(
     *,
     max_bytes: int = MAX_PDDL_BYTES,
     parse_up: bool = True,
+    agents: bool = False,
 ) -> PddlModel:
     """Check and parse one domain file and one problem file (see the module docstring).
 
     Either file larger than ``max_bytes`` is refused (CdpInputError) unread.
+    ``agents=True`` also requires exactly one agent parameter per action (plain PDDL,
+    such as pddlgym's domains, has none).
     ``parse_up=False`` stops after the checks: unified-planning then reads the texts
     on first use of ``problem`` (or another process calls :func:`read_sources`).
     """
@@ -160,7 +168,7 @@ def read_pddl(
     for path in (domain_path, problem_path):
         _check_size(path, max_bytes)
     dom_src = Source.read(domain_path)
-    domain = _read_domain(dom_src)  # before the problem is read: its errors come first
+    domain = _read_domain(dom_src, agents)  # before the problem is read: its errors first
     return _read_problem(dom_src, domain, Source.read(problem_path), parse_up)
 
 
@@ -170,10 +178,12 @@ def read_sources(domain: Source, problem: Source) -> PddlModel:
     return _read_problem(domain, _read_domain(domain), problem, parse_up=True)
 
 
-def _read_domain(src: Source) -> DomainOutline:
+def _read_domain(src: Source, agents: bool = False) -> DomainOutline:
     outline = outline_domain(parse_sexpr(src), src)
     check_domain_fragment(outline, src)
     check_domain(outline, src)
+    if agents:
+        check_agents(outline, src)
     return outline
 
 
@@ -225,7 +235,9 @@ def _up_parse(domain_text: str, problem_text: str | None) -> Any:
     ``SequentialSimulator``) builds actions in the global environment and then fails
     on problems from any other one. ``error_used_name`` is lifted while parsing only:
     pddlgym-style domains name a predicate after each action (``stack``), which UP
-    otherwise refuses; the warning it issues instead is silenced.
+    otherwise refuses; the warning it issues instead is silenced. Comments are blanked
+    first (:func:`~cdp_symbolic.pddl.sexpr.blank_comments`): both readers then read
+    the same tokens.
     """
     from unified_planning.environment import get_environment
     from unified_planning.io import PDDLReader
@@ -237,7 +249,10 @@ def _up_parse(domain_text: str, problem_text: str | None) -> Any:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            return PDDLReader(env).parse_problem_string(domain_text, problem_text)
+            return PDDLReader(env).parse_problem_string(
+                blank_comments(domain_text),
+                None if problem_text is None else blank_comments(problem_text),
+            )
     finally:
         env.error_used_name = strict
 
@@ -293,7 +308,8 @@ def check_kind(problem: Any, domain: Source) -> None:
     if not extra:
         return
     what = extra[0].lower().replace("_", " ")
-    match = re.search(r"\(\s*(increase|when|forall|exists|or|imply)\b", domain.text.lower())
+    text = blank_comments(domain.text).lower()
+    match = re.search(r"\(\s*(increase|when|forall|exists|or|imply)\b", text)
     raise domain.error(
         f"unified-planning classifies this problem as using {what} ({', '.join(extra)}),"
         " which is outside the supported STRIPS fragment",

@@ -11,6 +11,7 @@ end in a ``RecursionError`` on a deep file.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterator
 from dataclasses import dataclass
 
@@ -73,6 +74,18 @@ def _tokens(text: str) -> Iterator[tuple[str, int]]:
                 j += 1
             yield text[i:j], i
             i = j
+
+
+_COMMENT = re.compile(r";[^\n]*")
+
+
+def blank_comments(text: str) -> str:
+    """``text`` with every ``;`` comment (to the end of its line) turned into spaces.
+
+    What :func:`_tokens` skips, in the form unified-planning reads: its grammar takes a
+    ``;`` glued to a name (``mug;comment``) as part of the name. Offsets, lines and
+    columns stay those of the file."""
+    return _COMMENT.sub(lambda m: " " * len(m.group()), text)
 
 
 def _preview(items: list[Atom | SList], start: int) -> str:

@@ -42,11 +42,17 @@ class CheckResult:
     counterexample: tuple[tuple[str, str], ...] = ()
     reason: str = ""
     unmet: tuple[str, ...] = ()  # the failing step's unmet preconditions, or condition atoms
+    unit: str = "states"  # what ``states`` counts when exact
 
     def describe(self) -> str:
-        how = f"exact over {self.states} states" if self.exact else f"{self.states} samples"
+        how = f"exact over {self.states} {self.unit}" if self.exact else f"{self.states} samples"
         if self.ok:
             return f"executable ({how})"
+        if not self.counterexample and not self.unmet and self.reason.startswith("no proof"):
+            return self.reason  # an unproved goal: the reason says it all
+        if self.is_stuck:
+            steps = ", ".join(f"{a}:{s}" for a, s in self.counterexample)
+            return f"{self.reason} after [{steps}] ({how})"
         turns = self.counterexample if self.is_condition else self.counterexample[:-1]
         steps = ", ".join(f"{a}:{s}" for a, s in turns)
         unmet = ", ".join(self.unmet)
@@ -60,11 +66,18 @@ class CheckResult:
     @property
     def step(self) -> str | None:
         """The step that failed (None when the goal condition failed)."""
-        return self.counterexample[-1][1] if self.counterexample and not self.is_condition else None
+        if not self.counterexample or self.is_condition or self.is_stuck:
+            return None
+        return self.counterexample[-1][1]
 
     @property
     def is_condition(self) -> bool:
         return "condition" in self.reason
+
+    @property
+    def is_stuck(self) -> bool:
+        """The human had no step left to take (the counterexample is the whole history)."""
+        return self.reason.startswith("dead end: no step")
 
 
 def unmet_preconditions(task: GroundTask, act: GroundAction, state: State) -> tuple[str, ...]:
@@ -115,15 +128,26 @@ def failure_location(goal: GoalBank, res: CheckResult) -> Location:
 
 
 def input_error(bank: PolicyBank, failures: list[CheckResult]) -> CdpInputError:
-    """One error for failed checks: a ``path:line:col`` line per goal, up to MAX_LINES."""
-    located = [
-        (failure_location(bank[f.goal], f), f"goal {f.goal!r}: {f.describe()}") for f in failures
-    ]
+    """One error for failed checks: a ``path:line:col`` line per distinct failure, up to
+    MAX_LINES. Goals that fail alike at the same place (variants sharing a base's step
+    or condition) share one line that names them all, so no error is said twice."""
+    groups: dict[tuple[Location, str], list[str]] = {}
+    for f in failures:
+        groups.setdefault((failure_location(bank[f.goal], f), f.describe()), []).append(f.goal)
+    located = [(loc, f"{_goal_names(names)}: {text}") for (loc, text), names in groups.items()]
     (first, text), rest = located[0], located[1:MAX_LINES]
     lines = [text, *(f"{loc}: error: {msg}" for loc, msg in rest)]
     if len(located) > MAX_LINES:
         lines.append(f"and {len(located) - MAX_LINES} more failing goals")
     return CdpInputError("\n".join(lines), path=first.path, line=first.line, col=first.col)
+
+
+def _goal_names(names: list[str]) -> str:
+    if len(names) == 1:
+        return f"goal {names[0]!r}"
+    shown = ", ".join(repr(n) for n in names[:3])
+    more = f" and {len(names) - 3} more" if len(names) > 3 else ""
+    return f"goals {shown}{more}"
 
 
 def _condition_ok(task: GroundTask, goal: GoalBank, state: State) -> bool:

@@ -1,7 +1,7 @@
-"""Wrong steps never cause dead ends: a static proof, with sampling where it does not apply.
+"""Wrong steps never cause dead ends: a static proof, else an exhaustive search.
 
 The requirement (SPEC §2): whatever applicable steps the robot takes, wrong ones
-included, the human can still finish the goal. The proof has two parts.
+included, the human can still finish the goal. The static proof has two parts.
 
 - *Monotone domain* (one check for the task): no ground action deletes an atom that
   an action of another step needs, or adds an atom that an action of another step
@@ -15,14 +15,27 @@ included, the human can still finish the goal. The proof has two parts.
   action deletes it; no action adds a negative condition atom.
 
 Together: every step of the goal is applicable when it is due, in any joint history,
-and the end state satisfies the condition. Goals the proof does not cover are checked
-by :func:`~cdp_symbolic.policies.checks.check_no_dead_ends` (sampled), and the
-result says which and why.
+and the end state satisfies the condition.
+
+A goal the proof does not cover is searched exhaustively (:func:`search_dead_ends`):
+breadth-first over every *position* of an episode, a (PDDL state, done-set, whose
+turn) triple, from the initial state with the human to move, as
+:func:`~cdp_symbolic.scenarios.collab.run_episode` plays: the human does an enabled
+step of the goal; the robot does any open move (:func:`~cdp_symbolic.policies.moves.
+open_moves`: wrong steps included) or passes. At every position where the goal is
+complete the condition must hold; everywhere else the human must have an enabled
+step, and every enabled step must be applicable for the human. The first failure
+found is a shortest counterexample (fewest turns, a pass counting as a turn). The
+search visits at most :data:`DEAD_END_LIMIT` positions per goal; past that bound the
+goal is *unproved* and the compile refuses it, unless ``--allow-unproved`` accepts it
+on sampled histories (:func:`~cdp_symbolic.policies.checks.check_no_dead_ends`), and
+its check line says ``unproved: sampled N``.
 """
 
 from __future__ import annotations
 
 import itertools
+from collections import deque
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, replace
 
@@ -31,58 +44,209 @@ import numpy as np
 from cdp_symbolic.grounding.task import GroundTask, iter_bits
 from cdp_symbolic.htn.model import Node, NodeKind
 from cdp_symbolic.policies.bank import GoalBank, PolicyBank
-from cdp_symbolic.policies.checks import CheckResult, check_no_dead_ends
+from cdp_symbolic.policies.checks import (
+    CheckResult,
+    check_no_dead_ends,
+    unmet_condition,
+    unmet_preconditions,
+)
+from cdp_symbolic.policies.moves import joint_key, joint_masks, open_moves
+from cdp_symbolic.types import DoneSet, State
 
 Path = tuple[tuple[int, int, NodeKind], ...]  # (node id, child index, kind) from the root
+
+DEAD_END_LIMIT = 200_000
+"""Positions (state, done-set, whose turn) the exhaustive dead-end search visits per
+goal; a goal whose search goes past it is unproved (refused without ``--allow-unproved``)."""
+
+SEARCH_UNIT = "positions (state, done-set, turn)"
 
 
 @dataclass(frozen=True, slots=True)
 class DeadEnds:
-    """The outcome for every goal: proved, or sampled (with the reason the proof failed)."""
+    """The outcome for every goal: proved statically, proved by the exhaustive search,
+    or unproved (past the search's bound: sampled, or refused)."""
 
     proved: tuple[str, ...]
-    uncovered: tuple[tuple[str, str], ...]  # (goal, why the proof does not apply)
-    sampled: tuple[CheckResult, ...]
+    uncovered: tuple[tuple[str, str], ...]  # (goal, why the static proof does not apply)
+    searched: tuple[CheckResult, ...]  # the uncovered goals the search proved
+    sampled: tuple[CheckResult, ...]  # the unproved goals, sampled (--allow-unproved)
+    failures: tuple[CheckResult, ...]  # dead ends found, and unproved goals refused
     samples: int
+    limit: int = DEAD_END_LIMIT
     skipped: str = ""
-
-    @property
-    def failures(self) -> tuple[CheckResult, ...]:
-        return tuple(r for r in self.sampled if not r.ok)
 
     def describe(self) -> str:
         if self.skipped:
             return f"skipped ({self.skipped})"
-        sampled = f"passed ({self.samples} samples per goal)"
         if not self.uncovered:
             return "proved"
-        if not self.proved:
-            return sampled
-        return (
-            f"proved for {len(self.proved)} goals, {sampled} for the "
-            f"{len(self.uncovered)} the proof does not cover"
-        )
+        parts = []
+        if self.sampled:
+            parts.append(
+                f"unproved: sampled {self.samples} joint histories for "
+                f"{_goals(len(self.sampled))} past the search bound ({self.limit:,} "
+                f"{SEARCH_UNIT})"
+            )
+        if self.proved:
+            parts.append(f"proved statically for {_goals(len(self.proved))}")
+        if self.searched:
+            most = max(r.states for r in self.searched)
+            parts.append(
+                f"proved by exhaustive search for {_goals(len(self.searched))} (at most "
+                f"{most:,} of {self.limit:,} {SEARCH_UNIT})"
+            )
+        return "; ".join(parts) if parts else "failed"
 
     def uncovered_lines(self) -> list[str]:
         return [f"{goal}: {why}" for goal, why in self.uncovered]
 
 
+def _goals(n: int) -> str:
+    return f"{n} goal{'' if n == 1 else 's'}"
+
+
 def check_dead_ends(
-    task: GroundTask, bank: PolicyBank, rng: np.random.Generator, samples: int, robot: str = "robot"
+    task: GroundTask,
+    bank: PolicyBank,
+    rng: np.random.Generator,
+    samples: int,
+    robot: str = "robot",
+    *,
+    human: str = "human",
+    limit: int | None = None,
+    allow_unproved: bool = False,
 ) -> DeadEnds:
-    """Prove every goal free of dead ends, sampling the goals the proof does not cover."""
+    """Prove every goal free of dead ends: statically, else by the exhaustive search.
+
+    A goal whose search passes ``limit`` positions is a failure, unless
+    ``allow_unproved``: then ``samples`` sampled histories check it (and a dead end
+    they find is still a failure). ``limit`` defaults to :data:`DEAD_END_LIMIT`."""
+    limit = DEAD_END_LIMIT if limit is None else limit
     if robot not in task.agents:
-        return DeadEnds((), (), (), samples, skipped=f"no {robot} agent")
+        return DeadEnds((), (), (), (), (), samples, limit, skipped=f"no {robot} agent")
     domain_why = monotone_violation(task)
-    proved, uncovered, sampled = [], [], []
+    proved, uncovered = [], []
+    searched: list[CheckResult] = []
+    sampled: list[CheckResult] = []
+    failures: list[CheckResult] = []
     for g in bank.goals:
         why = domain_why or order_violation(task, g)
         if why is None:
             proved.append(g.name)
             continue
         uncovered.append((g.name, why))
-        sampled.append(check_no_dead_ends(task, g, rng, samples, robot))
-    return DeadEnds(tuple(proved), tuple(uncovered), tuple(sampled), samples)
+        res = search_dead_ends(task, g, limit, robot, human)
+        if res is not None:
+            (searched if res.ok else failures).append(res)
+        elif allow_unproved:
+            res = check_no_dead_ends(task, g, rng, samples, robot, human)
+            sampled.append(res)
+            if not res.ok:
+                failures.append(res)
+        else:
+            failures.append(_unproved(g.name, why, limit, samples))
+    return DeadEnds(
+        tuple(proved),
+        tuple(uncovered),
+        tuple(searched),
+        tuple(sampled),
+        tuple(failures),
+        samples,
+        limit,
+    )
+
+
+def _unproved(goal: str, why: str, limit: int, samples: int) -> CheckResult:
+    return CheckResult(
+        goal,
+        False,
+        True,
+        limit,
+        reason=(
+            f"no proof that wrong robot steps cannot cause a dead end: the static proof "
+            f"does not apply ({why}) and the exhaustive search went past its bound of "
+            f"{limit:,} {SEARCH_UNIT}; --allow-unproved accepts the goal on {samples} "
+            "sampled histories"
+        ),
+    )
+
+
+def search_dead_ends(
+    task: GroundTask,
+    goal: GoalBank,
+    limit: int = DEAD_END_LIMIT,
+    robot: str = "robot",
+    human: str = "human",
+) -> CheckResult | None:
+    """The exhaustive dead-end search of ``goal`` (see the module docstring): its result
+    (a shortest counterexample when it fails), or None past ``limit`` positions.
+
+    A position is one ``int``: the joint key (:func:`joint_key`) shifted left by one,
+    and the low bit set when the robot is to move.
+    """
+    vocab, names, shift = goal.vocab, goal.vocab.steps, len(task.atoms)
+    atoms = (1 << shift) - 1
+    human_moves = {}
+    for b in goal.bits:
+        a = task.step_action(human, names[b])
+        human_moves[b] = None if a is None else (*joint_masks(task, vocab, a), a)
+    start = joint_key(task, task.init, DoneSet(0)) << 1
+    parent: dict[int, tuple[int, tuple[str, str] | None] | None] = {start: None}
+    queue = deque([start])
+
+    def failed(
+        pos: int, reason: str, last: tuple[str, str] | None = None, unmet: tuple[str, ...] = ()
+    ) -> CheckResult:
+        turns = [last] if last else []
+        while (up := parent[pos]) is not None:
+            pos, turn = up
+            if turn is not None:  # None: the robot passed
+                turns.append(turn)
+        return CheckResult(
+            goal.name, False, True, len(parent), tuple(reversed(turns)), reason, unmet, SEARCH_UNIT
+        )
+
+    while queue:
+        pos = queue.popleft()
+        node, robot_turn = pos >> 1, pos & 1
+        state, done = State(node & atoms), DoneSet(node >> shift)
+        if goal.is_complete(done):
+            if not _condition_holds(task, goal, state):
+                unmet = unmet_condition(task, goal, state)
+                return failed(pos, "dead end: goal condition unreachable", unmet=unmet)
+            continue
+        found: list[tuple[int, tuple[str, str] | None]] = []
+        if robot_turn:
+            found.append((node << 1, None))  # the robot passes
+            for mv in open_moves(task, vocab, state, done, robot):
+                nd = done if mv.bit is None else done | (1 << mv.bit)
+                nxt = joint_key(task, task.successor(state, mv.action), DoneSet(nd))
+                found.append((nxt << 1, (mv.agent, mv.step)))
+        else:
+            enabled = goal.enabled(done)
+            if not enabled:
+                return failed(pos, "dead end: no step of the goal is left to take")
+            for b in enabled:
+                move = human_moves[b]
+                if move is None:
+                    return failed(pos, "dead end: the human cannot do the step", (human, names[b]))
+                care, want, keep, add, a = move
+                if node & care != want:
+                    unmet = unmet_preconditions(task, task.actions[a], state)
+                    return failed(pos, "dead end: step not applicable", (human, names[b]), unmet)
+                found.append(((((node & keep) | add) << 1) | 1, (human, names[b])))
+        for nxt, turn in found:
+            if nxt not in parent:
+                parent[nxt] = (pos, turn)
+                queue.append(nxt)
+        if len(parent) > limit:
+            return None
+    return CheckResult(goal.name, True, True, len(parent), unit=SEARCH_UNIT)
+
+
+def _condition_holds(task: GroundTask, goal: GoalBank, state: State) -> bool:
+    return not unmet_condition(task, goal, state)
 
 
 def monotone_violation(task: GroundTask) -> str | None:
