@@ -232,8 +232,17 @@ def test_a_robot_stack_may_take_another_step_or_pass(kitchen) -> None:
     assert s.done[-1] == ("robot", other)
     assert s.episode().turns[-1].terms == {}  # not the planner's choice: no terms
     s.observe("human", s.legal("human")[0])
-    s.observe("robot", None)  # a pass
+    s.observe("robot", None)  # a pass, never proposed
     assert s.done[-1] == ("robot", None) and s.turn == "human"
+    # told or proposed, every robot turn is decided: a resumed session goes on alike
+    options = EvalOptions(ties=Ties.RANDOM)
+    a = CollabSession(kitchen, "cdp", options, 1, None)
+    for _ in range(3):
+        a.observe("human", a.legal("human")[0])
+        a.observe("robot", a.legal("robot")[-1])  # the stack's own choice, not proposed
+    a.observe("human", a.legal("human")[0])
+    b = CollabSession.resume(kitchen, "cdp", options, 1, None, a.done)
+    assert b.done == a.done and b.propose() == a.propose()
 
 
 def test_an_unknown_goal_finishes_when_a_possible_goal_is_complete(furniture) -> None:

@@ -333,8 +333,10 @@ class CollabSession:
             self._proposal = None
 
     def _apply_robot(self, step: str | None) -> None:
-        pending = self.play.pending
-        mine = pending is not None and (pending.move.step if pending.move else None) == step
+        # every robot turn is decided, proposed or not, so that the random streams
+        # advance alike whoever moves the robot (and :meth:`resume` stays exact)
+        pending = self.play.decide()
+        mine = (pending.move.step if pending.move else None) == step
         dec = pending if mine else Decision(None, {})
         self.play.apply(self.robot, step, dec)
         self._proposal = None
@@ -416,10 +418,9 @@ class CollabSession:
         workbench: Workbench | None = None,
     ) -> CollabSession:
         """The session after the stored ``turns``, exactly: every robot turn is decided
-        again (so the random streams advance as they did; each stored robot turn is
-        taken to have been proposed first, as :meth:`robot_turn` does), a simulated
-        human's steps are drawn again and must match. A stored turn that does not
-        replay raises :class:`IllegalMove` naming it."""
+        again (the robot decides on every turn, proposed or told, so the random streams
+        advance as they did), a simulated human's steps are drawn again and must match.
+        A stored turn that does not replay raises :class:`IllegalMove` naming it."""
         s = cls(
             domain,
             method,
@@ -436,7 +437,6 @@ class CollabSession:
             if seat != s.turn or s.finished:
                 raise IllegalMove(f"stored turn {k} ({agent}:{step}) is out of turn")
             if seat == "robot":
-                s.propose()
                 s.observe("robot", step)
             elif simulated_human:
                 got = s.human_turn()
