@@ -10,15 +10,18 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
-from cdp_symbolic.baselines.registry import get as get_method
 from cdp_symbolic.evaluation.options import EvalOptions
 from cdp_symbolic.grounding.task import GroundTask
-from cdp_symbolic.inference.tracker import Tracker
-from cdp_symbolic.planning.tree import Expander
 from cdp_symbolic.policies.bank import PolicyBank
-from cdp_symbolic.scenarios.collab import Context, Episode, run_episode
+from cdp_symbolic.scenarios.collab import Episode
+from cdp_symbolic.session.collab import (  # noqa: F401 - episode_rng, fit_ngram: re-exported
+    NGRAM_N,
+    NGRAM_SAMPLES,
+    CollabSession,
+    Workbench,
+    episode_rng,
+    fit_ngram,
+)
 
 
 @dataclass(frozen=True, slots=True)
@@ -26,32 +29,6 @@ class Job:
     method: str
     goal: int
     trial: int
-
-
-def episode_rng(seed: int, goal: int, trial: int) -> np.random.Generator:
-    return np.random.default_rng(np.random.SeedSequence([seed, goal, trial]))
-
-
-NGRAM_N = 4
-NGRAM_SAMPLES = 300
-
-
-def fit_ngram(
-    bank: PolicyBank, seed: int, samples: int = NGRAM_SAMPLES, n: int = NGRAM_N
-) -> Callable[[list[str], set[str]], dict[str, float]]:
-    """The paper's n-gram next-step model, fitted offline on uniform samples per goal."""
-    from cdp_symbolic.inference.ngram import NGramModel
-    from cdp_symbolic.policies.sampling import sample_steps
-
-    rng = np.random.default_rng(np.random.SeedSequence([seed, 0x9E3779B9]))
-    model = NGramModel(n=n, backoff=False).fit(
-        s for g in bank.goals for s in sample_steps(g, rng, samples)
-    )
-
-    def predict(history: list[str], done: set[str]) -> dict[str, float]:
-        return model.next_steps(history, exclude=done)[0]
-
-    return predict
 
 
 def run_here(
@@ -63,45 +40,24 @@ def run_here(
     predictor: Any = None,
 ) -> list[Episode]:
     """Every job's episode, in job order, in this process (``run_jobs`` ships chunks of
-    jobs here; an episode's bytes do not depend on the chunking)."""
-    out = []
-    belief_fn = None
-    if predictor is not None:
+    jobs here; an episode's bytes do not depend on the chunking). Each episode is a
+    :class:`~cdp_symbolic.session.CollabSession` with a simulated human, driven to the
+    end: the loop a live session runs."""
+    wb = Workbench(task, bank, options, seed, predictor)
+    return [play_job(wb, job) for job in jobs]
 
-        def belief_fn(steps: list[str]) -> np.ndarray:
-            return predictor.predict_proba([steps])[0]
 
-    expanders: dict[str, Expander] = {}
-    ngram = None
-    costs = options.cost_options()
-    hazard, switching = options.filter_hazard, options.switching()
-    for job in jobs:
-        method = get_method(job.method)
-        tree = options.tree(method.tree)
-        if options.needs_ngram(method.tree) and ngram is None:
-            ngram = fit_ngram(bank, seed)
-        ex = expanders.setdefault(
-            job.method, Expander(task, bank, tree, ngram=ngram, hazard=hazard)
-        )
-        # every collaborative method reads this one filter (and its hazard)
-        ctx = Context(
-            Tracker(task, bank, epsilon=options.epsilon, predictor=belief_fn, hazard=hazard),
-            ex,
-            job.goal,
-        )
-        out.append(
-            run_episode(
-                ctx,
-                method.build(bank, costs),
-                job.goal,
-                episode_rng(seed, job.goal, job.trial),
-                job.method,
-                job.trial,
-                options.epsilon,
-                switching,
-            )
-        )
-    return out
+def play_job(wb: Workbench, job: Job) -> Episode:
+    """Job ``job``'s episode: a simulated-human session played to the end."""
+    s = CollabSession(
+        None, job.method, wb.options, wb.seed, job.goal, True, job.trial, workbench=wb
+    )
+    while not s.finished:
+        if s.turn == "human":
+            s.human_turn()
+        else:
+            s.robot_turn()
+    return s.episode()
 
 
 def plan_jobs(
