@@ -8,13 +8,16 @@ run on the same robot turns: the eval episodes ``(seed, goal, trial 0)`` of ever
 sampled goal, a simulated human, one shared search cache per side (as ``cdp eval``
 shares one per method in a worker), each side in a fresh cache. ``--cold`` also times
 the first proposal of a fresh session with a fresh cache (a server's first reply).
-Prints one JSON object (seconds are reported in ms).
+Wall and CPU time are both reported: on a shared machine the wall time grows with
+the load (``load_average_1min``), the CPU time much less. Prints one JSON object
+(times in ms).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import time
 from pathlib import Path
@@ -42,24 +45,28 @@ def summary(xs: list[float]) -> dict[str, float]:
     }
 
 
-def play(dom, method: str, goals: list[int], seed: int, timed: str) -> list[float]:
-    """Every robot turn of the sampled goals' episodes, timed: ``propose`` (the session)
-    or ``decide`` (the eval loop's bare decision)."""
-    wb = Workbench(dom.task, dom.bank, EvalOptions(), seed)
-    times: list[float] = []
+def play(dom, method: str, goals: list[int], seed: int) -> dict[str, dict[str, list[float]]]:
+    """Every robot turn of the sampled goals' episodes, timed (wall and this process's
+    CPU): ``propose`` (the session) and ``decide`` (the eval loop's bare decision), each
+    side with its own cache, the two interleaved goal by goal so that a change of the
+    machine's load hits both alike."""
+    sides = {k: Workbench(dom.task, dom.bank, EvalOptions(), seed) for k in ("decide", "propose")}
+    times: dict[str, dict[str, list[float]]] = {k: {"wall": [], "cpu": []} for k in sides}
     for g in goals:
-        s = CollabSession(dom, method, None, seed, g, True, 0, workbench=wb)
-        while not s.finished:
-            if s.turn == "human":
-                s.human_turn()
-                continue
-            t0 = time.perf_counter()
-            if timed == "propose":
-                s.propose()
-            else:
-                s.play.decide()
-            times.append(time.perf_counter() - t0)
-            s.robot_turn()
+        for side, wb in sides.items():
+            s = CollabSession(dom, method, None, seed, g, True, 0, workbench=wb)
+            while not s.finished:
+                if s.turn == "human":
+                    s.human_turn()
+                    continue
+                t0, c0 = time.perf_counter(), time.process_time()
+                if side == "propose":
+                    s.propose()
+                else:
+                    s.play.decide()
+                times[side]["wall"].append(time.perf_counter() - t0)
+                times[side]["cpu"].append(time.process_time() - c0)
+                s.robot_turn()
     return times
 
 
@@ -76,9 +83,8 @@ def main() -> None:
     load_s = time.perf_counter() - t0
     n = len(dom.bank)
     goals = sorted({round(i * n / args.goals) for i in range(args.goals)} & set(range(n)))
-    # the peer first, then the session; each builds its own cache
-    decide = play(dom, args.method, goals, args.seed, "decide")
-    propose = play(dom, args.method, goals, args.seed, "propose")
+    times = play(dom, args.method, goals, args.seed)
+    propose, decide = times["propose"]["wall"], times["decide"]["wall"]
     out: dict = {
         "bench": "live propose() vs cdp eval decision",
         "domain": dom.name,
@@ -89,6 +95,9 @@ def main() -> None:
         "propose": summary(propose),
         "eval_decide": summary(decide),
         "p90_ratio": round(_pct(propose, 0.9) / _pct(decide, 0.9), 3),
+        "propose_cpu": summary(times["propose"]["cpu"]),
+        "eval_decide_cpu": summary(times["decide"]["cpu"]),
+        "load_average_1min": round(os.getloadavg()[0], 2),
         "target_p90_ms": 50.0,
     }
     out["meets_target"] = out["propose"]["p90_ms"] < 50.0
