@@ -273,3 +273,21 @@ def test_bad_arguments_are_input_errors(kitchen) -> None:
         CollabSession(kitchen, "oracle", None, 0, None)
     # an old alias is accepted
     assert CollabSession(kitchen, "igm", None, 0).method == "igm-best-leaf"
+
+
+def test_a_fresh_search_cache_changes_no_decision(furniture, monkeypatch) -> None:
+    import cdp_symbolic.session.collab as sc
+
+    jobs = [Job(m, g, 0) for m in ("cdp", "igm-best-leaf", "expect-cdp") for g in (0, 1, 2)]
+    shared = run_here(furniture.task, furniture.bank, jobs, 1)
+    monkeypatch.setattr(sc, "CACHE_LIMIT", 0)  # every session starts a fresh cache
+    wb = Workbench(furniture.task, furniture.bank, EvalOptions(), 1)
+    fresh = run_here(furniture.task, furniture.bank, jobs, 1)
+    assert [e.to_json() for e in fresh] == [e.to_json() for e in shared]
+    first = wb.expander("cdp")
+    assert wb.expander("cdp") is first  # an empty cache is kept
+    CollabSession(furniture, "cdp", None, 1, 0, True, workbench=wb).human_turn()
+    s = CollabSession(furniture, "cdp", None, 1, 0, True, workbench=wb)
+    s.human_turn()
+    s.robot_turn()  # the search filled the cache
+    assert wb.expander("cdp") is not first

@@ -82,6 +82,17 @@ def fit_ngram(
     return predict
 
 
+# entries in one method's search cache before a Workbench starts a fresh one (a cache
+# changes only speed, never a decision)
+CACHE_LIMIT = 500_000
+
+
+def _cache_size(ex: Expander) -> int:
+    return sum(
+        len(getattr(ex, name, ())) for name in ("_lik", "_cands", "_open", "_step_lik", "_replies")
+    )
+
+
 @dataclass
 class Workbench:
     """What sessions on one domain under one study configuration share: the task and
@@ -103,6 +114,8 @@ class Workbench:
         if self.options.needs_ngram(m.tree) and self.ngram is None:
             self.ngram = fit_ngram(self.bank, self.seed)
         ex = self.expanders.get(method)
+        if ex is not None and _cache_size(ex) > CACHE_LIMIT:
+            ex = None  # bounded memory for a long-lived server: start a fresh cache
         if ex is None:
             ex = Expander(
                 self.task, self.bank, tree, ngram=self.ngram, hazard=self.options.filter_hazard
