@@ -232,8 +232,17 @@ def test_a_robot_stack_may_take_another_step_or_pass(kitchen) -> None:
     assert s.done[-1] == ("robot", other)
     assert s.episode().turns[-1].terms == {}  # not the planner's choice: no terms
     s.observe("human", s.legal("human")[0])
-    s.observe("robot", None)  # a pass
+    s.observe("robot", None)  # a pass, never proposed
     assert s.done[-1] == ("robot", None) and s.turn == "human"
+    # told or proposed, every robot turn is decided: a resumed session goes on alike
+    options = EvalOptions(ties=Ties.RANDOM)
+    a = CollabSession(kitchen, "cdp", options, 1, None)
+    for _ in range(3):
+        a.observe("human", a.legal("human")[0])
+        a.observe("robot", a.legal("robot")[-1])  # the stack's own choice, not proposed
+    a.observe("human", a.legal("human")[0])
+    b = CollabSession.resume(kitchen, "cdp", options, 1, None, a.done)
+    assert b.done == a.done and b.propose() == a.propose()
 
 
 def test_an_unknown_goal_finishes_when_a_possible_goal_is_complete(furniture) -> None:
@@ -264,3 +273,21 @@ def test_bad_arguments_are_input_errors(kitchen) -> None:
         CollabSession(kitchen, "oracle", None, 0, None)
     # an old alias is accepted
     assert CollabSession(kitchen, "igm", None, 0).method == "igm-best-leaf"
+
+
+def test_a_fresh_search_cache_changes_no_decision(furniture, monkeypatch) -> None:
+    import cdp_symbolic.session.collab as sc
+
+    jobs = [Job(m, g, 0) for m in ("cdp", "igm-best-leaf", "expect-cdp") for g in (0, 1, 2)]
+    shared = run_here(furniture.task, furniture.bank, jobs, 1)
+    monkeypatch.setattr(sc, "CACHE_LIMIT", 0)  # every session starts a fresh cache
+    wb = Workbench(furniture.task, furniture.bank, EvalOptions(), 1)
+    fresh = run_here(furniture.task, furniture.bank, jobs, 1)
+    assert [e.to_json() for e in fresh] == [e.to_json() for e in shared]
+    first = wb.expander("cdp")
+    assert wb.expander("cdp") is first  # an empty cache is kept
+    CollabSession(furniture, "cdp", None, 1, 0, True, workbench=wb).human_turn()
+    s = CollabSession(furniture, "cdp", None, 1, 0, True, workbench=wb)
+    s.human_turn()
+    s.robot_turn()  # the search filled the cache
+    assert wb.expander("cdp") is not first
