@@ -185,3 +185,27 @@ def test_issue_20_messages(case: str, tmp_path: Path, capsys) -> None:
     assert code == 2, err
     assert lines == [expected.replace("{t}", str(tmp_path))], err
     assert not any((tmp_path / n).exists() for n in ("o", "d", "w")), "nothing written"
+
+
+def test_parse_names_keeps_order_and_checks_shape_without_names() -> None:
+    from cdp_symbolic.commands.args import parse_names
+
+    known = ["Chair", "Stool", "Table"]
+    assert parse_names(" Stool , Chair", known, "--goals", "goal") == ["Stool", "Chair"]
+    assert parse_names(None, known, "--goals", "goal", known) == known
+    assert parse_names("Anything,Else", None, "--goals", "goal") == ["Anything", "Else"]
+    for text, needle in [
+        ("", "found ''"),
+        ("Chair,", "position 2 of 'Chair,', found nothing"),
+        ("A,B,A", "goal 'A' is named twice"),
+    ]:
+        with pytest.raises(CdpInputError, match=re.escape(needle)):
+            parse_names(text, None, "--goals", "goal")
+    with pytest.raises(CdpInputError, match=re.escape("'new' is named twice (as 'old'")):
+        parse_names(
+            "old,new",
+            ["old", "new"],
+            "-m",
+            "method",
+            canonical=lambda m: "new" if m == "old" else m,
+        )

@@ -151,7 +151,7 @@ def check_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -> lis
 
 def parse_names(
     text: str | None,
-    known: Iterable[str],
+    known: Iterable[str] | None,
     option: str,
     what: str,
     default: Iterable[str] = (),
@@ -163,6 +163,8 @@ def parse_names(
     one entry. An empty entry (``""``, ``"a,,b"``, ``"a,"``), an unknown name (with a
     did-you-mean) and a name given twice are refused, the latter also when two
     spellings mean one entry (``canonical``: an old alias -> its new name).
+    ``known=None`` checks the list's shape only (before the names are known: a
+    command can refuse ``--goals ""`` before it loads the domain).
     """
     if text is None:
         return list(default)
@@ -171,7 +173,7 @@ def parse_names(
         raise CdpInputError(
             f"expected one or more comma-separated {what} names, found {text!r}", path=option
         )
-    valid = list(known)
+    valid = None if known is None else list(known)
     seen: dict[str, str] = {}
     for i, name in enumerate(names, 1):
         if not name:
@@ -179,7 +181,7 @@ def parse_names(
                 f"expected a {what} name at position {i} of {text!r}, found nothing",
                 path=option,
             )
-        if name not in valid:
+        if valid is not None and name not in valid:
             listed = ", ".join(valid) if len(valid) <= 16 else f"the {len(valid)} {what} names"
             raise CdpInputError(
                 f"unknown {what} {name!r}; expected one of {listed}",

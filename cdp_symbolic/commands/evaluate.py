@@ -191,6 +191,7 @@ def run_collaborative(args: argparse.Namespace) -> int:
     )
     if args.trials < 1:
         raise CdpInputError(f"expected --trials >= 1, found {args.trials}", path="--trials")
+    parse_names(args.goals, None, "--goals", "goal")  # empty or repeated: before loading
     dom = load(args.domain_dir, args.specs, max_ground_actions=args.max_ground_actions)
     goals = None
     if args.goals is not None:
