@@ -87,8 +87,15 @@ def line_col_of(text: str, offset: int) -> tuple[int, int]:
 
 
 def suggest(word: str, candidates: list[str] | tuple[str, ...] | set[str]) -> str | None:
-    """A "did you mean X?" hint for a misspelt name, or None."""
+    """A "did you mean X?" hint for a misspelt name, or None.
+
+    Case is ignored when comparing (``CDP`` finds ``cdp``, which difflib alone does
+    not); the hint spells the candidate as it is defined.
+    """
     import difflib
 
-    close = difflib.get_close_matches(word, sorted(candidates), n=1, cutoff=0.6)
-    return f"did you mean {close[0]}?" if close else None
+    spelled: dict[str, str] = {}
+    for c in sorted(candidates):
+        spelled.setdefault(c.lower(), c)
+    close = difflib.get_close_matches(word.lower(), list(spelled), n=1, cutoff=0.6)
+    return f"did you mean {spelled[close[0]]}?" if close else None

@@ -209,3 +209,14 @@ def test_parse_names_keeps_order_and_checks_shape_without_names() -> None:
             "method",
             canonical=lambda m: "new" if m == "old" else m,
         )
+
+
+def test_suggest_ignores_case_and_keeps_the_defined_spelling() -> None:
+    from cdp_symbolic.errors import suggest
+
+    assert suggest("CDP", ["cdp", "passive"]) == "did you mean cdp?"
+    assert suggest("plain oatmeal", ["Plain Oatmeal", "Fruit Oatmeal"]) == (
+        "did you mean Plain Oatmeal?"
+    )
+    assert suggest("cdpp", ["cdp", "oracle"]) == "did you mean cdp?"
+    assert suggest("nope", ["cdp", "oracle"]) is None
