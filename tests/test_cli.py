@@ -83,7 +83,7 @@ def test_belief_json_and_decisive_steps(capsys, root) -> None:
         ("human:(gather oats), robot:(pour oats glass)", "history step 2"),
         ("human:(gather oats), human:(gather oats)", "already done"),
         ("human:(fly away)", "history step 1"),
-        ("human gather oats", "expected 'agent:(step ...)'"),
+        ("human gather oats", "1:7: error: expected ':' after the agent name 'human'"),
     ],
 )
 def test_bad_history_names_the_first_bad_step(capsys, root, history, needle) -> None:

@@ -161,10 +161,12 @@ class _Scanner:
         return text[start : end + 1]
 
 
-def read_history_file(path: Path | str, max_bytes: int = MAX_HISTORY_BYTES) -> str:
+def read_history_file(path: Path | str, max_bytes: int | None = None) -> str:
     """The text of a history file: a regular file (never a FIFO or device: they could
-    block or never end) of at most ``max_bytes`` bytes, in UTF-8."""
+    block or never end) of at most ``max_bytes`` (default :data:`MAX_HISTORY_BYTES`)
+    bytes, in UTF-8."""
     path = Path(path)
+    max_bytes = MAX_HISTORY_BYTES if max_bytes is None else max_bytes
     try:
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
     except OSError as err:
