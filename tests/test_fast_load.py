@@ -194,7 +194,7 @@ def _edit_json(key: str, value) -> Callable[[Path], None]:
     def edit(root: Path) -> None:
         path = root / "build" / "kitchen" / "manifest.json"
         data = json.loads(path.read_text())
-        data[key] = value(data[key]) if callable(value) else value
+        data[key] = value(data.get(key)) if callable(value) else value
         path.write_text(json.dumps(data))
 
     return edit
@@ -246,6 +246,7 @@ UNTRUSTED: dict[str, tuple[Callable[[Path], None], str]] = {
     "a hash of the wrong type": (_edit_json("input_hash", 7), "without its options"),
     "another toolkit version": (_edit_json("toolkit_version", "0.0.0"), "toolkit '0.0.0'"),
     "another format": (_edit_json("format", 99), "manifest format 99"),
+    "a hide-and-seek manifest": (_edit_json("kind", "hide-and-seek"), "holds a hide-and-seek"),
     "a manifest cut short": (_cut_manifest, "not valid JSON"),
     "an empty manifest": (_write(MANIFEST, b""), "not valid JSON"),
     "a manifest not in UTF-8": (_write(MANIFEST, b"\xff{}"), "not valid JSON"),

@@ -103,6 +103,8 @@ def verify_input_hash(manifest: dict[str, Any], files: Sequence[Path]) -> str | 
     bytes, the compile's options, the toolkit version and the format), else why not."""
     from cdp_symbolic import __version__
 
+    if manifest.get("kind") is not None:  # a hide-and-seek map's compile (another pipeline)
+        return f"holds a {manifest.get('kind')!s:.40} compile, not a cooking domain's"
     if manifest.get("format") != FORMAT:
         return f"has manifest format {manifest.get('format')!r}, expected {FORMAT}"
     if manifest.get("toolkit_version") != __version__:
