@@ -149,7 +149,10 @@ def test_the_fast_load_equals_the_full_load(compiled: Path, tmp_path: Path, capl
     fast, none = _load_logged(caplog, domain)
     full, notes = _load_logged(caplog, domain, build=tmp_path / "nowhere")
     assert none == [] and fast.model._problem is None
-    assert len(notes) == 1 and "has no manifest.json (not compiled)" in notes[0]
+    assert (
+        len(notes) == 1
+        and "has no manifest.json (not compiled; cdp-compile makes loads fast)" in notes[0]
+    )
     assert full.model._problem is not None  # unified-planning read the files
     _assert_same_domain(fast, full)
     # and both equal the repository's own kitchen, as every test loads it
@@ -234,8 +237,14 @@ def _rm(rel: str) -> Callable[[Path], None]:
 
 MANIFEST = "build/kitchen/manifest.json"
 UNTRUSTED: dict[str, tuple[Callable[[Path], None], str]] = {
-    "no build": (_rm("build/kitchen"), "has no manifest.json (not compiled)"),
-    "no manifest": (_rm(MANIFEST), "has no manifest.json (not compiled)"),
+    "no build": (
+        _rm("build/kitchen"),
+        "has no manifest.json (not compiled; cdp-compile makes loads fast)",
+    ),
+    "no manifest": (
+        _rm(MANIFEST),
+        "has no manifest.json (not compiled; cdp-compile makes loads fast)",
+    ),
     "an edited spec": (_append("htn_specs/kitchen/oatmeal.yaml", "\n# edited\n"), "is stale"),
     "an edited domain": (_append("domains/kitchen/domain.pddl", "\n; edited\n"), "is stale"),
     "an edited problem": (_append("domains/kitchen/problem.pddl", " "), "is stale"),

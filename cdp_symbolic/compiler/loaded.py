@@ -58,7 +58,9 @@ def check_build(
     exactly ``files`` by this toolkit version; never raises."""
     folder = Path(build) if build is not None else build_dir(domain_dir)
     if not (folder / MANIFEST).exists():
-        return BuildStatus(folder, False, f"has no {MANIFEST} (not compiled)")
+        return BuildStatus(
+            folder, False, f"has no {MANIFEST} (not compiled; cdp-compile makes loads fast)"
+        )
     marker = read_marker(folder)
     if marker is None or MANIFEST not in (marker.get("files") or ()):
         return BuildStatus(folder, False, f"has no {MARKER} listing {MANIFEST}: not a compile's")
@@ -117,7 +119,10 @@ def verify_input_hash(manifest: dict[str, Any], files: Sequence[Path]) -> str | 
     except (OSError, TypeError, ValueError) as err:  # an input vanished; odd options
         return f"cannot be checked ({err})"
     if digest != recorded:
-        return "is stale (the domain, problem or spec files are not those it was compiled from)"
+        return (
+            "is stale (the domain, problem or spec files are not those it was compiled "
+            "from; cdp-compile again)"
+        )
     return None
 
 
