@@ -221,10 +221,12 @@ def _cut_manifest(root: Path) -> None:
     path.write_bytes(data[: len(data) // 2])
 
 
-def _fifo_manifest(root: Path) -> None:
-    path = root / "build" / "kitchen" / "manifest.json"
-    path.unlink()
-    os.mkfifo(path)
+def _fifo(rel: str) -> Callable[[Path], None]:
+    def edit(root: Path) -> None:
+        (root / rel).unlink()
+        os.mkfifo(root / rel)
+
+    return edit
 
 
 def _rm(rel: str) -> Callable[[Path], None]:
@@ -260,8 +262,13 @@ UNTRUSTED: dict[str, tuple[Callable[[Path], None], str]] = {
     "an empty manifest": (_write(MANIFEST, b""), "not valid JSON"),
     "a manifest not in UTF-8": (_write(MANIFEST, b"\xff{}"), "not valid JSON"),
     "a manifest that is a list": (_write(MANIFEST, b"[]"), "not an object"),
-    "a manifest that is a FIFO": (_fifo_manifest, "not a regular file"),
+    "a manifest that is a FIFO": (_fifo(MANIFEST), "not a regular file"),
     "no output marker": (_rm("build/kitchen/.cdp-output.json"), "not a compile's"),
+    "a marker that is a FIFO": (_fifo("build/kitchen/.cdp-output.json"), "not a compile's"),
+    "a marker of another tool": (
+        _write("build/kitchen/.cdp-output.json", b'{"tool": "x", "files": ["manifest.json"]}'),
+        "not a compile's",
+    ),
     "a marker without the manifest": (
         _write("build/kitchen/.cdp-output.json", b'{"tool": "cdp_symbolic", "files": []}'),
         "not a compile's",

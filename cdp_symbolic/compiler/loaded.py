@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from cdp_symbolic.artifacts import MARKER, input_hash, read_marker
+from cdp_symbolic.artifacts import MARKER, TOOL, input_hash
 from cdp_symbolic.layout import build_dir
 
 MANIFEST = "manifest.json"
@@ -31,6 +31,7 @@ MANIFEST = "manifest.json"
 FORMAT = 1
 # the kitchen's manifest is 37 kB; a larger one is not a manifest this toolkit wrote
 MAX_MANIFEST_BYTES = 8_000_000
+MAX_MARKER_BYTES = 1_000_000  # a list of file names
 
 
 @dataclass(frozen=True, slots=True)
@@ -61,42 +62,50 @@ def check_build(
         return BuildStatus(
             folder, False, f"has no {MANIFEST} (not compiled; cdp-compile makes loads fast)"
         )
-    marker = read_marker(folder)
-    if marker is None or MANIFEST not in (marker.get("files") or ()):
+    marker = read_json(folder / MARKER, MAX_MARKER_BYTES)
+    if (
+        isinstance(marker, str)
+        or marker.get("tool") != TOOL
+        or not isinstance(marker.get("files"), list)
+        or MANIFEST not in marker["files"]
+    ):
         return BuildStatus(folder, False, f"has no {MARKER} listing {MANIFEST}: not a compile's")
-    manifest = read_manifest(folder / MANIFEST)
+    manifest = read_json(folder / MANIFEST, MAX_MANIFEST_BYTES)
     if isinstance(manifest, str):
         return BuildStatus(folder, False, manifest)
     why = verify_input_hash(manifest, files)
     return BuildStatus(folder, why is None, why or "")
 
 
-def read_manifest(path: Path) -> dict[str, Any] | str:
-    """The manifest as a dict, or why it cannot be read: a regular file under
-    :data:`MAX_MANIFEST_BYTES` holding one JSON object."""
+def read_json(path: Path, limit: int) -> dict[str, Any] | str:
+    """The JSON object in ``path``, or why it cannot be read: it must be a regular file
+    (a FIFO or a device is never opened for a blocking read) of at most ``limit`` bytes
+    holding one JSON object. (The marker's per-file sha256, once it records them, is
+    checked beside this.)"""
+    name = path.name
     try:
-        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)  # a FIFO must not block us
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
     except OSError as err:
-        return f"has an unreadable {MANIFEST} ({err.strerror})"
+        return f"has an unreadable {name} ({err.strerror})"
     try:
         info = os.fstat(fd)
         if not stat.S_ISREG(info.st_mode):
-            return f"has a {MANIFEST} that is not a regular file"
-        if info.st_size > MAX_MANIFEST_BYTES:
-            return f"has a {MANIFEST} over {MAX_MANIFEST_BYTES:,} bytes"
+            return f"has a {name} that is not a regular file"
+        if info.st_size > limit:
+            return f"has a {name} over {limit:,} bytes"
         with os.fdopen(fd, "rb", closefd=False) as f:
-            data = f.read(MAX_MANIFEST_BYTES + 1)
+            data = f.read(limit + 1)
     except OSError as err:
-        return f"has an unreadable {MANIFEST} ({err.strerror})"
+        return f"has an unreadable {name} ({err.strerror})"
     finally:
         os.close(fd)
-    if len(data) > MAX_MANIFEST_BYTES:
-        return f"has a {MANIFEST} over {MAX_MANIFEST_BYTES:,} bytes"
+    if len(data) > limit:
+        return f"has a {name} over {limit:,} bytes"
     try:
-        manifest = json.loads(data.decode("utf-8"))
+        obj = json.loads(data.decode("utf-8"))
     except (UnicodeDecodeError, ValueError):
-        return f"has a {MANIFEST} that is not valid JSON (edited or cut short?)"
-    return manifest if isinstance(manifest, dict) else f"has a {MANIFEST} that is not an object"
+        return f"has a {name} that is not valid JSON (edited or cut short?)"
+    return obj if isinstance(obj, dict) else f"has a {name} that is not an object"
 
 
 def verify_input_hash(manifest: dict[str, Any], files: Sequence[Path]) -> str | None:
