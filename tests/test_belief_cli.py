@@ -252,3 +252,29 @@ def test_batch_answers_each_line_as_it_comes(root, tmp_path: Path) -> None:
     finally:
         proc.kill()
         proc.wait()
+
+
+def test_batch_reader_going_away_is_no_traceback(root) -> None:
+    """``cdp belief --batch ... | head -1``: the closed pipe stops the batch quietly."""
+    import subprocess
+
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parent.parent)}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "cdp_symbolic.cli", *_belief(root, "--batch")],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        env=env,
+    )
+    assert proc.stdin is not None and proc.stdout is not None and proc.stderr is not None
+    proc.stdin.write(b"human:(gather oats)\n")
+    proc.stdin.flush()
+    assert json.loads(proc.stdout.readline())["history"] == ["human:(gather oats)"]
+    proc.stdout.close()
+    try:
+        proc.stdin.write(b"human:(gather oats)\n" * 1000)
+        proc.stdin.close()
+    except BrokenPipeError:
+        pass
+    assert proc.wait(timeout=120) == 1
+    assert "Traceback" not in proc.stderr.read().decode()

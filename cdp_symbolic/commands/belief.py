@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from dataclasses import replace
 from typing import Any, BinaryIO
@@ -165,8 +166,12 @@ def _batch(dom: Any, args: argparse.Namespace, stdin: BinaryIO) -> int:
             out = {"line": n, "error": err.render()}
             sys.stderr.write(err.render() + "\n")
             sys.stderr.flush()
-        sys.stdout.write(json.dumps(out, ensure_ascii=False, allow_nan=False) + "\n")
-        sys.stdout.flush()
+        try:
+            sys.stdout.write(json.dumps(out, ensure_ascii=False, allow_nan=False) + "\n")
+            sys.stdout.flush()
+        except BrokenPipeError:  # the reader went away (``| head``): stop, no traceback
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            return 1
     return 2 if failed else 0
 
 
