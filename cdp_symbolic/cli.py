@@ -89,7 +89,10 @@ def available() -> list[str]:
     ]
 
 
-def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+def build_parser(only: str | None = None, chosen: str | None = None) -> argparse.ArgumentParser:
+    """The ``cdp`` parser (``only``: the ``cdp-<only>`` one). ``chosen``: the command
+    about to run, the only one whose options are built (each command's options import
+    its modules: about 0.15 s for all of them); the others stay listed."""
     if only is not None:
         p = _Parser(prog=f"cdp-{only}", description=HELP[only])
         _module(only).add_arguments(p)
@@ -105,6 +108,8 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name in available():
         sp = sub.add_parser(name, help=HELP[name], description=HELP[name])
+        if chosen is not None and name != chosen:
+            continue
         _module(name).add_arguments(sp)
         _common(sp)
         _with_defaults(sp)
@@ -167,7 +172,8 @@ def _subparser(parser: argparse.ArgumentParser, name: str) -> argparse.ArgumentP
 
 
 def _run(argv: Sequence[str] | None, only: str | None) -> int:
-    parser = build_parser(only)
+    words = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(only, words[0] if words and words[0] in COMMANDS else None)
     args = parser.parse_args(argv)
     logging.basicConfig(
         level=logging.INFO if args.verbose else logging.WARNING,

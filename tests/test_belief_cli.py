@@ -278,3 +278,13 @@ def test_batch_reader_going_away_is_no_traceback(root) -> None:
         pass
     assert proc.wait(timeout=120) == 1
     assert "Traceback" not in proc.stderr.read().decode()
+
+
+@pytest.mark.parametrize("command", ["belief", "eval", "compile", "play"])
+def test_the_parser_built_for_one_command_reads_it_alike(root, command: str) -> None:
+    """cli builds only the options of the command being run: the same namespace."""
+    from cdp_symbolic.cli import build_parser
+
+    argv = [command, str(root / "domains" / "kitchen")]
+    full, one = build_parser().parse_args(argv), build_parser(None, command).parse_args(argv)
+    assert vars(full) == vars(one)
