@@ -280,11 +280,20 @@ def test_batch_reader_going_away_is_no_traceback(root) -> None:
     assert "Traceback" not in proc.stderr.read().decode()
 
 
-@pytest.mark.parametrize("command", ["belief", "eval", "compile", "play"])
-def test_the_parser_built_for_one_command_reads_it_alike(root, command: str) -> None:
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["belief", "--batch", "--hazard", "0.1"],
+        ["eval", "--out", "o", "--trials", "2"],
+        ["compile", "--no-fd"],
+        ["play", "--goal", "Plain Parfait"],
+    ],
+)
+def test_the_parser_built_for_one_command_reads_it_alike(root, argv: list[str]) -> None:
     """cli builds only the options of the command being run: the same namespace."""
     from cdp_symbolic.cli import build_parser
 
-    argv = [command, str(root / "domains" / "kitchen")]
+    command = argv[0]
+    argv = [command, str(root / "domains" / "kitchen"), *argv[1:]]
     full, one = build_parser().parse_args(argv), build_parser(None, command).parse_args(argv)
     assert vars(full) == vars(one)
