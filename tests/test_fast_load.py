@@ -149,7 +149,10 @@ def test_the_fast_load_equals_the_full_load(compiled: Path, tmp_path: Path, capl
     fast, none = _load_logged(caplog, domain)
     full, notes = _load_logged(caplog, domain, build=tmp_path / "nowhere")
     assert none == [] and fast.model._problem is None
-    assert len(notes) == 1 and "has no manifest.json (not compiled)" in notes[0]
+    assert (
+        len(notes) == 1
+        and "has no manifest.json (not compiled; cdp-compile makes loads fast)" in notes[0]
+    )
     assert full.model._problem is not None  # unified-planning read the files
     _assert_same_domain(fast, full)
     # and both equal the repository's own kitchen, as every test loads it
@@ -194,7 +197,7 @@ def _edit_json(key: str, value) -> Callable[[Path], None]:
     def edit(root: Path) -> None:
         path = root / "build" / "kitchen" / "manifest.json"
         data = json.loads(path.read_text())
-        data[key] = value(data[key]) if callable(value) else value
+        data[key] = value(data.get(key)) if callable(value) else value
         path.write_text(json.dumps(data))
 
     return edit
@@ -218,10 +221,12 @@ def _cut_manifest(root: Path) -> None:
     path.write_bytes(data[: len(data) // 2])
 
 
-def _fifo_manifest(root: Path) -> None:
-    path = root / "build" / "kitchen" / "manifest.json"
-    path.unlink()
-    os.mkfifo(path)
+def _fifo(rel: str) -> Callable[[Path], None]:
+    def edit(root: Path) -> None:
+        (root / rel).unlink()
+        os.mkfifo(root / rel)
+
+    return edit
 
 
 def _rm(rel: str) -> Callable[[Path], None]:
@@ -234,8 +239,14 @@ def _rm(rel: str) -> Callable[[Path], None]:
 
 MANIFEST = "build/kitchen/manifest.json"
 UNTRUSTED: dict[str, tuple[Callable[[Path], None], str]] = {
-    "no build": (_rm("build/kitchen"), "has no manifest.json (not compiled)"),
-    "no manifest": (_rm(MANIFEST), "has no manifest.json (not compiled)"),
+    "no build": (
+        _rm("build/kitchen"),
+        "has no manifest.json (not compiled; cdp-compile makes loads fast)",
+    ),
+    "no manifest": (
+        _rm(MANIFEST),
+        "has no manifest.json (not compiled; cdp-compile makes loads fast)",
+    ),
     "an edited spec": (_append("htn_specs/kitchen/oatmeal.yaml", "\n# edited\n"), "is stale"),
     "an edited domain": (_append("domains/kitchen/domain.pddl", "\n; edited\n"), "is stale"),
     "an edited problem": (_append("domains/kitchen/problem.pddl", " "), "is stale"),
@@ -246,12 +257,18 @@ UNTRUSTED: dict[str, tuple[Callable[[Path], None], str]] = {
     "a hash of the wrong type": (_edit_json("input_hash", 7), "without its options"),
     "another toolkit version": (_edit_json("toolkit_version", "0.0.0"), "toolkit '0.0.0'"),
     "another format": (_edit_json("format", 99), "manifest format 99"),
+    "a hide-and-seek manifest": (_edit_json("kind", "hide-and-seek"), "holds a hide-and-seek"),
     "a manifest cut short": (_cut_manifest, "not valid JSON"),
     "an empty manifest": (_write(MANIFEST, b""), "not valid JSON"),
     "a manifest not in UTF-8": (_write(MANIFEST, b"\xff{}"), "not valid JSON"),
     "a manifest that is a list": (_write(MANIFEST, b"[]"), "not an object"),
-    "a manifest that is a FIFO": (_fifo_manifest, "not a regular file"),
+    "a manifest that is a FIFO": (_fifo(MANIFEST), "not a regular file"),
     "no output marker": (_rm("build/kitchen/.cdp-output.json"), "not a compile's"),
+    "a marker that is a FIFO": (_fifo("build/kitchen/.cdp-output.json"), "not a compile's"),
+    "a marker of another tool": (
+        _write("build/kitchen/.cdp-output.json", b'{"tool": "x", "files": ["manifest.json"]}'),
+        "not a compile's",
+    ),
     "a marker without the manifest": (
         _write("build/kitchen/.cdp-output.json", b'{"tool": "cdp_symbolic", "files": []}'),
         "not a compile's",
