@@ -15,7 +15,7 @@ CHATTY = """
 import sys
 from cdp_symbolic.compiler.worker import serve
 
-def handle(request, send):
+def handle(request, send, cleanup):
     sys.stderr.write("x" * 1_000_000)  # far past a pipe's buffer
     sys.stderr.flush()
     send(b"p", (1, 2))
@@ -64,14 +64,13 @@ import logging, sys, time
 from pathlib import Path
 from cdp_symbolic.compiler.worker import serve
 
-def handle(request, send):
+def handle(request, send, cleanup):
     marker = Path(request)
     logging.getLogger("cdp_symbolic.progress").info("working on %s", marker.name)
+    # armed before the parent may cancel: no window between "ready" and a try block
+    cleanup.callback(marker.write_text, "cleaned up")
     send(b"k", None)
-    try:
-        time.sleep(60)
-    finally:
-        marker.write_text("cleaned up")
+    time.sleep(60)
 
 serve(handle)
 """
@@ -84,8 +83,8 @@ def test_cancel_lets_the_worker_clean_up_and_logs_reach_the_parent(
     job = Worker(_module(tmp_path, monkeypatch, "slow", SLOW_WITH_CLEANUP), "slow")
     marker = tmp_path / "marker"
     job.submit(str(marker))
-    assert job.take() == (b"k", None)  # it is inside its try block now
-    job.cancel()  # SIGTERM first: the finally block runs
+    assert job.take() == (b"k", None)  # its cleanup is armed now
+    job.cancel()  # SIGTERM at once: the cleanup stack runs, wherever the handler was
     assert marker.read_text() == "cleaned up"
     assert job.returncode is not None
     assert any("working on marker" in r.getMessage() for r in caplog.records)

@@ -11,6 +11,7 @@ process, so the bytes are the same either way (a test compares them).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import statistics
 from collections.abc import Callable
@@ -159,7 +160,9 @@ class TableJob:
         return self._worker.returncode
 
 
-def _handle(request: tuple[PolicyBank, TableSpec], send: Send) -> None:
+def _handle(
+    request: tuple[PolicyBank, TableSpec], send: Send, _cleanup: contextlib.ExitStack
+) -> None:
     bank, spec = request
     send(b"r", table_parts(bank, spec, lambda k, n: send(b"p", (k, n))))
 

@@ -16,6 +16,7 @@ with the file's location), then ``f`` with Fast Downward's results and cache.
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -88,7 +89,7 @@ class UpJob:
         self._worker.cancel()
 
 
-def _handle(request: UpRequest, send: Send) -> None:
+def _handle(request: UpRequest, send: Send, _cleanup: contextlib.ExitStack) -> None:
     from cdp_symbolic.compiler.reachability import fd_reachable_cached
     from cdp_symbolic.pddl.reader import read_sources
 

@@ -161,12 +161,19 @@ def _read_frame(stream: IO[bytes]) -> tuple[bytes, Any] | None:
     return kind, pickle.loads(body)
 
 
-def serve(handle: Callable[[Any, Send], None]) -> None:
-    """The worker's side: read the request, let ``handle(request, send)`` answer.
+def serve(handle: Callable[[Any, Send, contextlib.ExitStack], None]) -> None:
+    """The worker's side: read the request, let ``handle(request, send, cleanup)`` answer.
 
     SIGTERM (the parent's cancel) and SIGINT (Ctrl-C, which reaches the whole process
-    group) raise once, so that the handler's cleanup runs and is not interrupted by a
-    second signal. The package's log records go to the parent as ``l`` frames.
+    group) raise once, wherever the handler is. A ``try``/``finally`` in the handler
+    cannot be trusted with that: a signal between a step and its ``try`` (say, right
+    after the handler told the parent it is ready) skips the ``finally``. So ``cleanup``
+    is an :class:`~contextlib.ExitStack` that is armed before the handler runs: a
+    handler registers an undo action (``cleanup.callback(...)``) *before* it acquires
+    what the action undoes or tells the parent it may cancel, and the stack is closed
+    on every way out (return, error, SIGTERM, SIGINT); a signal that comes while it
+    closes is held until it is closed, so the undo actions run whole. The package's
+    log records go to the parent as ``l`` frames.
     """
     out = sys.stdout.buffer
     lock = threading.Lock()  # the heartbeat thread sends too
@@ -177,24 +184,56 @@ def serve(handle: Callable[[Any, Send], None]) -> None:
             out.write(_HEAD.pack(kind, len(body)) + body)
             out.flush()
 
-    def stop(signum: int, _frame: object) -> None:
-        for sig in (signal.SIGTERM, signal.SIGINT):
-            signal.signal(sig, signal.SIG_IGN)
-        raise KeyboardInterrupt if signum == signal.SIGINT else SystemExit(128 + signum)
-
-    for sig in (signal.SIGTERM, signal.SIGINT):
+    stop = _Stop()
+    for sig in _SIGNALS:
         signal.signal(sig, stop)
     _forward_logs(send)
 
     data = sys.stdin.buffer.read()
     if not data:  # the compile stopped before it had a request
         return
+    cleanup = contextlib.ExitStack()
     try:
-        handle(pickle.loads(data), send)
-    except CdpError as err:
-        send(b"e", err)  # it pickles whole (CdpInputError.__reduce__)
-    except Exception:  # noqa: BLE001 - reported to the compile, which raises it
-        send(b"e", traceback.format_exc())
+        try:
+            handle(pickle.loads(data), send, cleanup)
+        except CdpError as err:
+            send(b"e", err)  # it pickles whole (CdpInputError.__reduce__)
+        except Exception:  # noqa: BLE001 - reported to the compile, which raises it
+            send(b"e", traceback.format_exc())
+    finally:
+        try:  # a signal that raises right here still reaches the inner finally
+            stop.closing = True
+        finally:
+            cleanup.close()
+        stop.exit_if_caught()
+
+
+_SIGNALS = (signal.SIGTERM, signal.SIGINT)
+
+
+class _Stop:
+    """The worker's SIGTERM/SIGINT handler: the first signal raises (SystemExit, or
+    KeyboardInterrupt for Ctrl-C) and both are ignored from then on; while the cleanup
+    stack closes it only notes the signal, and the worker exits once it is closed."""
+
+    def __init__(self) -> None:
+        self.closing = False
+        self.caught: int | None = None
+
+    def __call__(self, signum: int, _frame: object) -> None:
+        for sig in _SIGNALS:
+            signal.signal(sig, signal.SIG_IGN)
+        self.caught = signum
+        if not self.closing:
+            raise _exit(signum)
+
+    def exit_if_caught(self) -> None:
+        if self.caught is not None:
+            raise _exit(self.caught)
+
+
+def _exit(signum: int) -> BaseException:
+    return KeyboardInterrupt() if signum == signal.SIGINT else SystemExit(128 + signum)
 
 
 class _Forward(logging.Handler):

@@ -17,6 +17,7 @@ import numpy as np
 
 from cdp_symbolic.inference.divergence import DIVERGENCES
 from cdp_symbolic.policies.bank import PolicyBank
+from cdp_symbolic.reductions import dot
 from cdp_symbolic.types import DoneSet
 
 K = TypeVar("K", bound=Hashable)
@@ -59,9 +60,12 @@ def informativeness(
     d = DIVERGENCES[divergence]
     if weights is None and d.tv_multiple is not None:
         # sum_{i<j} TV_ij = C(n,2) - sum_k sum_{i<j} min(p_ik, p_jk); with a column
-        # sorted ascending, sum_{i<j} min = sum_i v_i (n - 1 - i).
+        # sorted ascending, sum_{i<j} min = sum_i v_i (n - 1 - i). Both sums run left
+        # to right (columns in support order, then ranks), never through BLAS: the
+        # CDP table repeats these operations (precompute._tv_of_block), bit for bit.
         srt = np.sort(mat, axis=0)
-        mins = float(np.arange(n - 1, -1, -1, dtype=float) @ srt.sum(axis=1))
+        ranks = np.cumsum(srt, axis=1)[:, -1]
+        mins = dot(np.arange(n - 1, -1, -1, dtype=float), ranks)
         tv = max(0.0, n * (n - 1) / 2 - mins)
         return tv * d.tv_multiple
     dm = d.matrix(mat)

@@ -69,7 +69,7 @@ def disjoint_matrix(p: np.ndarray) -> np.ndarray:
     a set; two such policies disagree for sure only when their sets are disjoint. For
     deterministic policies this equals ``count``.
     """
-    s = (p > 0).astype(float)
+    s = (p > 0).astype(np.int64)  # integer products: exact, and no BLAS
     return (s @ s.T == 0).astype(float)
 
 

@@ -26,6 +26,7 @@ from cdp_symbolic.inference.cdp import History, score
 from cdp_symbolic.inference.divergence import DIVERGENCES
 from cdp_symbolic.policies.bank import PolicyBank
 from cdp_symbolic.policies.sampling import sample_sequence
+from cdp_symbolic.reductions import row_dots
 from cdp_symbolic.types import DoneSet
 
 QUANTILE = 0.95
@@ -298,16 +299,16 @@ def _tv_of_block(plan: _Plan, values: np.ndarray, n: int) -> np.ndarray:
 
     There, each column of the goals' matrix is sorted and the sorted columns are
     added rank by rank, first column to last; then ``C(n,2) - ranks . (n-1, ..., 0)``
-    is one BLAS dot product. A column's sorted values are zeros below its owners'
-    sorted values, and adding an exact zero changes nothing, so each column (the
-    steps in vocabulary order, then "finished") adds only its owners' sorted values
-    into the top ranks.
+    with the products added left to right (:func:`~cdp_symbolic.reductions.dot`, no
+    BLAS, so the same bits on every CPU). A column's sorted values are zeros below its
+    owners' sorted values, and adding an exact zero changes nothing, so each column
+    (the steps in vocabulary order, then "finished") adds only its owners' sorted
+    values into the top ranks.
     """
     ranks = np.zeros((values.shape[1], n))
     for ent in plan.columns:
         ranks[:, n - len(ent) :] += np.sort(values[ent].T, axis=1)
-    weights = np.arange(n - 1, -1, -1, dtype=float)
-    mins = np.matmul(ranks[:, None, :], weights[:, None])[:, 0, 0]  # one dot per row
+    mins = row_dots(ranks, np.arange(n - 1, -1, -1, dtype=float))
     return np.maximum(0.0, n * (n - 1) / 2 - mins)
 
 

@@ -18,6 +18,7 @@ from cdp_symbolic.inference.cdp import History, score
 from cdp_symbolic.planning.rhp import Root
 from cdp_symbolic.planning.tree import Node
 from cdp_symbolic.policies.bank import GoalBank, PolicyBank
+from cdp_symbolic.reductions import dot
 
 
 class Informativeness(Enum):
@@ -57,13 +58,13 @@ class CostOptions:
 def generality(root: Root, leaf: Node) -> float:
     """G(F): P(the joint sequence continues with F | it reached H) under the bank with
     equal weights = sum_g b(g|H) prod_{s in F} pi_g(s | D)."""
-    return min(1.0, max(0.0, float(root.belief @ leaf.lik)))
+    return min(1.0, max(0.0, dot(root.belief, leaf.lik)))
 
 
 def scaled_generality(root: Root, leaf: Node, scale: GScale) -> float:
     """G(F) on the chosen scale; F's length counts the virtual done moves of a done-leaf."""
     if scale is GScale.GOALS:
-        return float(np.clip(root.belief @ (leaf.lik > 0), 0.0, 1.0))
+        return min(1.0, max(0.0, dot(root.belief, (leaf.lik > 0).astype(float))))
     g = generality(root, leaf)
     if scale is GScale.PER_STEP:
         n = len(leaf.path) + len(leaf.tail)
@@ -78,9 +79,10 @@ def future_belief(leaf: Node) -> np.ndarray:
 
 
 def cosine(a: np.ndarray, b: np.ndarray) -> float:
-    # sqrt(x . x) is exactly what np.linalg.norm computes for a 1-D float vector
-    na, nb = math.sqrt(float(a @ a)), math.sqrt(float(b @ b))
-    return float(a @ b) / (na * nb) if na > 0 and nb > 0 else 0.0
+    # the dot products in a fixed order (no BLAS, no np.linalg.norm): the same bits on
+    # every CPU, so ties between leaves break the same way everywhere
+    na, nb = math.sqrt(dot(a, a)), math.sqrt(dot(b, b))
+    return dot(a, b) / (na * nb) if na > 0 and nb > 0 else 0.0
 
 
 def entropy(p: np.ndarray) -> float:
@@ -110,13 +112,13 @@ class CdpCost:
         b = root.belief
         memo = self._norm
         if not memo or memo[0] is not root:
-            memo[:] = [root, math.sqrt(float(b @ b))]
+            memo[:] = [root, math.sqrt(dot(b, b))]
         # cosine(b, bel(F)), computed with exactly its operations
         lik = leaf.lik
         z = lik.sum()
         fb = lik / z if z > 0 else np.zeros_like(lik)
-        na, nb = memo[1], math.sqrt(float(fb @ fb))
-        sim = float(b @ fb) / (na * nb) if na > 0 and nb > 0 else 0.0
+        na, nb = memo[1], math.sqrt(dot(fb, fb))
+        sim = dot(b, fb) / (na * nb) if na > 0 and nb > 0 else 0.0
         info = 1.0 - sim if self.informativeness is Informativeness.SIMILARITY else sim
         j = self.lambda1 * (1.0 - g) + self.lambda2 * info
         return j, {"G": g, "cos": sim, "J": j}
@@ -158,7 +160,7 @@ class GeneralCost:
         got = self.table.get(key)
         if got is None:
             rem = self._remaining(leaf.done)
-            c_task = float(leaf.belief @ rem)
+            c_task = dot(leaf.belief, rem)
             m = score(self.bank, leaf.done, leaf.belief, self.divergence, History.CONDITIONED)
             got = (c_task, m)
             self.table[key] = got

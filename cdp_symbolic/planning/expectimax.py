@@ -25,6 +25,7 @@ from cdp_symbolic.inference.belief import update
 from cdp_symbolic.inference.cdp import History, score
 from cdp_symbolic.planning.costs import entropy
 from cdp_symbolic.planning.tree import Expander, Move, Node, Width
+from cdp_symbolic.reductions import dot
 
 TIE = 1e-12  # relative: first-move values this close tie
 
@@ -102,7 +103,7 @@ class Expectimax:
         if v is None:
             v = np.array([float((g.mask >> bit) & 1) for g in self.ex.bank.goals])
             self._member[bit] = v
-        return max(0.0, 1.0 - float(belief @ v))
+        return max(0.0, 1.0 - dot(belief, v))
 
     def info(self, done: int, belief: np.ndarray) -> float:
         """The leaf term at (done, belief); 0 when lam = 0 (never read)."""
@@ -143,7 +144,7 @@ class Expectimax:
             return got
         self.nodes += 1
         fin = 1.0 - self.ex.unfinished(done)
-        p_end = float(belief @ fin)
+        p_end = dot(belief, fin)
         keep = belief * (1.0 - fin)
         z = keep.sum()
         if p_end > 0 and z > 0:
