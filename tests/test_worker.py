@@ -100,3 +100,31 @@ def test_a_cdp_symbolic_in_the_current_folder_does_not_shadow_ours(
     monkeypatch.chdir(tmp_path)
     rep = compile_domain(root / "domains" / "furniture", tmp_path / "out", opts=Options())
     assert rep.written
+
+
+CLEANUP_UNDER_FIRE = """
+import sys, time
+from pathlib import Path
+from cdp_symbolic.compiler.worker import serve
+
+def handle(request, send, cleanup):
+    def undo():
+        send(b"c", None)  # the parent signals now, while the undo action runs
+        time.sleep(1.0)
+        Path(request).write_text("cleaned up")
+    cleanup.callback(undo)
+
+serve(handle)
+"""
+
+
+def test_a_signal_during_the_cleanup_waits_for_it(tmp_path, monkeypatch) -> None:
+    job = Worker(_module(tmp_path, monkeypatch, "under_fire", CLEANUP_UNDER_FIRE), "fire")
+    marker = tmp_path / "marker"
+    job.submit(str(marker))
+    assert job.take() == (b"c", None)
+    job._proc.terminate()  # SIGTERM inside the undo action: held until the stack is closed
+    job._proc.wait(30)
+    assert marker.read_text() == "cleaned up"
+    assert job.returncode == 128 + 15  # and then the worker exits as SIGTERM asks
+    job.cancel()
