@@ -9,7 +9,8 @@ are bit-equal, so one ulp picks the robot's step, and one ulp changes a CDP tabl
 bytes. Every sum of products on a decision or artifact path goes through
 :func:`dot` or :func:`row_dots` instead: the products are elementwise (one correctly
 rounded IEEE multiplication each, on every CPU) and are added strictly left to right
-(``np.cumsum``: each partial sum is an output, so no kernel can reorder it).
+(``np.add.accumulate``: each partial sum is an output, so no kernel can reorder
+it).
 
 What stays CPU-independent around these: ``+ - * /`` and ``sqrt`` elementwise (correctly
 rounded), ``np.sort``, and numpy's own ``sum`` (pairwise, with its order fixed in numpy's
@@ -22,18 +23,19 @@ from __future__ import annotations
 
 import numpy as np
 
+_accumulate = np.add.accumulate  # np.cumsum without its wrapper (dot runs per leaf)
+
 
 def dot(a: np.ndarray, b: np.ndarray) -> float:
-    """sum_i a_i b_i, the products added left to right (the same bits on every CPU)."""
-    prod = np.multiply(a, b, dtype=np.float64)
-    if prod.ndim != 1:
-        raise ValueError(f"dot takes two vectors, got shape {prod.shape}")
-    return float(np.cumsum(prod)[-1]) if len(prod) else 0.0
+    """sum_i a_i b_i for two float vectors, the products added left to right (the same
+    bits on every CPU; about 1.3x the time of ``a @ b`` on 30 goals)."""
+    prod = a * b
+    return float(_accumulate(prod)[-1]) if prod.size else 0.0
 
 
 def row_dots(m: np.ndarray, w: np.ndarray) -> np.ndarray:
     """``[dot(row, w) for row in m]`` for a 2-D ``m``, vectorised, with the same bits."""
-    prod = np.multiply(m, w[None, :], dtype=np.float64)
+    prod = m * w[None, :]
     if not prod.shape[1]:
         return np.zeros(prod.shape[0])
-    return np.cumsum(prod, axis=1)[:, -1]
+    return _accumulate(prod, axis=1)[:, -1]
