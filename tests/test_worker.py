@@ -15,7 +15,7 @@ CHATTY = """
 import sys
 from cdp_symbolic.compiler.worker import serve
 
-def handle(request, send):
+def handle(request, send, cleanup):
     sys.stderr.write("x" * 1_000_000)  # far past a pipe's buffer
     sys.stderr.flush()
     send(b"p", (1, 2))
@@ -64,14 +64,13 @@ import logging, sys, time
 from pathlib import Path
 from cdp_symbolic.compiler.worker import serve
 
-def handle(request, send):
+def handle(request, send, cleanup):
     marker = Path(request)
     logging.getLogger("cdp_symbolic.progress").info("working on %s", marker.name)
+    # armed before the parent may cancel: no window between "ready" and a try block
+    cleanup.callback(marker.write_text, "cleaned up")
     send(b"k", None)
-    try:
-        time.sleep(60)
-    finally:
-        marker.write_text("cleaned up")
+    time.sleep(60)
 
 serve(handle)
 """
@@ -84,8 +83,8 @@ def test_cancel_lets_the_worker_clean_up_and_logs_reach_the_parent(
     job = Worker(_module(tmp_path, monkeypatch, "slow", SLOW_WITH_CLEANUP), "slow")
     marker = tmp_path / "marker"
     job.submit(str(marker))
-    assert job.take() == (b"k", None)  # it is inside its try block now
-    job.cancel()  # SIGTERM first: the finally block runs
+    assert job.take() == (b"k", None)  # its cleanup is armed now
+    job.cancel()  # SIGTERM at once: the cleanup stack runs, wherever the handler was
     assert marker.read_text() == "cleaned up"
     assert job.returncode is not None
     assert any("working on marker" in r.getMessage() for r in caplog.records)
@@ -101,3 +100,31 @@ def test_a_cdp_symbolic_in_the_current_folder_does_not_shadow_ours(
     monkeypatch.chdir(tmp_path)
     rep = compile_domain(root / "domains" / "furniture", tmp_path / "out", opts=Options())
     assert rep.written
+
+
+CLEANUP_UNDER_FIRE = """
+import sys, time
+from pathlib import Path
+from cdp_symbolic.compiler.worker import serve
+
+def handle(request, send, cleanup):
+    def undo():
+        send(b"c", None)  # the parent signals now, while the undo action runs
+        time.sleep(1.0)
+        Path(request).write_text("cleaned up")
+    cleanup.callback(undo)
+
+serve(handle)
+"""
+
+
+def test_a_signal_during_the_cleanup_waits_for_it(tmp_path, monkeypatch) -> None:
+    job = Worker(_module(tmp_path, monkeypatch, "under_fire", CLEANUP_UNDER_FIRE), "fire")
+    marker = tmp_path / "marker"
+    job.submit(str(marker))
+    assert job.take() == (b"c", None)
+    job._proc.terminate()  # SIGTERM inside the undo action: held until the stack is closed
+    job._proc.wait(30)
+    assert marker.read_text() == "cleaned up"
+    assert job.returncode == 128 + 15  # and then the worker exits as SIGTERM asks
+    job.cancel()
