@@ -162,7 +162,8 @@ def test_store_schema_tokens_and_turns(tmp_path):
     db = tmp_path / "x" / "sessions.db"
     st = open_store(db, {"domain": "/d"})
     marker = json.loads((db.parent / ".cdp-output.json").read_text())
-    assert marker["files"] == ["sessions.db"] and marker["command"] == "python-api"
+    assert marker["files"] == ["sessions.db", "sessions.db-shm", "sessions.db-wal"]
+    assert marker["command"] == "python-api"
     raw = sqlite3.connect(db)
     assert raw.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
     assert raw.execute("PRAGMA user_version").fetchone()[0] == 1

@@ -57,6 +57,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="with --joint: comma-separated robot methods, cycled over the "
         "episodes (default cdp,recursive-bayes,passive)",
     )
+    p.add_argument(
+        "--from-sessions",
+        metavar="DIR",
+        help="label real people's traces (a cdp sessions export folder) with the exact "
+        "joint filter, in --joint's schema (docs/live.md)",
+    )
     p.add_argument("--specs")
     p.add_argument("--json", action="store_true", help="print the dataset card as JSON")
 
@@ -69,6 +75,10 @@ def run(args: argparse.Namespace) -> int:
     from cdp_symbolic.learning.dataset import Format, build_dataset
     from cdp_symbolic.learning.predictor import domain_hash
 
+    if args.from_sessions:
+        from cdp_symbolic.commands.sessions import dataset_from_sessions
+
+        return dataset_from_sessions(args)
     if args.robots is not None and not args.joint:
         raise CdpInputError("--robots needs --joint", path="--robots")
     if args.joint:

@@ -67,3 +67,48 @@ def run(args: argparse.Namespace) -> int:
     out.print(f"{len(sessions)} session(s), {n} finished collaborative episode(s)")
     out.print(f"wrote {', '.join(files)} to {args.out}")
     return 0
+
+
+def dataset_from_sessions(args: argparse.Namespace) -> int:
+    """``cdp dataset DOMAIN_DIR --from-sessions DIR --out OUT`` (docs/live.md)."""
+    from pathlib import Path
+
+    from cdp_symbolic.artifacts import check_output, current_policy
+    from cdp_symbolic.commands.output import console, print_json
+    from cdp_symbolic.compiler.pipeline import load
+    from cdp_symbolic.errors import CdpInputError
+    from cdp_symbolic.learning.predictor import domain_hash
+    from cdp_symbolic.serve.session_data import build_session_dataset
+
+    if args.joint or args.switch_prob > 0.0 or args.robots is not None:
+        raise CdpInputError(
+            "--from-sessions takes the traces as they are: no --joint, --robots or --switch-prob",
+            path="--from-sessions",
+        )
+    if args.format != "jsonl":
+        raise CdpInputError("--from-sessions writes JSONL only", path="--format")
+    source = Path(args.from_sessions)
+    policy = current_policy()
+    check_output(
+        args.out, type(policy)(policy.command, policy.force, (*policy.protected, source), "--out")
+    )
+    dom = load(args.domain_dir, args.specs, max_ground_actions=args.max_ground_actions)
+    card = build_session_dataset(
+        dom.task,
+        dom.bank,
+        source,
+        Path(args.out),
+        domain=dom.name,
+        domain_hash=domain_hash(dom),
+        val_fraction=args.val_fraction,
+    )
+    if args.json:
+        print_json(card)
+        return 0
+    c = card["counts"]
+    console().print(
+        f"{c['train'] + c['val']} real episodes ({c['train']} train, {c['val']} val), "
+        f"{c['train_prefixes'] + c['val_prefixes']} human steps labelled by the exact "
+        f"joint filter; wrote {args.out}"
+    )
+    return 0

@@ -361,11 +361,14 @@ def open_store(db: Path | str, meta: dict[str, str]) -> Store:
     refused, as for every output.
     """
     from cdp_symbolic.artifacts import (
+        MARKER,
         OutputRefused,
         check_output,
         current_policy,
+        dumps,
         read_marker,
         staged_dir,
+        write_file_atomic,
     )
 
     db = Path(db)
@@ -384,6 +387,11 @@ def open_store(db: Path | str, meta: dict[str, str]) -> Store:
     else:
         with staged_dir(folder, policy) as tmp:
             Store(tmp / db.name).close()
+        # SQLite's own companions (a read-only reader leaves them) are ours too
+        marker = read_marker(folder) or {}
+        extra = {db.name + "-wal", db.name + "-shm"}
+        marker["files"] = sorted(set(marker.get("files", [])) | extra)
+        write_file_atomic(folder / MARKER, dumps(marker), checked=True)
         store = Store(db)
     old = store.meta()
     for key, value in meta.items():
