@@ -286,3 +286,72 @@ def test_robot_stack_sees_internals_without_a_study(domain, tmp_path):
     page = c.get("/")
     assert page.status_code == 200 and '<script src="/app.js">' in page.text
     assert "http" not in c.get("/app.js").text.replace("http://127.0.0.1", "")  # no CDN
+
+
+@pytest.fixture(scope="module")
+def hideseek(root):
+    from cdp_symbolic.serve.game import load_domain
+
+    return load_domain(root / "domains" / "hide_and_seek" / "small-dense-room")
+
+
+HS_STUDY = """
+methods: [cdp, min-distance]
+consent: You will hide from a robot.
+"""
+
+
+def test_hide_and_seek_over_the_api(hideseek, tmp_path):
+    import numpy as np
+
+    p = tmp_path / "study.yaml"
+    p.write_text(HS_STUDY)
+    study = load_study(p, list(hideseek.methods), list(hideseek.goals))
+    store = open_store(tmp_path / "db" / "sessions.db", {"domain": "hs"})
+    svc = Service(hideseek, store, method="cdp", options=None, study=study)
+    c = TestClient(build_app(svc))
+    r = c.post("/api/sessions", json={"participant": "h0"}).json()
+    sid, tok = r["id"], r["token"]
+    s = r["state"]
+    assert CONTRACT <= set(s) and s["agent"] == "hider" and s["turn"] == "human"
+    assert set(s["view"]) >= {"rows", "cols", "hider", "visible", "seeker"}
+    assert "internals" not in s and "belief" not in json.dumps(s)
+    url = f"/api/sessions/{sid}/human"
+    walls = sorted({"N", "NE", "E", "SE", "S", "SW", "W", "NW"} - set(s["legal"]))
+    if walls:
+        resp = c.post(url, json={"step": walls[0]}, headers=auth(tok))
+        assert resp.status_code == 409 and "not legal" in resp.json()["error"]
+    assert c.post(url, json={"step": "(jump)"}, headers=auth(tok)).status_code == 400
+    assert svc.store.turns(sid) == []
+    move = s["legal"][0]
+    word = {"N": "north", "S": "south", "E": "east", "W": "west", "stay": "stay"}.get(move)
+    body = {"text": f"I'll go {word}"} if word else {"step": move.lower()}
+    resp = c.post(url, json=body, headers=auth(tok)).json()
+    assert (
+        resp["parsed"] == move
+        and resp["robot"]["why"] == f"The seeker moves {resp['robot']['step']}."
+    )
+    rng = np.random.default_rng(1)
+    state = resp["state"]
+    for _ in range(200):
+        if state["finished"]:
+            break
+        step = state["legal"][int(rng.integers(len(state["legal"])))]
+        state = c.post(url, json={"step": step}, headers=auth(tok)).json()["state"]
+    assert state["finished"]
+    rows = svc.store.turns(sid)
+    assert [[t.agent, t.step] for t in rows] == state["done"]
+    # the Latin square: the second participant starts with the other seeker
+    r2 = c.post("/api/sessions", json={"participant": "h1"}).json()
+    assert svc.store.session(r2["id"]).method == "min-distance"
+    # a restarted service rebuilds it exactly
+    store.close()
+    svc2 = Service(
+        hideseek,
+        open_store(tmp_path / "db" / "sessions.db", {"domain": "hs"}),
+        method="cdp",
+        options=None,
+        study=study,
+    )
+    again = TestClient(build_app(svc2)).get(f"/api/sessions/{sid}", headers=auth(tok)).json()
+    assert again["done"] == state["done"] and again["finished"]

@@ -147,3 +147,23 @@ def test_50_concurrent_sessions_lose_and_duplicate_nothing(furniture, root, tmp_
         == SESSIONS
     )
     raw.close()
+
+
+def test_the_example_client_plays_one_episode(root, tmp_path):
+    import subprocess
+    import sys
+
+    db = tmp_path / "db" / "sessions.db"
+    with ServerProcess(root / "domains" / "furniture", db, log=tmp_path / "server.log") as srv:
+        out = subprocess.run(
+            [sys.executable, str(root / "examples" / "play_http.py"), "Chair", srv.base],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+    assert out.returncode == 0, out.stderr
+    n = int(out.stdout.strip().splitlines()[-1].split()[2])
+    raw = sqlite3.connect(db)
+    assert raw.execute("SELECT count(*) FROM turns").fetchone()[0] == n > 0
+    assert raw.execute("SELECT finished FROM sessions").fetchone()[0] is not None
+    raw.close()

@@ -21,17 +21,23 @@ SEATS = {COLLAB: ("human", "robot"), HIDESEEK: ("hider", "seeker")}
 WORKBENCHES = 16
 # hide-and-seek's moves (the Session API's names) and the words a person may type
 MOVES = frozenset(["N", "NE", "E", "SE", "S", "SW", "W", "NW", "stay"])
+_DIRECTIONS = {
+    "N": ("north", "up"),
+    "NE": ("north east", "northeast", "up right"),
+    "E": ("east", "right"),
+    "SE": ("south east", "southeast", "down right"),
+    "S": ("south", "down"),
+    "SW": ("south west", "southwest", "down left"),
+    "W": ("west", "left"),
+    "NW": ("north west", "northwest", "up left"),
+}
 COMPASS = Aliases(
     steps={
-        "N": ("north", "up"),
-        "NE": ("north east", "northeast", "up right"),
-        "E": ("east", "right"),
-        "SE": ("south east", "southeast", "down right"),
-        "S": ("south", "down"),
-        "SW": ("south west", "southwest", "down left"),
-        "W": ("west", "left"),
-        "NW": ("north west", "northwest", "up left"),
-        "stay": ("stay", "wait", "stay here", "hide"),
+        **{
+            m: tuple(f"{verb}{w}" for w in words for verb in ("", "go ", "move "))
+            for m, words in _DIRECTIONS.items()
+        },
+        "stay": ("stay", "wait", "stay here", "hide", "stay put"),
     }
 )
 
@@ -50,8 +56,10 @@ class RobotMove:
         return {"step": self.step, "why": self.why if internals else self.plain_why}
 
 
-def plain_why(step: str | None) -> str:
+def plain_why(step: str | None, kind: str = "collab") -> str:
     """A why that shows neither the belief nor the robot's search."""
+    if kind == HIDESEEK:
+        return f"The seeker moves {step}."
     if step is None:
         return "I wait: none of my steps helps now."
     return f"I do {step}: of the steps I can take, it helps most with what you may be making."
@@ -203,7 +211,7 @@ class LiveGame:
             if p.runner_up is None
             else [p.runner_up[0], {k: round(float(v), 6) for k, v in p.runner_up[1].items()}],
         }
-        return RobotMove(p.step, p.why, plain_why(p.step), internals)
+        return RobotMove(p.step, p.why, plain_why(p.step, self.domain.kind), internals)
 
     # -- what the page draws ----------------------------------------------------------
 

@@ -312,7 +312,9 @@ class Service:
             robot = [t for t in turns if t.agent == game.robot]
             if robot:
                 t = robot[-1]
-                live.last = RobotMove(t.step, t.why or "", plain_why(t.step), t.proposal or {})
+                live.last = RobotMove(
+                    t.step, t.why or "", plain_why(t.step, self.domain.kind), t.proposal or {}
+                )
             replies = self._robot_turns(game)
             if replies or (game.finished and row.finished is None):
                 self._commit(live, [_turn_record(game, r) for r in replies])

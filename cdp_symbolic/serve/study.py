@@ -55,9 +55,11 @@ class Study:
     items: tuple[Item, ...]
     show_internals: bool = False
 
-    def episodes(self, participant: int) -> list[tuple[str, str]]:
+    def episodes(self, participant: int) -> list[tuple[str, str | None]]:
         """Participant ``participant``'s (method, goal) episodes, in play order."""
         k, n = self.goals_per_participant, len(self.goals)
+        if n == 0:  # a domain whose person has no goal to assign (hide-and-seek)
+            return [(m, None) for m in latin_row(self.methods, participant)]
         goals = [self.goals[(participant * k + j) % n] for j in range(k)]
         return [(m, g) for m in latin_row(self.methods, participant) for g in goals]
 
@@ -119,9 +121,11 @@ def load_study(path: Path | str, methods: list[str], goals: list[str]) -> Study:
     for key, (k, _) in top.items():
         if key not in known:
             raise ctx.err(k, f"unknown key {key!r}", hint=suggest(key, known))
-    for key in ("methods", "goals", "consent"):
+    for key in ("methods", "goals", "consent") if goals else ("methods", "consent"):
         if key not in top:
             raise ctx.err(root, f"the study needs {key!r}")
+    if not goals and "goals" in top:
+        raise ctx.err(top["goals"][0], "this domain assigns no goals (the person plays freely)")
 
     def names(key: str, allowed: list[str]) -> tuple[str, ...]:
         node = top[key][1]
@@ -137,7 +141,8 @@ def load_study(path: Path | str, methods: list[str], goals: list[str]) -> Study:
             raise ctx.err(node, f"expected at least one name in {key}, found none")
         return tuple(out)
 
-    ms, gs = names("methods", methods), names("goals", goals)
+    ms = names("methods", methods)
+    gs = names("goals", goals) if goals else ()
 
     def integer(key: str, default: int, lo: int, hi: int) -> int:
         if key not in top:
@@ -147,7 +152,7 @@ def load_study(path: Path | str, methods: list[str], goals: list[str]) -> Study:
             raise ctx.err(node, f"{key}: expected an integer in [{lo}, {hi}]")
         return ctx.integer(node)
 
-    k = integer("goals_per_participant", len(gs), 1, len(gs))
+    k = integer("goals_per_participant", len(gs), 1, len(gs)) if gs else 0
     seed = integer("seed", 0, 0, 2**63 - 1)
     consent = ctx.scalar(top["consent"][1], "the consent text (a string)")
     scale, items = 5, []
