@@ -99,6 +99,8 @@ RULES: dict[str, Rule] = {
     "lr": POSITIVE,
     "epochs": POSITIVE,
     "time_limit": POSITIVE,
+    "port": Rule(int, 1, 65535),  # cdp serve
+    "max_open": Rule(int, 1, 1_000_000),  # cdp serve
     "alpha": POSITIVE,
     "workers": COUNT,
 }
