@@ -355,3 +355,19 @@ def test_hide_and_seek_over_the_api(hideseek, tmp_path):
     )
     again = TestClient(build_app(svc2)).get(f"/api/sessions/{sid}", headers=auth(tok)).json()
     assert again["done"] == state["done"] and again["finished"]
+
+
+def test_a_stored_session_that_does_not_replay_is_a_409(domain, tmp_path):
+    db = tmp_path / "db" / "sessions.db"
+    svc, c = make(domain, db)
+    r = c.post("/api/sessions", json={"goal": GOAL, "participant": "p0"}).json()
+    legal = r["state"]["legal"]
+    c.post(f"/api/sessions/{r['id']}/human", json={"step": legal[0]}, headers=auth(r["token"]))
+    svc.store.close()
+    raw = sqlite3.connect(db)
+    raw.execute("UPDATE turns SET step = '(pour yogurt glass)' WHERE idx = 1")
+    raw.commit()
+    raw.close()
+    _, c2 = make(domain, db)
+    resp = c2.get(f"/api/sessions/{r['id']}", headers=auth(r["token"]))
+    assert resp.status_code == 409 and "does not replay" in resp.json()["error"]

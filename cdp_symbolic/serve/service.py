@@ -299,15 +299,18 @@ class Service:
             row = self.store.session(sid)
             assert row is not None
             turns = self.store.turns(sid)
-            game = LiveGame.open(
-                self.domain,
-                row.method,
-                self.options,
-                row.seed,
-                row.goal,
-                row.trial,
-                turns=[(t.agent, t.step) for t in turns],
-            )
+            try:
+                game = LiveGame.open(
+                    self.domain,
+                    row.method,
+                    self.options,
+                    row.seed,
+                    row.goal,
+                    row.trial,
+                    turns=[(t.agent, t.step) for t in turns],
+                )
+            except CdpInputError as err:  # another domain or toolkit version stored it
+                raise ApiError(409, f"the stored session does not replay: {err.message}") from err
             live = _Live(game, row, turns=len(turns))
             robot = [t for t in turns if t.agent == game.robot]
             if robot:
