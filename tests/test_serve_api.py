@@ -355,6 +355,15 @@ def test_hide_and_seek_over_the_api(hideseek, tmp_path):
     )
     again = TestClient(build_app(svc2)).get(f"/api/sessions/{sid}", headers=auth(tok)).json()
     assert again["done"] == state["done"] and again["finished"]
+    # exported as cdp eval's hide-and-seek record, rebuilt from the stored moves
+    from cdp_symbolic.serve.export import export_hideseek_files, read_db
+
+    meta, sessions = read_db(tmp_path / "db" / "sessions.db")
+    files = export_hideseek_files(hideseek.loaded, meta, sessions)
+    (line,) = [json.loads(x) for x in files["episodes.jsonl"].splitlines()]
+    hider = [s for a, s in state["done"] if a == "hider"]
+    assert line["session"] == sid and line["method"] == "cdp" and len(line["trace"]) == len(hider)
+    assert {"caught", "steps", "sightings", "start"} <= set(line)
 
 
 def test_a_stored_session_that_does_not_replay_is_a_409(domain, tmp_path):

@@ -49,8 +49,8 @@ def run(args: argparse.Namespace) -> int:
         out.print(files["results.md"])
         out.print(f"wrote {', '.join(files)} to {args.out}")
         return 0
-    from cdp_symbolic.compiler.pipeline import load
-    from cdp_symbolic.serve.export import export_files, read_db
+    from cdp_symbolic.serve.export import export_files, export_hideseek_files, read_db
+    from cdp_symbolic.serve.game import COLLAB, load_domain
 
     meta, sessions = read_db(source)
     domain_dir = args.domain or meta.get("domain")
@@ -60,11 +60,15 @@ def run(args: argparse.Namespace) -> int:
             "pass --domain DIR",
             path="--domain",
         )
-    dom = load(domain_dir, parse_up=False)
-    files = export_files(dom, meta, sessions)
+    dom = load_domain(domain_dir)
+    if dom.kind == COLLAB:
+        files = export_files(dom.loaded, meta, sessions)
+    else:
+        files = export_hideseek_files(dom.loaded, meta, sessions)
     write_dir_atomic(Path(args.out), files)
     n = files["episodes.jsonl"].count("\n")
-    out.print(f"{len(sessions)} session(s), {n} finished collaborative episode(s)")
+    kind = "collaborative" if dom.kind == COLLAB else "hide-and-seek"
+    out.print(f"{len(sessions)} session(s), {n} finished {kind} episode(s)")
     out.print(f"wrote {', '.join(files)} to {args.out}")
     return 0
 

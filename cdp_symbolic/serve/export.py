@@ -357,6 +357,12 @@ def report_files(folder: Path) -> dict[str, str | bytes]:
             f"expected a folder written by cdp sessions export (no {EXPORT_CARD})", path=folder
         )
     card = json.loads(card_path.read_text(encoding="utf-8"))
+    if card.get("kind") == "hideseek":
+        raise CdpInputError(
+            "a hide-and-seek export: its episodes.jsonl is cdp eval's hide-and-seek record; "
+            "the report covers collaborative sessions",
+            path=card_path,
+        )
     lines = read_jsonl(folder / "episodes.jsonl")
     episodes = [episode_from_json(d) for d in lines]
     methods = list(dict.fromkeys(e.method for e in episodes))
@@ -431,3 +437,73 @@ def _questionnaire_md(q: dict[str, Any]) -> str:
         ]
         lines.append(f"| {m} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def export_hideseek_files(
+    scenario: Any, meta: dict[str, str], sessions: list[Stored]
+) -> dict[str, str]:
+    """A hide-and-seek database's export: every finished session rebuilt exactly
+    (``HideSeekSession.resume``) and written as ``cdp eval``'s hide-and-seek record
+    (``experiment.record_json``) plus ``participant`` and ``session``."""
+    from cdp_symbolic.artifacts import dumps, jsonl
+    from cdp_symbolic.scenarios.hide_seek.experiment import record_json
+    from cdp_symbolic.session import HideSeekSession
+
+    lines, summary, answers = [], [], []
+    for s in sessions:
+        r = s.row
+        summary.append(
+            {
+                "session": r["id"],
+                "participant": r["participant"],
+                "participant_index": s.participant_index,
+                "kind": r["kind"],
+                "method": r["method"],
+                "seed": r["seed"],
+                "episode": r["episode"],
+                "turns": len(s.turns),
+                "finished": r["finished"] is not None,
+            }
+        )
+        if s.answers:
+            answers.append(
+                {
+                    "session": r["id"],
+                    "participant": r["participant"],
+                    "method": r["method"],
+                    "goal": None,
+                    "answers": s.answers,
+                }
+            )
+        if r["finished"] is None or r["kind"] != "hideseek":
+            continue
+        game = HideSeekSession.resume(
+            scenario,
+            r["method"],
+            None,
+            r["seed"],
+            r["goal"],
+            [(t["agent"], t["step"]) for t in s.turns],
+            trial=r["trial"],
+        )
+        lines.append(
+            {
+                **record_json(scenario, game.record()),
+                "participant": r["participant"],
+                "session": r["id"],
+            }
+        )
+    card = {
+        "source": "cdp serve sessions database",
+        "kind": "hideseek",
+        "domain": meta.get("domain"),
+        "sessions": len(sessions),
+        "episodes": len(lines),
+        "files": ["episodes.jsonl", "answers.jsonl", "sessions.json"],
+    }
+    return {
+        EXPORT_CARD: dumps(card),
+        "episodes.jsonl": jsonl(lines),
+        "answers.jsonl": jsonl(answers),
+        "sessions.json": dumps(summary),
+    }
