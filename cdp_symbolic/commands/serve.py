@@ -96,6 +96,11 @@ def run(args: argparse.Namespace) -> int:
     from cdp_symbolic.serve.app import build_app
 
     service = build_service(args)
+    if args.host not in ("127.0.0.1", "localhost", "::1"):
+        sys.stderr.write(
+            f"warning: --host {args.host} exposes the sessions beyond this machine, over "
+            "plain HTTP (tokens travel in clear): put TLS in front of it\n"
+        )
     host = "[" + args.host + "]" if ":" in args.host else args.host
     sys.stderr.write(
         f"cdp serve: {service.domain.name} ({service.domain.kind}), method {service.method}, "
