@@ -164,6 +164,14 @@ def test_every_error_is_a_4xx_that_changes_nothing(domain, tmp_path):
         body = resp.json()
         assert set(body) == {"error"} and text in body["error"], (i, body)
 
+    # refused sessions left no participant behind
+    raw = sqlite3.connect(svc.store.path)
+    assert raw.execute("SELECT name FROM participants ORDER BY idx").fetchall() == [
+        ("p0",),
+        ("p1",),
+    ]
+    raw.close()
+
     # streamed (chunked) bodies are bounded too
     def chunks():
         for _ in range(100):

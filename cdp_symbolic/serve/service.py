@@ -113,7 +113,7 @@ class Service:
                     raise ApiError(
                         400, "a study assigns the method, goal and seed; send only participant"
                     )
-                idx = self.store.participant_index(participant)
+                idx = self.store.peek_participant(participant)
                 plan = self.study.episodes(idx)
                 k = self.store.count_sessions(participant)
                 if k >= len(plan):
@@ -123,7 +123,7 @@ class Service:
                 method, goal = plan[k]
                 seed, trial, episode = self.study.seed, idx, k
             else:
-                idx = self.store.participant_index(participant)
+                idx = self.store.peek_participant(participant)
                 method = method or self.method
                 seed = 0 if seed is None else seed
                 trial, episode = idx, self.store.count_sessions(participant)

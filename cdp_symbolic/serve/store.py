@@ -201,6 +201,17 @@ class Store:
 
         return tx()
 
+    def peek_participant(self, name: str) -> int:
+        """The participant's index, or the one :meth:`create` would give them (nothing
+        is written)."""
+        with self._lock:
+            row = self._db.execute(
+                "SELECT idx FROM participants WHERE name = ?", (name,)
+            ).fetchone()
+            if row:
+                return int(row[0])
+            return int(self._db.execute("SELECT count(*) FROM participants").fetchone()[0])
+
     def participant_index(self, name: str) -> int:
         """The participant's index, given on first sight (in order of arrival)."""
         with self._lock, self._tx():
@@ -239,6 +250,11 @@ class Store:
         transaction; returns the row and the token (only its digest is stored)."""
         sid, token, now = secrets.token_hex(16), new_token(), time.time()
         with self._lock, self._tx():
+            self._db.execute(  # a new participant joins in the same transaction
+                "INSERT OR IGNORE INTO participants(name, idx) "
+                "VALUES (?, (SELECT count(*) FROM participants))",
+                (participant,),
+            )
             self._db.execute(
                 f"INSERT INTO sessions({_COLS}, token_sha256) "
                 "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, NULL, ?)",
