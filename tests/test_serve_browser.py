@@ -34,6 +34,16 @@ ARGS = [
 pytestmark = pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="no /usr/bin/chromium")
 
 MAPS = "hide_and_seek/small-dense-room"
+STUDY = """
+methods: [cdp, passive]
+goals: [Stool]
+consent: You will build a stool with a robot. You may stop at any time.
+questionnaire:
+  scale: 5
+  items:
+    - {id: understood, text: "The robot understood what I was building."}
+    - {id: helpful, text: "The robot was helpful."}
+"""
 
 
 @pytest.fixture(scope="module")
@@ -48,6 +58,14 @@ def servers(root, tmp_path_factory):
         )
         for name in ("kitchen", "furniture", MAPS)
     }
+    (tmp / "study.yaml").write_text(STUDY)
+    procs["study"] = ServerProcess(
+        root / "domains" / "furniture",
+        tmp / "study" / "sessions.db",
+        "--study",
+        str(tmp / "study.yaml"),
+        log=tmp / "study.log",
+    )
     try:
         for p in procs.values():
             p.start()
@@ -210,3 +228,46 @@ def test_hide_and_seek_episode_by_keys(servers, page):
     assert [[a, s] for _, _, a, s in rows] == state["done"]
     assert len(rows) == n or len(rows) == n - 1  # the last turn may be the hider's
     assert all(a in ("hider", "seeker") for _, _, a, _ in rows)
+
+
+def test_a_study_in_the_page_consent_play_questionnaire(servers, page, furniture):
+    from cdp_symbolic.serve.client import goal_follower
+
+    srv = servers["study"]
+    page.goto(srv.base + "/")
+    page.evaluate("sessionStorage.clear()")
+    page.goto(srv.base + "/")
+    page.wait_for_selector("#consent", state="visible")
+    assert "build a stool" in page.inner_text("#consent-text")
+    assert not page.is_visible("#method") and not page.is_visible("#goal")
+    page.fill("#participant", "dana")
+    page.click("#start-btn")
+    page.wait_for_selector("#game", state="visible")
+    assert page.inner_text("#goal-name") == "Stool"
+    choose = goal_follower(furniture.bank, "Stool")
+    for _ in range(100):
+        state = page.evaluate("state")
+        if state["finished"]:
+            break
+        assert "internals" not in state
+        n = len(state["done"])
+        page.click(f".step-btn[data-step='{choose(state)}']")
+        wait_done(page, n + 1)
+        page.wait_for_function("n => state.done.length > n", arg=n)
+        why = page.inner_text("#robot-why")
+        assert "likely" not in why and "cost" not in why  # no belief, no search
+    page.wait_for_selector("#q-form", state="visible")
+    assert not page.is_visible("#internals")
+    page.check("input[name='understood'][value='4']")
+    page.check("input[name='helpful'][value='5']")
+    page.click("#q-submit")
+    page.wait_for_selector("#q-thanks", state="visible")
+    raw = sqlite3.connect(f"file:{srv.db}?mode=ro", uri=True)
+    rows = raw.execute("SELECT item, value FROM answers ORDER BY item").fetchall()
+    method = raw.execute("SELECT method FROM sessions").fetchone()[0]
+    raw.close()
+    assert rows == [("helpful", 5), ("understood", 4)] and method == "cdp"
+    # the next episode: the other method, for the same participant
+    page.click("#next-btn")
+    page.wait_for_selector("#start-form", state="visible")
+    assert page.input_value("#participant") == "dana"
