@@ -162,7 +162,8 @@ def test_furniture_episode_by_typed_sentences(servers, page, furniture):
     # an unclear sentence: the page asks, offering three steps, and nothing is done
     page.fill("#say-input", "hmm, that thing")
     page.press("#say-input", "Enter")
-    page.wait_for_selector("#choices", state="visible")
+    page.wait_for_function("() => document.body.dataset.busy === '0'")
+    assert page.is_visible("#choices")
     assert page.locator(".choice-btn").count() == 3
     assert page.locator("#done li").count() == 0
     direct = 0
@@ -170,12 +171,7 @@ def test_furniture_episode_by_typed_sentences(servers, page, furniture):
         step = turns[k][1]
         page.fill("#say-input", sentence(step))
         page.press("#say-input", "Enter")
-        page.wait_for_function(
-            "k => !document.getElementById('choices').hidden || "
-            "document.querySelectorAll('#done li').length > k || "
-            "!document.getElementById('finished').hidden",
-            arg=k,
-        )
+        page.wait_for_function("() => document.body.dataset.busy === '0'")
         if page.is_visible("#choices") and page.locator("#done li").count() == k:
             page.click(f".choice-btn[data-step='{step}']")  # the page asked: choose
         else:
@@ -184,7 +180,7 @@ def test_furniture_episode_by_typed_sentences(servers, page, furniture):
         if k + 1 < len(turns):
             assert page.inner_text("#robot-step") == turns[k + 1][1]
     page.wait_for_selector("#finished", state="visible")
-    assert direct >= (len(turns) + 1) // 2 - 1  # plain sentences are understood
+    assert direct >= (len(turns) + 1) // 2 - 1, direct  # plain sentences are understood
     rows = stored(srv.db)
     assert [(a, s) for _, _, a, s in rows] == turns
 

@@ -33,6 +33,7 @@ function show(section) {
 }
 
 async function boot() {
+  document.body.dataset.busy = "0";
   info = await api("GET", "/api/info");
   $("title").textContent = "cdp serve: " + info.domain;
   if (info.study) {
@@ -74,6 +75,8 @@ async function start(ev) {
 async function play(body) {
   if (busy || !state || state.finished) return;
   busy = true;
+  document.body.dataset.busy = "1";  // tests and screen readers can wait on it
+  $("choices").hidden = true;  // an old question is never answered by a new line
   try {
     const r = await api("POST", "/api/sessions/" + sess.id + "/human", body);
     $("choices").hidden = true;
@@ -94,7 +97,7 @@ async function play(body) {
     }
     render(r.state);
   } catch (e) { say(e.message, true); }
-  finally { busy = false; }
+  finally { busy = false; document.body.dataset.busy = "0"; }
 }
 
 function render(s) {
