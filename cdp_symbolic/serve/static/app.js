@@ -113,6 +113,8 @@ function render(s) {
     $("internals-text").textContent = JSON.stringify(s.internals, null, 1);
   }
   const kitchen = s.view.kind === "collab";
+  document.querySelector("#robot .who").textContent = kitchen ? "Robot:" : "Seeker:";
+  $("say-input").placeholder = kitchen ? "e.g. I'll get the oats" : "e.g. go north";
   $("view").hidden = !kitchen;
   $("hider").hidden = kitchen;
   if (kitchen) drawKitchen(s.view); else drawGrid(s.view);
