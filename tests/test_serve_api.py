@@ -164,6 +164,14 @@ def test_every_error_is_a_4xx_that_changes_nothing(domain, tmp_path):
         body = resp.json()
         assert set(body) == {"error"} and text in body["error"], (i, body)
 
+    # refused sessions left no participant behind
+    raw = sqlite3.connect(svc.store.path)
+    assert raw.execute("SELECT name FROM participants ORDER BY idx").fetchall() == [
+        ("p0",),
+        ("p1",),
+    ]
+    raw.close()
+
     # streamed (chunked) bodies are bounded too
     def chunks():
         for _ in range(100):
@@ -286,3 +294,97 @@ def test_robot_stack_sees_internals_without_a_study(domain, tmp_path):
     page = c.get("/")
     assert page.status_code == 200 and '<script src="/app.js">' in page.text
     assert "http" not in c.get("/app.js").text.replace("http://127.0.0.1", "")  # no CDN
+
+
+@pytest.fixture(scope="module")
+def hideseek(root):
+    from cdp_symbolic.serve.game import load_domain
+
+    return load_domain(root / "domains" / "hide_and_seek" / "small-dense-room")
+
+
+HS_STUDY = """
+methods: [cdp, min-distance]
+consent: You will hide from a robot.
+"""
+
+
+def test_hide_and_seek_over_the_api(hideseek, tmp_path):
+    import numpy as np
+
+    p = tmp_path / "study.yaml"
+    p.write_text(HS_STUDY)
+    study = load_study(p, list(hideseek.methods), list(hideseek.goals))
+    store = open_store(tmp_path / "db" / "sessions.db", {"domain": "hs"})
+    svc = Service(hideseek, store, method="cdp", options=None, study=study)
+    c = TestClient(build_app(svc))
+    r = c.post("/api/sessions", json={"participant": "h0"}).json()
+    sid, tok = r["id"], r["token"]
+    s = r["state"]
+    assert CONTRACT <= set(s) and s["agent"] == "hider" and s["turn"] == "human"
+    assert set(s["view"]) >= {"rows", "cols", "hider", "visible", "seeker"}
+    assert "internals" not in s and "belief" not in json.dumps(s)
+    url = f"/api/sessions/{sid}/human"
+    walls = sorted({"N", "NE", "E", "SE", "S", "SW", "W", "NW"} - set(s["legal"]))
+    if walls:
+        resp = c.post(url, json={"step": walls[0]}, headers=auth(tok))
+        assert resp.status_code == 409 and "not legal" in resp.json()["error"]
+    assert c.post(url, json={"step": "(jump)"}, headers=auth(tok)).status_code == 400
+    assert svc.store.turns(sid) == []
+    move = s["legal"][0]
+    word = {"N": "north", "S": "south", "E": "east", "W": "west", "stay": "stay"}.get(move)
+    body = {"text": f"I'll go {word}"} if word else {"step": move.lower()}
+    resp = c.post(url, json=body, headers=auth(tok)).json()
+    assert (
+        resp["parsed"] == move
+        and resp["robot"]["why"] == f"The seeker moves {resp['robot']['step']}."
+    )
+    rng = np.random.default_rng(1)
+    state = resp["state"]
+    for _ in range(200):
+        if state["finished"]:
+            break
+        step = state["legal"][int(rng.integers(len(state["legal"])))]
+        state = c.post(url, json={"step": step}, headers=auth(tok)).json()["state"]
+    assert state["finished"]
+    rows = svc.store.turns(sid)
+    assert [[t.agent, t.step] for t in rows] == state["done"]
+    # the Latin square: the second participant starts with the other seeker
+    r2 = c.post("/api/sessions", json={"participant": "h1"}).json()
+    assert svc.store.session(r2["id"]).method == "min-distance"
+    # a restarted service rebuilds it exactly
+    store.close()
+    svc2 = Service(
+        hideseek,
+        open_store(tmp_path / "db" / "sessions.db", {"domain": "hs"}),
+        method="cdp",
+        options=None,
+        study=study,
+    )
+    again = TestClient(build_app(svc2)).get(f"/api/sessions/{sid}", headers=auth(tok)).json()
+    assert again["done"] == state["done"] and again["finished"]
+    # exported as cdp eval's hide-and-seek record, rebuilt from the stored moves
+    from cdp_symbolic.serve.export import export_hideseek_files, read_db
+
+    meta, sessions = read_db(tmp_path / "db" / "sessions.db")
+    files = export_hideseek_files(hideseek.loaded, meta, sessions)
+    (line,) = [json.loads(x) for x in files["episodes.jsonl"].splitlines()]
+    hider = [s for a, s in state["done"] if a == "hider"]
+    assert line["session"] == sid and line["method"] == "cdp" and len(line["trace"]) == len(hider)
+    assert {"caught", "steps", "sightings", "start"} <= set(line)
+
+
+def test_a_stored_session_that_does_not_replay_is_a_409(domain, tmp_path):
+    db = tmp_path / "db" / "sessions.db"
+    svc, c = make(domain, db)
+    r = c.post("/api/sessions", json={"goal": GOAL, "participant": "p0"}).json()
+    legal = r["state"]["legal"]
+    c.post(f"/api/sessions/{r['id']}/human", json={"step": legal[0]}, headers=auth(r["token"]))
+    svc.store.close()
+    raw = sqlite3.connect(db)
+    raw.execute("UPDATE turns SET step = '(pour yogurt glass)' WHERE idx = 1")
+    raw.commit()
+    raw.close()
+    _, c2 = make(domain, db)
+    resp = c2.get(f"/api/sessions/{r['id']}", headers=auth(r["token"]))
+    assert resp.status_code == 409 and "does not replay" in resp.json()["error"]

@@ -113,7 +113,7 @@ class Service:
                     raise ApiError(
                         400, "a study assigns the method, goal and seed; send only participant"
                     )
-                idx = self.store.participant_index(participant)
+                idx = self.store.peek_participant(participant)
                 plan = self.study.episodes(idx)
                 k = self.store.count_sessions(participant)
                 if k >= len(plan):
@@ -123,7 +123,7 @@ class Service:
                 method, goal = plan[k]
                 seed, trial, episode = self.study.seed, idx, k
             else:
-                idx = self.store.participant_index(participant)
+                idx = self.store.peek_participant(participant)
                 method = method or self.method
                 seed = 0 if seed is None else seed
                 trial, episode = idx, self.store.count_sessions(participant)
@@ -299,20 +299,25 @@ class Service:
             row = self.store.session(sid)
             assert row is not None
             turns = self.store.turns(sid)
-            game = LiveGame.open(
-                self.domain,
-                row.method,
-                self.options,
-                row.seed,
-                row.goal,
-                row.trial,
-                turns=[(t.agent, t.step) for t in turns],
-            )
+            try:
+                game = LiveGame.open(
+                    self.domain,
+                    row.method,
+                    self.options,
+                    row.seed,
+                    row.goal,
+                    row.trial,
+                    turns=[(t.agent, t.step) for t in turns],
+                )
+            except CdpInputError as err:  # another domain or toolkit version stored it
+                raise ApiError(409, f"the stored session does not replay: {err.message}") from err
             live = _Live(game, row, turns=len(turns))
             robot = [t for t in turns if t.agent == game.robot]
             if robot:
                 t = robot[-1]
-                live.last = RobotMove(t.step, t.why or "", plain_why(t.step), t.proposal or {})
+                live.last = RobotMove(
+                    t.step, t.why or "", plain_why(t.step, self.domain.kind), t.proposal or {}
+                )
             replies = self._robot_turns(game)
             if replies or (game.finished and row.finished is None):
                 self._commit(live, [_turn_record(game, r) for r in replies])

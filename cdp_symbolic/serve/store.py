@@ -201,6 +201,17 @@ class Store:
 
         return tx()
 
+    def peek_participant(self, name: str) -> int:
+        """The participant's index, or the one :meth:`create` would give them (nothing
+        is written)."""
+        with self._lock:
+            row = self._db.execute(
+                "SELECT idx FROM participants WHERE name = ?", (name,)
+            ).fetchone()
+            if row:
+                return int(row[0])
+            return int(self._db.execute("SELECT count(*) FROM participants").fetchone()[0])
+
     def participant_index(self, name: str) -> int:
         """The participant's index, given on first sight (in order of arrival)."""
         with self._lock, self._tx():
@@ -239,6 +250,11 @@ class Store:
         transaction; returns the row and the token (only its digest is stored)."""
         sid, token, now = secrets.token_hex(16), new_token(), time.time()
         with self._lock, self._tx():
+            self._db.execute(  # a new participant joins in the same transaction
+                "INSERT OR IGNORE INTO participants(name, idx) "
+                "VALUES (?, (SELECT count(*) FROM participants))",
+                (participant,),
+            )
             self._db.execute(
                 f"INSERT INTO sessions({_COLS}, token_sha256) "
                 "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, NULL, ?)",
@@ -361,11 +377,14 @@ def open_store(db: Path | str, meta: dict[str, str]) -> Store:
     refused, as for every output.
     """
     from cdp_symbolic.artifacts import (
+        MARKER,
         OutputRefused,
         check_output,
         current_policy,
+        dumps,
         read_marker,
         staged_dir,
+        write_file_atomic,
     )
 
     db = Path(db)
@@ -384,6 +403,11 @@ def open_store(db: Path | str, meta: dict[str, str]) -> Store:
     else:
         with staged_dir(folder, policy) as tmp:
             Store(tmp / db.name).close()
+        # SQLite's own companions (a read-only reader leaves them) are ours too
+        marker = read_marker(folder) or {}
+        extra = {db.name + "-wal", db.name + "-shm"}
+        marker["files"] = sorted(set(marker.get("files", [])) | extra)
+        write_file_atomic(folder / MARKER, dumps(marker), checked=True)
         store = Store(db)
     old = store.meta()
     for key, value in meta.items():
