@@ -162,8 +162,10 @@ def test_dead_ends_are_proved_on_kitchen_and_furniture(kitchen, furniture) -> No
         assert len(res.proved) == len(dom.bank)
 
 
-def test_a_deleting_action_falls_back_to_sampling_and_says_why(tmp_path) -> None:
-    # fetch now also clears the bench of the part it is attached with: not monotone
+def test_a_deleting_action_is_searched_and_its_dead_end_found(tmp_path) -> None:
+    # fetch now also clears the bench of the part it is attached with: not monotone.
+    # 20 samples passed this (issue 20); the exhaustive search finds the shortest dead
+    # end: the robot attaches the back legs, the seat leaves the bench.
     dom, spec = _overlapping_furniture(tmp_path, None)
     text = (
         (dom / "domain.pddl")
@@ -178,8 +180,21 @@ def test_a_deleting_action_falls_back_to_sampling_and_says_why(tmp_path) -> None
     why = monotone_violation(d.task)
     assert why is not None and "deletes (at-bench" in why
     res = check_dead_ends(d.task, d.bank, np.random.default_rng(0), 20)
-    assert res.proved == () and res.uncovered == (("Seat", why),)
-    assert res.describe() == "passed (20 samples per goal)"
+    assert res.proved == () and res.uncovered == (("Seat", why),) and res.sampled == ()
+    (fail,) = res.failures
+    assert fail.exact and fail.step == "(attach front_legs seat)"
+    assert fail.counterexample == (
+        ("human", "(fetch seat)"),
+        ("robot", "(fetch back_legs)"),
+        ("human", "(fetch front_legs)"),
+        ("robot", "(attach back_legs seat)"),
+        ("human", "(attach front_legs seat)"),
+    )
+    assert fail.unmet == ("(at-bench seat)",)
+    with pytest.raises(CdpInputError) as err:
+        compile_domain(dom, tmp_path / "o", spec, Options(fd=False))
+    assert (Path(err.value.path), err.value.line) == (spec, 7)  # the step's line
+    assert "dead end: step not applicable: (attach front_legs seat) for human" in str(err.value)
 
 
 def test_kitchen_manifest_says_proved(tmp_path, root) -> None:

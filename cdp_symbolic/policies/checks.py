@@ -44,24 +44,26 @@ class CheckResult:
     unmet: tuple[str, ...] = ()  # the failing step's unmet preconditions, or condition atoms
     unit: str = "states"  # what ``states`` counts when exact
 
-    def describe(self) -> str:
-        how = f"exact over {self.states} {self.unit}" if self.exact else f"{self.states} samples"
+    def describe(self, how: bool = True) -> str:
+        """One line; ``how=False`` leaves out how it was found (``(exact over N states)``)."""
+        found = f"exact over {self.states} {self.unit}" if self.exact else f"{self.states} samples"
+        tail = f" ({found})" if how else ""
         if self.ok:
-            return f"executable ({how})"
+            return f"executable{tail}"
         if not self.counterexample and not self.unmet and self.reason.startswith("no proof"):
             return self.reason  # an unproved goal: the reason says it all
         if self.is_stuck:
             steps = ", ".join(f"{a}:{s}" for a, s in self.counterexample)
-            return f"{self.reason} after [{steps}] ({how})"
+            return f"{self.reason} after [{steps}]{tail}"
         turns = self.counterexample if self.is_condition else self.counterexample[:-1]
         steps = ", ".join(f"{a}:{s}" for a, s in turns)
         unmet = ", ".join(self.unmet)
         if self.is_condition:
-            return f"{self.reason} after [{steps}]: unmet {unmet or '?'} ({how})"
+            return f"{self.reason} after [{steps}]: unmet {unmet or '?'}{tail}"
         agent, step = self.counterexample[-1] if self.counterexample else ("?", "?")
         why = f": unmet precondition {unmet}" if unmet else ""
         who = f" for {agent}" if agent != "?" else ""
-        return f"{self.reason}: {step}{who} after [{steps}]{why} ({how})"
+        return f"{self.reason}: {step}{who} after [{steps}]{why}{tail}"
 
     @property
     def step(self) -> str | None:
@@ -130,11 +132,18 @@ def failure_location(goal: GoalBank, res: CheckResult) -> Location:
 def input_error(bank: PolicyBank, failures: list[CheckResult]) -> CdpInputError:
     """One error for failed checks: a ``path:line:col`` line per distinct failure, up to
     MAX_LINES. Goals that fail alike at the same place (variants sharing a base's step
-    or condition) share one line that names them all, so no error is said twice."""
-    groups: dict[tuple[Location, str], list[str]] = {}
+    or condition, with the same counterexample) share one line that names them all, so
+    no error is said twice."""
+    groups: dict[tuple[Location, str], list[CheckResult]] = {}
     for f in failures:
-        groups.setdefault((failure_location(bank[f.goal], f), f.describe()), []).append(f.goal)
-    located = [(loc, f"{_goal_names(names)}: {text}") for (loc, text), names in groups.items()]
+        key = (failure_location(bank[f.goal], f), f.describe(how=False))
+        groups.setdefault(key, []).append(f)
+    located = []
+    for (loc, text), fs in groups.items():
+        full = {f.describe() for f in fs}  # how each was found, when that is the same too
+        located.append(
+            (loc, f"{_goal_names([f.goal for f in fs])}: {full.pop() if len(full) == 1 else text}")
+        )
     (first, text), rest = located[0], located[1:MAX_LINES]
     lines = [text, *(f"{loc}: error: {msg}" for loc, msg in rest)]
     if len(located) > MAX_LINES:
