@@ -35,6 +35,20 @@ BAD_CASES: dict[str, tuple[str | None, int | None, tuple[str, ...]]] = {
     "missing_problem": (None, None, ("no problem file",)),
     "non_utf8": ("domain.pddl", 3, ("UTF-8", "0xe9")),
     "deep_nesting": ("domain.pddl", 28, ("nested more than 32",)),
+    "no_agent": (
+        "domain.pddl",
+        25,
+        ("action wash", "no parameter of type agent (?c - container)", "exactly one agent"),
+    ),
+    "zero_params": ("domain.pddl", 25, ("action tidy", "no parameters", "exactly one agent")),
+    "unsupported_requirement": (
+        "domain.pddl",
+        4,
+        (
+            "unsupported requirement :conditional-effects",
+            "honours only :strips :typing :negative-preconditions :equality :action-costs",
+        ),
+    ),
 }
 
 
@@ -407,3 +421,129 @@ def test_problem_without_init(tmp_path: Path) -> None:
     folder = _variant(tmp_path, problem=text[:start] + text[end:])
     with pytest.raises(CdpInputError, match=r"no '\(:init \.\.\.\)' section"):
         load_domain(folder)
+
+
+# issue 20: what the commands cannot run is refused where it is written
+
+
+@pytest.mark.parametrize(
+    ("case", "line", "col", "name"),
+    [("no_agent", 25, 12, "wash"), ("zero_params", 25, 12, "tidy")],
+)
+def test_an_action_without_an_agent_is_refused_at_its_name(
+    case: str, line: int, col: int, name: str
+) -> None:
+    with pytest.raises(CdpInputError) as info:
+        load_domain(BAD / case)
+    err = info.value
+    assert (err.line, err.col) == (line, col)
+    text = (BAD / case / "domain.pddl").read_text().splitlines()[line - 1]
+    assert text[col - 1 :].startswith(name)  # the column is the action's name
+    assert err.trail == (f"action {name}", "parameters")
+    assert "add '?a - agent'" in str(err)
+
+
+def test_plain_pddl_without_agents_still_reads() -> None:
+    """pddlgym's domains have no agents: read_pddl reads them, only a domain folder
+    (what the commands run) needs one agent parameter per action."""
+    read_pddl(BAD / "no_agent" / "domain.pddl", BAD / "no_agent" / "problem.pddl")
+    with pytest.raises(CdpInputError, match="exactly one agent"):
+        read_pddl(BAD / "no_agent" / "domain.pddl", BAD / "no_agent" / "problem.pddl", agents=True)
+
+
+def test_an_agent_type_that_is_not_declared_is_named_in_the_hint(tmp_path: Path) -> None:
+    text = (MINI / "domain.pddl").read_text()
+    text = text.replace("agent item - object", "robot item - object").replace("- agent", "- robot")
+    problem = (MINI / "problem.pddl").read_text().replace("- agent", "- robot")
+    with pytest.raises(CdpInputError) as info:
+        load_domain(_variant(tmp_path, text, problem))
+    assert "no parameter of type agent (?i - item ?a - robot)" in str(info.value)
+    assert "declare the type agent" in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "flag",
+    [
+        ":conditional-effects",
+        ":numeric-fluents",
+        ":fluents",
+        ":adl",
+        ":disjunctive-preconditions",
+        ":existential-preconditions",
+        ":universal-preconditions",
+        ":quantified-preconditions",
+        ":time",
+        ":derived-predicates",
+        ":durative-actions",
+    ],
+)
+def test_every_requirement_the_grounding_cannot_honour_is_refused(
+    tmp_path: Path, flag: str
+) -> None:
+    text = (MINI / "domain.pddl").read_text()
+    old = ":negative-preconditions :equality)"
+    new = f":negative-preconditions :equality\n    {flag.upper()})"
+    with pytest.raises(UnsupportedError) as info:
+        load_domain(_variant(tmp_path, domain=text.replace(old, new)))
+    err = info.value
+    assert (err.line, err.col) == (4, 5)
+    assert str(err).endswith(
+        f"unsupported requirement {flag}: the grounding honours only"
+        " :strips :typing :negative-preconditions :equality :action-costs"
+        + (" (unit action costs need only :action-costs)" if "fluents" in flag else "")
+        + (
+            " (declare the parts used: :strips :typing :negative-preconditions :equality)"
+            if flag == ":adl"
+            else ""
+        )
+    )
+
+
+def test_every_supported_requirement_reads(tmp_path: Path) -> None:
+    from cdp_symbolic.pddl.fragment import SUPPORTED_REQUIREMENTS
+
+    text = (MINI / "domain.pddl").read_text()
+    old = "(:requirements :strips :typing :negative-preconditions :equality)"
+    model = load_domain(
+        _variant(
+            tmp_path,
+            domain=text.replace(old, f"(:requirements {' '.join(SUPPORTED_REQUIREMENTS)})"),
+        )
+    )
+    assert {a.name for a in model.problem.actions} == {"pick", "pour", "blend"}
+
+
+@pytest.mark.parametrize(
+    ("file", "old", "new"),
+    [
+        (
+            "problem",
+            "(on-counter bowl) (on-counter blender))",
+            "(on-counter bowl;comment\n) (on-counter blender))",
+        ),
+        ("problem", "bowl - container)", "bowl;comment\n    - container)"),
+        ("domain", "(hand-free ?a))\n", "(hand-free ?a));(or x\n"),
+    ],
+)
+def test_a_comment_glued_to_a_name_reads_as_a_comment_in_both_readers(
+    tmp_path: Path, file: str, old: str, new: str
+) -> None:
+    """``mug;comment``: our reader ends the name at ``;`` (PDDL comments start anywhere);
+    unified-planning, handed the file as it is, took ``bowl;comment`` for a name. Both
+    now read the same tokens: the model is the unchanged file's."""
+    text = (MINI / f"{file}.pddl").read_text()
+    assert text.count(old) == 1, old
+    model = load_domain(_variant(tmp_path, **{file: text.replace(old, new)}))
+    ref = load_domain(MINI)
+    assert {o.name for o in model.problem.all_objects} == {o.name for o in ref.problem.all_objects}
+    assert str(model.problem.initial_values) == str(ref.problem.initial_values)
+    assert [str(a) for a in model.problem.actions] == [str(a) for a in ref.problem.actions]
+
+
+def test_blank_comments_keeps_offsets() -> None:
+    from cdp_symbolic.pddl.sexpr import blank_comments
+
+    text = "(a b;c d\n ; e\n(f));g"
+    out = blank_comments(text)
+    assert out == "(a b    \n    \n(f))  "
+    assert len(out) == len(text)
