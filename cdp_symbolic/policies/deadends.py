@@ -50,7 +50,7 @@ from cdp_symbolic.policies.checks import (
     unmet_condition,
     unmet_preconditions,
 )
-from cdp_symbolic.policies.moves import joint_key, joint_masks, open_moves
+from cdp_symbolic.policies.moves import joint_key, joint_masks
 from cdp_symbolic.types import DoneSet, State
 
 Path = tuple[tuple[int, int, NodeKind], ...]  # (node id, child index, kind) from the root
@@ -191,6 +191,13 @@ def search_dead_ends(
     for b in goal.bits:
         a = task.step_action(human, names[b])
         human_moves[b] = None if a is None else (*joint_masks(task, vocab, a), a)
+    # the robot's moves: is_open and the successor as joint-key masks (moves.joint_masks,
+    # tested against open_moves), looked up among the applicable actions
+    robot_moves = {
+        i: (*joint_masks(task, vocab, i), (robot, act.step))
+        for i, act in enumerate(task.actions)
+        if act.agent == robot
+    }
     start = joint_key(task, task.init, DoneSet(0)) << 1
     parent: dict[int, tuple[int, tuple[str, str] | None] | None] = {start: None}
     queue = deque([start])
@@ -219,10 +226,10 @@ def search_dead_ends(
         found: list[tuple[int, tuple[str, str] | None]] = []
         if robot_turn:
             found.append((node << 1, None))  # the robot passes
-            for mv in open_moves(task, vocab, state, done, robot):
-                nd = done if mv.bit is None else done | (1 << mv.bit)
-                nxt = joint_key(task, task.successor(state, mv.action), DoneSet(nd))
-                found.append((nxt << 1, (mv.agent, mv.step)))
+            for i in task.applicable(state):
+                move = robot_moves.get(i)
+                if move is not None and node & move[0] == move[1]:
+                    found.append((((node & move[2]) | move[3]) << 1, move[4]))
         else:
             enabled = goal.enabled(done)
             if not enabled:
