@@ -200,11 +200,11 @@ def test_study_report_pairs_episodes_and_shows_every_configuration(tmp_path) -> 
     spec.loader.exec_module(mod)
     (tmp_path / "s").mkdir()
     lines = ["domain,method,ties,goal,trial,extra_steps,pct_correct"]
-    # per tie rule: ours' and theirs' extra steps on goals g0..g4 (the same draws per pair)
+    # per tie rule: ours' and theirs' extra steps on goals g0..g9 (the same draws per pair)
     plan = {
-        "order": ([0, 1, 0, 1, 0], [2, 3, 2, 3, 2]),  # ours ahead
-        "random": ([3, 4, 3, 4, 3], [1, 1, 1, 2, 1]),  # ours behind
-        "cand": ([1, 2, 1, 2, 1], [1, 2, 1, 2, 1]),
+        "order": ([0, 1] * 5, [2, 3] * 5),  # ours ahead
+        "random": ([3, 4] * 5, [1, 1, 1, 2, 1] * 2),  # ours behind
+        "cand": ([1, 2] * 5, [1, 2] * 5),
     }  # level
     for ties, (mine, theirs) in plan.items():
         for method, vals in (("cdp", mine), ("igm", theirs)):
@@ -212,9 +212,38 @@ def test_study_report_pairs_episodes_and_shows_every_configuration(tmp_path) -> 
     (tmp_path / "s" / "runs.csv").write_text("\n".join(lines) + "\n")
     page = mod.report(tmp_path / "s", "cdp", 0, 500)
     assert "| kitchen | igm | 1 / 1 / 1 |" in page
-    assert "| order | 5 | −2.00 [−2.00, −2.00] ahead (p 0.0625) |" in page
-    assert "| random | 5 | +2.20 [" in page and "behind" in page
-    assert "| cand | 5 | +0.00 [+0.00, +0.00] level (p 1) |" in page
+    # 10 goals: exact sign-flip p = 2 / 2^10; Holm over the page's 8 cells (3 ties x 2
+    # metrics, 2 option rows), four of them at p = 2 / 2^10: 8 x 2 / 1024 = 0.0156
+    assert "| order | 10 | 10 | −2.00 [−2.00, −2.00] ahead (p_holm 0.0156, d_z n/a) |" in page
+    assert "| random | 10 | 10 | +2.30 [" in page and "behind (p_holm 0.0156, d_z +3.41)" in page
+    assert "| cand | 10 | 10 | +0.00 [+0.00, +0.00] level (p_holm 1, d_z +0.00) |" in page
+    assert page == mod.report(tmp_path / "s", "cdp", 0, 500)  # seeded: the same bytes
+
+
+def test_study_report_options_use_one_configuration_each(tmp_path) -> None:
+    """The options table pairs each level with the default at the other options'
+    defaults only: a default episode is not reused across other options' levels."""
+    spec = importlib.util.spec_from_file_location(
+        "study_report", ROOT / "tools" / "study_report.py"
+    )
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    (tmp_path / "s").mkdir()
+    d = mod._defaults()
+    ties_other = next(v for v in ("random", "order", "cand") if v != d["ties"])
+    width_other = "full" if d["width"] != "full" else "1"
+    lines = ["domain,method,ties,width,goal,trial,extra_steps,pct_correct"]
+    for ties in (d["ties"], ties_other):
+        for width in (d["width"], width_other):
+            for g in range(4):
+                v = 1 + (ties != d["ties"]) + 10 * (width != d["width"])
+                lines.append(f"kitchen,cdp,{ties},{width},g{g},0,{v},50.0")
+                lines.append(f"kitchen,igm,{ties},{width},g{g},0,{v},50.0")
+    (tmp_path / "s" / "runs.csv").write_text("\n".join(lines) + "\n")
+    page = mod.report(tmp_path / "s", "cdp", 0, 200)
+    row = next(r for r in page.splitlines() if r.startswith(f"| kitchen | ties | {ties_other}"))
+    # 4 pairs (one configuration), not 8 (pooled over both widths); +1 step each
+    assert "| 4 | 4 | +1.00 [+1.00, +1.00] level |" in row
 
 
 def test_blocks_exclude_and_old_method_names(tmp_path) -> None:

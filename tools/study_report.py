@@ -5,25 +5,31 @@
 For every other method and every configuration (domain and the non-method factors),
 ours is compared with it episode by episode: the same goal, trial and configuration,
 hence the same human draws. Each cell of the tables is the mean paired difference
-ours - theirs with a 95 % percentile bootstrap CI over the episode pairs, and a
-verdict: *ahead* when the CI lies wholly on the better side, *behind* when wholly on
-the worse side, *level* otherwise. Every configuration in the sweep appears.
+ours - theirs with a 95 % percentile cluster bootstrap CI (goals resampled, each with
+its trials), the sign-flip test's p on the goal means, Holm-adjusted over every
+comparison on the page, d_z over episodes, and a verdict from the adjusted test:
+*ahead* / *behind* when p_holm < 0.05 and the mean is on ours' better / worse side,
+*level* otherwise (``cdp_symbolic.evaluation.paired``). Each comparison uses one
+configuration's pairs only: no episode is counted twice. Every configuration in the
+sweep appears.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import hashlib
 import sys
 from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 
-from cdp_symbolic.evaluation.paired import bootstrap_ci, sign_test
+from cdp_symbolic.evaluation.paired import ALPHA, HIGHER_IS_BETTER, adjust, ci_method
+from cdp_symbolic.evaluation.paired import compare as compare_pairs
 from cdp_symbolic.evaluation.report import LABELS
 
-HIGHER_IS_BETTER = {"pct_correct", "pct_correct_top3"}
+__all__ = ["HIGHER_IS_BETTER", "report"]
 PANELS = ("extra_steps", "first_correct", "last_incorrect", "pct_correct")
 # Sec. 4 of the paper, kitchen, mean extra steps; registry names that stand for each
 PAPER = {"cdp": 0.70, "igm-original": 7.02, "vanilla-cdp": 9.46, "bd-original": 11.0}
@@ -37,13 +43,12 @@ def read_runs(folder: Path) -> tuple[list[str], list[dict[str, str]]]:
         return list(reader.fieldnames or []), list(reader)
 
 
-def verdict(metric: str, lo: float, hi: float) -> str:
-    better_up = metric in HIGHER_IS_BETTER
-    if (lo > 0 and better_up) or (hi < 0 and not better_up):
-        return "ahead"
-    if (hi < 0 and better_up) or (lo > 0 and not better_up):
-        return "behind"
-    return "level"
+def _rng(seed: int, key: tuple) -> np.random.Generator:
+    """A generator per comparison, from the seed and the comparison's own labels (so a
+    cell's numbers do not depend on which other cells the page holds)."""
+    h = hashlib.sha256("\x1f".join(map(str, key)).encode("utf-8")).digest()
+    words = [int.from_bytes(h[i : i + 4], "little") for i in range(0, 32, 4)]
+    return np.random.default_rng(np.random.SeedSequence([seed, *words]))
 
 
 def compare(
@@ -55,7 +60,8 @@ def compare(
     seed: int,
     resamples: int,
 ) -> dict[tuple, dict]:
-    """config -> {"n": pairs, metric: (mean diff, lo, hi, verdict)} for ours vs other."""
+    """config -> {"n": pairs, metric: comparison dict} for ours vs other, clustered by
+    goal within each configuration (Holm and verdicts are set later, over the page)."""
     by: dict[str, dict[tuple, dict[str, str]]] = {ours: {}, other: {}}
     for r in rows:
         if r["method"] in by:
@@ -67,10 +73,13 @@ def compare(
     out = {}
     for cfg, pairs in paired.items():
         res: dict = {"n": len(pairs)}
+        goals = [a["goal"] for a, _ in pairs]
+        rng = _rng(seed, (ours, other, *cfg))
+        k = len(dict.fromkeys(goals))
+        idx = rng.integers(0, k, size=(resamples, k))
         for m in metrics:
-            d = np.array([float(a[m]) - float(b[m]) for a, b in pairs])
-            lo, hi = bootstrap_ci(d, np.random.default_rng(seed), resamples)
-            res[m] = (float(d.mean()), lo, hi, verdict(m, lo, hi), sign_test(d.tolist()))
+            d = [float(a[m]) - float(b[m]) for a, b in pairs]
+            res[m] = compare_pairs(d, goals, rng, resamples, idx)
         out[cfg] = res
     return out
 
@@ -140,47 +149,76 @@ def option_effects(
     defaults: dict[str, str],
     seed: int,
     resamples: int,
-) -> list[str]:
-    """For ours: each non-default level of each option against its default level, paired
-    by domain, goal, trial and every other factor (extra steps)."""
+) -> list[tuple[tuple[str, str, str, str, str], dict]]:
+    """For ours: each non-default level of each option against its default level, on
+    extra steps. Each comparison is one configuration's pairs: the other options at
+    their defaults (a factor with no default, e.g. a noise level, gives one row per
+    value), paired by goal and trial -- so no default episode is reused across rows.
+    Returns ((domain, option, level, default, rest), comparison) pairs."""
     mine = [r for r in rows if r["method"] == ours]
-    lines = [
-        "| domain | option | level (vs default) | pairs | extra steps |",
-        "|---|---|---|---:|---|",
-    ]
+    out: list[tuple[tuple[str, str, str, str, str], dict]] = []
     for f in config_cols[1:]:
         levels = list(dict.fromkeys(r[f] for r in mine))
         if len(levels) < 2 or defaults.get(f) not in levels:
             continue
-        rest = [c for c in config_cols if c != f]
+        rest = [c for c in config_cols[1:] if c != f]
+        pinned = [c for c in rest if c in defaults]
+        free = [c for c in rest if c not in defaults]
+        at_default = [r for r in mine if all(r[c] == defaults[c] for c in pinned)]
         base = {
-            (*(r[c] for c in rest), r["goal"], r["trial"]): r for r in mine if r[f] == defaults[f]
+            (r["domain"], *(r[c] for c in free), r["goal"], r["trial"]): r
+            for r in at_default
+            if r[f] == defaults[f]
         }
         for lv in levels:
             if lv == defaults[f]:
                 continue
-            for dom in dict.fromkeys(r["domain"] for r in mine):
-                d = np.array(
-                    [
-                        float(r["extra_steps"]) - float(b["extra_steps"])
-                        for r in mine
-                        if r[f] == lv
-                        and r["domain"] == dom
-                        and (b := base.get((*(r[c] for c in rest), r["goal"], r["trial"])))
-                    ]
-                )
-                if len(d) == 0:
+            groups: dict[tuple, list[tuple[dict, dict]]] = defaultdict(list)
+            for r in at_default:
+                if r[f] != lv:
                     continue
-                lo, hi = bootstrap_ci(d, np.random.default_rng(seed), resamples)
-                word = {"ahead": "better", "behind": "worse", "level": "level"}[
-                    verdict("extra_steps", lo, hi)
-                ]
-                lines.append(
-                    f"| {dom} | {f} | {_label(lv)} (vs {_label(defaults[f])}) | "
-                    f"{len(d)} | {_fmt(float(d.mean()))} [{_fmt(lo)}, {_fmt(hi)}] "
-                    f"{word} |"
+                key = (r["domain"], *(r[c] for c in free))
+                b = base.get((*key, r["goal"], r["trial"]))
+                if b is not None:
+                    groups[key].append((r, b))
+            for key, pairs in groups.items():
+                d = [float(r["extra_steps"]) - float(b["extra_steps"]) for r, b in pairs]
+                goals = [r["goal"] for r, _ in pairs]
+                rng = _rng(seed, ("option", ours, f, lv, *key))
+                desc = "; ".join(f"{c} = {_label(v)}" for c, v in zip(free, key[1:], strict=True))
+                out.append(
+                    (
+                        (key[0], f, _label(lv), _label(defaults[f]), desc),
+                        compare_pairs(d, goals, rng, resamples),
+                    )
                 )
-    return lines if len(lines) > 2 else ["No option varies for this method.", ""]
+    return out
+
+
+def option_lines(effects: list[tuple[tuple[str, str, str, str, str], dict]]) -> list[str]:
+    if not effects:
+        return [
+            "No option varies for this method (or no configuration has the other "
+            "options at their defaults).",
+            "",
+        ]
+    lines = [
+        "| domain | option | level (vs default) | other factors | pairs | goals | "
+        "extra steps [95 % cluster CI] | p_holm | d_z |",
+        "|---|---|---|---|---:|---:|---|---:|---:|",
+    ]
+    for (dom, f, lv, dv, desc), c in effects:
+        word = {"ahead": "better", "behind": "worse", "level": "level"}[c["verdict"]]
+        lines.append(
+            f"| {dom} | {f} | {lv} (vs {dv}) | {desc or '—'} | {c['n_pairs']} | "
+            f"{c['n_clusters']} | {_fmt(c['mean'])} [{_fmt(c['ci'][0])}, {_fmt(c['ci'][1])}] "
+            f"{word} | {c['p_holm']:.3g} | {_dz(c)} |"
+        )
+    return lines
+
+
+def _dz(c: dict) -> str:
+    return "n/a" if c["d_z"] is None else _fmt(c["d_z"])
 
 
 def _defaults() -> dict[str, str]:
@@ -214,15 +252,24 @@ def report(
         f"{', '.join(methods)}). Regenerate with `cdp sweep {study} --out {folder}` "
         f"and `python tools/study_report.py {folder} --out PAGE`.",
         "",
-        f"Each cell: the mean paired difference {ours} − other over episodes that share "
-        f"domain, goal, trial and every non-method factor (the same human draws), with a "
-        f"95 % percentile bootstrap CI ({resamples} resamples, seed {seed}) and the exact "
-        f"two-sided sign test's p (`cdp_symbolic.evaluation.paired`). *ahead*: the "
-        f"CI lies wholly on {ours}'s better side (fewer steps or turns, more % correct); "
-        f"*behind*: wholly on the worse side; *level*: the CI holds 0.",
+        f"Each cell: the mean paired difference {ours} − other over the episodes of one "
+        f"configuration that share domain, goal, trial and every non-method factor (the "
+        f"same human draws); a {ci_method(0, resamples).replace('(0 clusters, ', '(')}"
+        f" (seed {seed}; trials nested in goals); p_holm: the two-sided sign-flip test "
+        f"on the goal means (exact over all 2^n flips up to 20 goals, else a seeded "
+        f"Monte Carlo), Holm-adjusted over every comparison on this page "
+        f"(`cdp_symbolic.evaluation.paired`); d_z: mean / sd of the paired differences "
+        f"over episodes. *ahead*: p_holm < {ALPHA} and the mean on {ours}'s better side "
+        f"(fewer steps or turns, more % correct); *behind*: p_holm < {ALPHA} on the worse "
+        f"side; *level*: otherwise. With n goals no sign-flip p falls below 2 / 2^n, so "
+        f"a domain with 5 or fewer goals can only be *level*.",
         "",
     ]
     comps = {o: compare(rows, config_cols, ours, o, metrics, seed, resamples) for o in others}
+    effects = option_effects(rows, config_cols, ours, _defaults(), seed, resamples)
+    family = [(m, v[m]) for o in others for v in comps[o].values() for m in shown]
+    family += [("extra_steps", c) for _, c in effects]
+    adjust(family)  # Holm over the page: every cell shown below
     lines += [
         "## Headline: configurations where ours is ahead / level / behind",
         "",
@@ -237,18 +284,19 @@ def report(
             for m in shown:
                 count = defaultdict(int)
                 for v in res:
-                    count[v[m][3]] += 1
+                    count[v[m]["verdict"]] += 1
                 cells.append(f"{count['ahead']} / {count['level']} / {count['behind']}")
             lines.append(f"| {dom} | {o} | " + " | ".join(cells) + " |")
     lines += ["", "## Against the paper's figures", "", *closest_to_paper(rows, config_cols)]
     lines += [
         f"## The options, for {ours}: each level against today's default",
         "",
-        "Paired difference level − default of extra steps over episodes that share "
-        "domain, goal, trial and every other factor; *better* / *worse*: the CI "
-        "excludes 0.",
+        "Paired difference level − default of extra steps, each row one configuration: "
+        "the other options at their defaults, paired by goal and trial (no episode "
+        "counted in two rows); *better* / *worse*: p_holm < "
+        f"{ALPHA} (Holm over the whole page).",
         "",
-        *option_effects(rows, config_cols, ours, _defaults(), seed, resamples),
+        *option_lines(effects),
         "",
     ]
     for dom in domains:
@@ -262,21 +310,28 @@ def report(
             lines += [
                 f"### {ours} vs {o}",
                 "",
-                "| " + " | ".join([*vary, "pairs", *(LABELS[m] for m in shown)]) + " |",
-                "|" + "---|" * len(vary) + "---:|" + "---|" * len(shown),
+                "| " + " | ".join([*vary, "pairs", "goals", *(LABELS[m] for m in shown)]) + " |",
+                "|" + "---|" * len(vary) + "---:|---:|" + "---|" * len(shown),
             ]
             for cfg, v in comps[o].items():
                 if cfg[0] != dom:
                     continue
                 vals = dict(zip(config_cols, cfg, strict=True))
                 cells = [
-                    f"{_fmt(v[m][0])} [{_fmt(v[m][1])}, {_fmt(v[m][2])}] {v[m][3]} "
-                    f"(p {v[m][4]:.3g})"
+                    f"{_fmt(v[m]['mean'])} [{_fmt(v[m]['ci'][0])}, {_fmt(v[m]['ci'][1])}] "
+                    f"{v[m]['verdict']} (p_holm {v[m]['p_holm']:.3g}, d_z {_dz(v[m])})"
                     for m in shown
                 ]
                 lines.append(
                     "| "
-                    + " | ".join([*(_label(vals[c]) for c in vary), str(v["n"]), *cells])
+                    + " | ".join(
+                        [
+                            *(_label(vals[c]) for c in vary),
+                            str(v["n"]),
+                            str(v[shown[0]]["n_clusters"] if shown else 0),
+                            *cells,
+                        ]
+                    )
                     + " |"
                 )
             lines.append("")

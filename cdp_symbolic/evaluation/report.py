@@ -173,7 +173,8 @@ def _ties_lines(res: dict[str, Any]) -> list[str]:
 
 
 def paired_markdown(res: dict[str, Any]) -> list[str]:
-    """Per method: mean difference from the first method, [95 % CI], sign-test p."""
+    """Per method: mean difference from the first method [95 % cluster CI], Holm p,
+    verdict and d_z."""
     pr = res.get("paired") or {}
     if not pr.get("methods"):
         return []
@@ -181,18 +182,23 @@ def paired_markdown(res: dict[str, Any]) -> list[str]:
     out = [
         "",
         f"Paired against {pr['baseline']} (same goal and trial, so the same human "
-        "draws): mean difference (method − baseline) [95 % bootstrap CI], sign-test p.",
+        "draws): mean difference (method − baseline) [95 % percentile cluster bootstrap "
+        "CI, goals resampled], Holm-adjusted p of the sign-flip test on the goal means "
+        f"(family: every cell of this table), verdict (α = {pr['alpha']}), d_z over "
+        "episodes.",
         "",
-        "| method | episodes | " + " | ".join(LABELS[c] for c in cols) + " |",
-        "|---|---:|" + "---:|" * len(cols),
+        "| method | episodes | goals | " + " | ".join(LABELS[c] for c in cols) + " |",
+        "|---|---:|---:|" + "---:|" * len(cols),
     ]
     for m, r in pr["methods"].items():
         cells = [
-            f"{r[c]['mean_diff']:+.2f} [{r[c]['ci95'][0]:+.2f}, {r[c]['ci95'][1]:+.2f}] "
-            f"p={r[c]['sign_p']:.3g}"
+            f"{r[c]['mean']:+.2f} [{r[c]['ci'][0]:+.2f}, {r[c]['ci'][1]:+.2f}] "
+            f"p_holm={r[c]['p_holm']:.3g} {r[c]['verdict']} d_z="
+            + ("n/a" if r[c]["d_z"] is None else f"{r[c]['d_z']:+.2f}")
             for c in cols
         ]
-        out.append(f"| {m} | {r['episodes']} | " + " | ".join(cells) + " |")
+        k = r[cols[0]]["n_clusters"] if cols else 0
+        out.append(f"| {m} | {r['episodes']} | {k} | " + " | ".join(cells) + " |")
     return out
 
 
