@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cdp_symbolic.baselines.policies import _considered
-from cdp_symbolic.planning.costs import DelegationCost, entropy
+from cdp_symbolic.planning.costs import DelegationCost, entropy, path_progress
 from cdp_symbolic.planning.rhp import Root, search
 from cdp_symbolic.planning.tree import Expander, Move, Node, Ties
 from cdp_symbolic.scenarios.collab import Context, Decision
@@ -98,7 +98,8 @@ class IgmOriginalPolicy:
     """Active information gathering (Sadigh et al. 2016) by expectimax, in turns.
 
     V(leaf) = explore * (H(b_root) - H(b_leaf)) + exploit * R(F), R = robot steps of
-    F in the root's MAP goal minus those outside it; human plies average over the
+    F that are progress on the root's MAP goal (``path_progress``: never a step of a
+    choice alternative the done steps ruled out) minus the others; human plies average over the
     expanded replies weighted by the belief mixture; a goal that F finishes takes its
     virtual done move with its belief mass."""
 
@@ -131,8 +132,7 @@ class IgmOriginalPolicy:
         return Decision(moves[pick], {"V": vals[pick], "J": -vals[pick], "ties": len(tied)}, shown)
 
     def _leaf(self, node: Node, h0: float, goal, robot: str) -> float:
-        fit = sum(1 for m in node.path if m.agent == robot and (goal.mask >> m.bit) & 1)
-        off = sum(1 for m in node.path if m.agent == robot and not (goal.mask >> m.bit) & 1)
+        fit, off = path_progress(goal, node, robot)  # a ruled-out choice step is off
         if node.tail and goal.is_complete(node.done):
             fit += sum(1 for a in node.tail if a == robot)
         return self.explore * (h0 - entropy(node.belief)) + self.exploit * (fit - off)

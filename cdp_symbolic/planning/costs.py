@@ -10,14 +10,17 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from enum import Enum
+from functools import lru_cache
 from typing import ClassVar
 
 import numpy as np
 
+from cdp_symbolic.htn.model import NodeKind
 from cdp_symbolic.inference.cdp import History, score
 from cdp_symbolic.planning.rhp import Root
 from cdp_symbolic.planning.tree import Node
 from cdp_symbolic.policies.bank import GoalBank, PolicyBank
+from cdp_symbolic.policies.compiled import CNode
 
 
 class Informativeness(Enum):
@@ -171,6 +174,50 @@ def map_goal(belief: np.ndarray) -> int:
     return int(np.argmax(belief))
 
 
+def _branch_consistent(n: CNode, steps: int) -> bool:
+    """Whether the steps ``steps`` lie in one policy of ``n``: at every choice, all of
+    them inside one alternative."""
+    steps &= n.mask
+    if not steps or not n.has_choice:
+        return True
+    if n.kind is NodeKind.CHOICE:
+        return any(not steps & ~c.mask and _branch_consistent(c, steps) for c in n.children)
+    return all(_branch_consistent(c, steps) for c in n.children)
+
+
+@lru_cache(maxsize=1 << 16)
+def _can_progress(goal: GoalBank, done: int, bit: int) -> bool:
+    return _branch_consistent(goal.root, (done | (1 << bit)) & goal.mask)
+
+
+def progresses(goal: GoalBank, done: int, bit: int) -> bool:
+    """Step ``bit`` at done-set ``done`` is progress on ``goal``: a step of the goal, not
+    done, that can still be part of a completion of the goal from ``done`` (a step of a
+    ``choice`` alternative the done steps have ruled out never is)."""
+    if not (goal.mask >> bit) & 1 or (done >> bit) & 1:
+        return False
+    if not goal.root.has_choice:
+        return True
+    return _can_progress(goal, done & goal.mask, bit)
+
+
+def path_progress(goal: GoalBank, leaf: Node, agent: str | None = None) -> tuple[int, int]:
+    """(fit, off): the moves of ``leaf.path`` (of ``agent``, or of both) that are / are
+    not progress on ``goal`` at the done-set before each of them."""
+    done = leaf.done
+    for m in leaf.path:
+        done &= ~(1 << m.bit)
+    fit = off = 0
+    for m in leaf.path:
+        if agent is None or m.agent == agent:
+            if progresses(goal, done, m.bit):
+                fit += 1
+            else:
+                off += 1
+        done |= 1 << m.bit
+    return fit, off
+
+
 def _done_fits(goal: GoalBank, leaf: Node, agent: str | None = None) -> int:
     """A done-leaf's virtual done moves (of ``agent``, or of both) fit ``goal`` when the
     leaf completes it: finishing is the goal's own last action, never a deviation."""
@@ -182,8 +229,8 @@ def _done_fits(goal: GoalBank, leaf: Node, agent: str | None = None) -> int:
 @dataclass(frozen=True, slots=True)
 class IgmCost:
     """Information Gain Maximization (Sadigh et al. 2016), adapted as in Sec. 4.4:
-    J = -(H(b_root) - H(b_leaf)) - reward * (robot steps of the MAP goal)
-        + penalty * (robot steps outside it)."""
+    J = -(H(b_root) - H(b_leaf)) - reward * (robot steps that are progress on the MAP
+        goal) + penalty * (the robot's other steps); progress: ``progresses``."""
 
     bank: PolicyBank
     robot: str = "robot"
@@ -193,9 +240,7 @@ class IgmCost:
     def __call__(self, root: Root, leaf: Node) -> tuple[float, dict[str, float]]:
         gain = entropy(root.belief) - entropy(leaf.belief)
         goal = self.bank.goals[map_goal(root.belief)]
-        mask = goal.mask
-        fit = sum(1 for m in leaf.path if m.agent == self.robot and (mask >> m.bit) & 1)
-        off = sum(1 for m in leaf.path if m.agent == self.robot and not (mask >> m.bit) & 1)
+        fit, off = path_progress(goal, leaf, self.robot)
         fit += _done_fits(goal, leaf, self.robot)
         j = -gain - self.reward * fit + self.penalty * off
         return j, {"info_gain": gain, "fit": fit, "off": off, "J": j}
@@ -204,12 +249,13 @@ class IgmCost:
 @dataclass(frozen=True, slots=True)
 class DelegationCost:
     """Bayesian Delegation (Wu et al. 2021) in turns: +1 for each proposed action
-    (robot's or the expected human reply) that fits the most likely goal."""
+    (robot's or the expected human reply) that is progress on the most likely goal
+    (``progresses``: not a step of a choice alternative already ruled out)."""
 
     bank: PolicyBank
     uses_leaf_belief: ClassVar[bool] = False
 
     def __call__(self, root: Root, leaf: Node) -> tuple[float, dict[str, float]]:
         goal = self.bank.goals[map_goal(root.belief)]
-        q = sum(1 for m in leaf.path if (goal.mask >> m.bit) & 1) + _done_fits(goal, leaf)
+        q = path_progress(goal, leaf)[0] + _done_fits(goal, leaf)
         return -float(q), {"Q": float(q), "J": -float(q)}

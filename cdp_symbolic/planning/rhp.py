@@ -2,7 +2,8 @@
 
 The robot moves first at the root (the human has just acted). The chosen action is
 the first robot move on the path of the cheapest leaf; ties go to the earlier leaf
-in the (name-sorted) expansion order (``Ties.ORDER``) or to a seeded draw among the
+in the expansion order (``Ties.ORDER``; robot candidates by probability, then
+goals sharing the step, then name, whatever their number) or to a seeded draw among the
 tied first moves (``Ties.RANDOM``), so a search is deterministic.
 """
 

@@ -27,13 +27,13 @@ class Width(Enum):
 
     BELIEF = "belief"  # top-B by the belief mixture, then goal share, then name (default)
     NGRAM = "ngram"  # top-B by the n-gram model (the paper's get_actions)
-    FULL = "full"  # every applicable robot action
+    FULL = "full"  # every applicable robot action (in the same order as BELIEF)
 
 
 class Ties(Enum):
     """How the planner picks among first moves whose best leaves cost the same."""
 
-    ORDER = "order"  # the earliest leaf in the name-sorted expansion order (default)
+    ORDER = "order"  # the earliest leaf in the expansion order (default; robot_moves)
     RANDOM = "random"  # uniformly, from the episode's tie generator
 
 
@@ -159,12 +159,15 @@ class Expander:
         return self.bank.mixture(done, w)[[m.bit for m in moves]]
 
     def robot_moves(self, node: Node, history: tuple[str, ...] = ()) -> list[Move]:
-        """The robot's width rule at ``node``; ``history``: the real joint history's steps
-        before the root (the n-gram width's context)."""
+        """The robot's width rule at ``node``, best first (probability, then goals sharing
+        the step, then name, for any number of candidates); ``history``: the real joint
+        history's steps before the root (the n-gram width's context)."""
         moves = self.moves(node.state, node.done, self.robot)
         top = self.config.robot_top
-        if top is None or self.config.width is Width.FULL or len(moves) <= top:
+        if len(moves) <= 1:
             return moves
+        # one order whatever the number of candidates (issue 22): probability, then the
+        # number of goals sharing the step, then name; the width only cuts the list
         score = None
         if self.config.width is Width.NGRAM:
             score = self._ngram_scores(moves, node, history)
@@ -172,7 +175,9 @@ class Expander:
             score = self.mixture(moves, node.done, node.belief)
         share = [self.share(m.bit) for m in moves]
         order = sorted(range(len(moves)), key=lambda i: (-score[i], -share[i], moves[i].step))
-        return [moves[i] for i in order[:top]]
+        if top is not None and self.config.width is not Width.FULL:
+            order = order[:top]
+        return [moves[i] for i in order]
 
     def _ngram_scores(self, moves: list[Move], node: Node, history: tuple[str, ...]) -> np.ndarray:
         """The n-gram model's next-step probability of each move after H + path."""
