@@ -176,3 +176,27 @@ def test_paired_clusters_by_goal_and_holm_over_the_family() -> None:
     assert bx["p_holm"] == pytest.approx(4 * 2 / 64)
     assert bx["verdict"] == "level" and bx["ci"] == [1.0, 1.0] and bx["d_z"] is None
     assert res["methods"]["c"]["y"]["p_holm"] == 1.0
+
+
+def test_sweep_summary_pairs_within_one_configuration_with_holm() -> None:
+    from cdp_symbolic.evaluation.sweep_output import _HOLE, _paired_cell, _paired_lines
+    from cdp_symbolic.evaluation.sweep_study import option_names
+
+    rows = []
+    for method, v in (("cdp", 0), ("igm", 1)):
+        for g in range(8):
+            for t in range(2):
+                r = dict.fromkeys(option_names())
+                r.update(domain="x", method=method, goal=g, trial=t, extra_steps=v)
+                r.update(first_correct=1, last_incorrect=1, pct_correct=50.0)
+                rows.append(r)
+    family: list = []
+    lines = _paired_lines(rows, 0, family)
+    assert len(family) == 4  # one pair of methods x 4 metrics
+    from cdp_symbolic.evaluation.paired import adjust
+
+    adjust(family)
+    cells = [_paired_cell(c) for _, c in family]
+    text = _HOLE.sub(lambda m: cells[int(m.group(1))], "\n".join(lines))
+    # 8 goals: p = 2 / 2^8, x 4 comparisons
+    assert "| igm | 16 | 8 | +1.00 [+1.00, +1.00] behind (p_holm 0.0312, d_z n/a) |" in text

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import hashlib
 import sys
 from collections import defaultdict
 from pathlib import Path
@@ -27,6 +26,7 @@ import numpy as np
 
 from cdp_symbolic.evaluation.paired import ALPHA, HIGHER_IS_BETTER, adjust, ci_method
 from cdp_symbolic.evaluation.paired import compare as compare_pairs
+from cdp_symbolic.evaluation.paired import labelled_rng as _rng
 from cdp_symbolic.evaluation.report import LABELS
 
 __all__ = ["HIGHER_IS_BETTER", "report"]
@@ -41,14 +41,6 @@ def read_runs(folder: Path) -> tuple[list[str], list[dict[str, str]]]:
     with open(folder / "runs.csv", newline="", encoding="utf-8") as fh:
         reader = csv.DictReader(fh)
         return list(reader.fieldnames or []), list(reader)
-
-
-def _rng(seed: int, key: tuple) -> np.random.Generator:
-    """A generator per comparison, from the seed and the comparison's own labels (so a
-    cell's numbers do not depend on which other cells the page holds)."""
-    h = hashlib.sha256("\x1f".join(map(str, key)).encode("utf-8")).digest()
-    words = [int.from_bytes(h[i : i + 4], "little") for i in range(0, 32, 4)]
-    return np.random.default_rng(np.random.SeedSequence([seed, *words]))
 
 
 def compare(

@@ -24,6 +24,7 @@ gives the same bytes on any CPU. No scipy.
 
 from __future__ import annotations
 
+import hashlib
 import math
 from collections.abc import Hashable, Mapping, Sequence
 from typing import Any
@@ -197,6 +198,14 @@ def compare(
         "below": sum(1 for x in d if x < 0),
         "above": sum(1 for x in d if x > 0),
     }
+
+
+def labelled_rng(seed: int, key: Sequence[Any]) -> np.random.Generator:
+    """A generator per comparison from the seed and the comparison's own labels (its
+    numbers do not depend on which other comparisons a page holds)."""
+    h = hashlib.sha256("\x1f".join(map(str, key)).encode("utf-8")).digest()
+    words = [int.from_bytes(h[i : i + 4], "little") for i in range(0, 32, 4)]
+    return np.random.default_rng(np.random.SeedSequence([seed, 0x5EED, *words]))
 
 
 def adjust(rows: Sequence[tuple[str, dict[str, Any]]]) -> None:

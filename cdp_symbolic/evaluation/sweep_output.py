@@ -2,7 +2,9 @@
 
 Tables state their convention: mean ± sd (sample standard deviation) over a cell's
 episodes, i.e. goals × trials. Plot error bars are the same sd, cut at zero below,
-since every metric is a non-negative count or percentage.
+since every metric is a non-negative count or percentage. Methods are compared in
+one paired table per domain, the convention of ``cdp_symbolic.evaluation.paired``
+(cluster bootstrap by goal, sign-flip test, Holm over the summary, d_z).
 """
 
 from __future__ import annotations
@@ -13,6 +15,8 @@ import re
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
+from cdp_symbolic.evaluation.paired import ADJUST, ALPHA, TEST, adjust, labelled_rng
+from cdp_symbolic.evaluation.paired import compare as compare_pairs
 from cdp_symbolic.evaluation.report import LABELS
 from cdp_symbolic.evaluation.sweep_cell import columns
 from cdp_symbolic.evaluation.sweep_study import factor_names, option_names
@@ -110,6 +114,7 @@ def summary(plan: SweepPlan, rows: list[dict[str, Any]], plots: list[str]) -> st
         f"episode.",
         "",
     ]
+    family: list[tuple[str, dict[str, Any]]] = []  # every paired comparison shown
     for dom in plan.domains:
         drows = [r for r in rows if r["domain"] == dom]
         if not drows:
@@ -159,10 +164,69 @@ def summary(plan: SweepPlan, rows: list[dict[str, Any]], plots: list[str]) -> st
                 + " |"
             )
         lines.append("")
+        lines += _paired_lines(drows, s.seed, family)
         for name in plots:
             if name.startswith(f"{_slug(dom)}-"):
                 lines += [f"![{name}]({name})", ""]
-    return "\n".join(lines)
+    adjust(family)  # Holm over the whole summary, then the cells are written
+    cells = [_paired_cell(c) for _, c in family]
+    return _HOLE.sub(lambda m: cells[int(m.group(1))], "\n".join(lines))
+
+
+_HOLE = re.compile("\x00(\\d+)\x00")  # a paired cell, filled once Holm has run
+
+
+def _paired_cell(c: dict[str, Any]) -> str:
+    dz = "n/a" if c["d_z"] is None else f"{c['d_z']:+.2f}"
+    return (
+        f"{c['mean']:+.2f} [{c['ci'][0]:+.2f}, {c['ci'][1]:+.2f}] "
+        f"{c['verdict']} (p_holm {c['p_holm']:.3g}, d_z {dz})"
+    )
+
+
+def _paired_lines(
+    drows: list[dict[str, Any]], seed: int, family: list[tuple[str, dict[str, Any]]]
+) -> list[str]:
+    """Each other method against the domain's first, within each configuration of the
+    options (one configuration's pairs: no episode counted twice), clustered by goal;
+    the cells are placeholders until Holm has run over the whole summary."""
+    methods = list(dict.fromkeys(_text(r["method"]) for r in drows))
+    if len(methods) < 2:
+        return []
+    base, opts = methods[0], option_names()
+    vary = [f for f in _varying(drows) if f != "method"]
+    by: dict[tuple, dict[str, dict[tuple, dict]]] = {}
+    for r in drows:
+        cfg = tuple(_text(r[f]) for f in opts)
+        by.setdefault(cfg, {}).setdefault(_text(r["method"]), {})[(r["goal"], r["trial"])] = r
+    out = [
+        f"Paired against {base} (method − {base}, same configuration, goal and trial): "
+        f"mean [95 % percentile cluster bootstrap CI, goals resampled]; {TEST}; "
+        f"{ADJUST} in this summary; verdict at α = {ALPHA}; d_z over episodes.",
+        "",
+        "| " + " | ".join([*vary, "method", "pairs", "goals", *(LABELS[m] for m in PANELS)]) + " |",
+        "|" + "---|" * (len(vary) + 1) + "---:|---:|" + "---|" * len(PANELS),
+    ]
+    for cfg, ms in by.items():
+        ref = ms.get(base)
+        if ref is None:
+            continue
+        vals = dict(zip(opts, cfg, strict=True))
+        for m in methods[1:]:
+            keys = [k for k in ms.get(m, {}) if k in ref]
+            if not keys:
+                continue
+            goals = [k[0] for k in keys]
+            rng = labelled_rng(seed, (drows[0]["domain"], base, m, *cfg))
+            cells = []
+            for metric in PANELS:
+                d = [float(ms[m][k][metric]) - float(ref[k][metric]) for k in keys]
+                cells.append(f"\x00{len(family)}\x00")
+                family.append((metric, compare_pairs(d, goals, rng)))
+            k_goals = len(dict.fromkeys(goals))
+            head = [*(vals[f] or "default" for f in vary), m, str(len(keys)), str(k_goals)]
+            out.append("| " + " | ".join([*head, *cells]) + " |")
+    return [*out, ""]
 
 
 def _slug(text: str) -> str:
