@@ -78,7 +78,9 @@ def test_widths(kitchen) -> None:
         TreeConfig(width=Width.NGRAM),
         ngram=fit_ngram(kitchen.bank, 0, samples=50),
     )
-    assert full == every and len(top) == 5
+    # full width: every move, in the order of the top-B rule (issue 22), which it extends
+    assert sorted(full, key=lambda m: m.step) == every and len(top) == 5
+    assert full[:5] == top
     assert len(ng.robot_moves(node, ("(gather oats)",))) == 5
 
 

@@ -169,7 +169,7 @@ class Expander:
         # one order whatever the number of candidates (issue 22): probability, then the
         # number of goals sharing the step, then name; the width only cuts the list
         score = None
-        if self.config.width is Width.NGRAM:
+        if self.config.width is Width.NGRAM and top is not None:  # the n-gram cuts the list
             score = self._ngram_scores(moves, node, history)
         if score is None or not score.any():
             score = self.mixture(moves, node.done, node.belief)
