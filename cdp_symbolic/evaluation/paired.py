@@ -157,9 +157,14 @@ def verdict(metric: str, mean: float, p_holm: float, alpha: float = ALPHA) -> st
 
 
 def ci_method(n_clusters: int, resamples: int = BOOTSTRAP) -> str:
-    return (
+    """How the CI was made; below 20 clusters it is descriptive only (a percentile
+    bootstrap over so few goals undercovers), and the verdict rests on the exact test."""
+    text = (
         f"95 % percentile cluster bootstrap by goal ({n_clusters} clusters, {resamples} resamples)"
     )
+    if 0 < n_clusters < EXACT_MAX:
+        text += "; descriptive with fewer than 20 clusters: the exact sign-flip test decides"
+    return text
 
 
 def compare(
