@@ -44,6 +44,12 @@ AGENTS = ("human", "robot")
 RANDOM_GOAL = "random"
 
 
+def _unpack(x: int, n: int) -> np.ndarray:
+    """Bits ``0..n-1`` of ``x`` (bit 0 first) as int8."""
+    raw = np.frombuffer(x.to_bytes((n + 7) // 8 or 1, "little"), np.uint8)
+    return np.unpackbits(raw, count=n, bitorder="little").astype(np.int8)
+
+
 class CollabCore:
     """What both collaborative envs share: the domain, the action list, the encoding
     of a session's state, and the reward's potential."""
@@ -97,13 +103,7 @@ class CollabCore:
 
     def bits(self, s: CollabSession) -> np.ndarray:
         tr = s.play.ctx.tracker
-        out = np.zeros(self.n_done + self.n_atoms, np.int8)
-        done, state = tr.done, tr.state
-        for i in range(self.n_done):
-            out[i] = (done >> i) & 1
-        for i in range(self.n_atoms):
-            out[self.n_done + i] = (state >> i) & 1
-        return out
+        return np.concatenate((_unpack(tr.done, self.n_done), _unpack(tr.state, self.n_atoms)))
 
     def mask(self, s: CollabSession, agent: str) -> np.ndarray:
         m = np.zeros(len(self.actions), np.int8)
@@ -143,6 +143,13 @@ class CollabCore:
             "turn": len(s.play.raw),
             "complete": bool(s.play.complete),
         }
+
+    def proposal(self, s: CollabSession) -> int:
+        """The method's step for the robot's turn, as an action. The decision is the one
+        the session applies when the robot moves (``Play.decide`` draws it once per
+        turn), so asking consumes no randomness; ``propose()``'s reasons are skipped."""
+        dec = s.play.decide()
+        return self.index[dec.move.step] if dec.move is not None else len(self.actions) - 1
 
     def step_name(self, action: Any) -> str | None:
         a = int(action)
@@ -237,10 +244,7 @@ class CollabEnv(AECEnv):
         if self.goal is not None:
             self.infos["human"]["goal"] = core.bank.names[self.goal]
         if not s.finished and s.turn == "robot" and not self._stuck():
-            p = s.propose()
-            self.infos["robot"]["proposal"] = (
-                core.index[p.step] if p.step is not None else len(core.actions) - 1
-            )
+            self.infos["robot"]["proposal"] = core.proposal(s)
 
     def _stuck(self) -> bool:
         # the session's own bound on turns (Play.limit): only a loop that never finishes
@@ -346,10 +350,7 @@ class RobotSeatEnv(gymnasium.Env):
         info = self.core.info(s)
         info["goal"] = self.core.bank.names[s.play.goal] if s.play.goal is not None else None
         if not s.finished:
-            p = s.propose()
-            info["proposal"] = (
-                self.core.index[p.step] if p.step is not None else len(self.core.actions) - 1
-            )
+            info["proposal"] = self.core.proposal(s)
         return info
 
     def reset(
