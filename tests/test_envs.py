@@ -24,7 +24,7 @@ pytest.importorskip("gymnasium", reason="the envs extra (gymnasium) is not insta
 
 import gymnasium  # noqa: E402
 from gymnasium.utils.env_checker import check_env  # noqa: E402
-from pettingzoo.test import api_test, seed_test  # noqa: E402
+from pettingzoo.test import api_test, render_test, seed_test  # noqa: E402
 
 from cdp_symbolic.envs import (  # noqa: E402
     MOVES,
@@ -70,8 +70,23 @@ def test_hide_seek_env_passes_pettingzoo_api_and_seed_tests(small) -> None:
 
 
 def test_seat_views_pass_gymnasium_check_env(furniture, small) -> None:
-    check_env(RobotSeatEnv(domain=furniture), skip_render_check=True)
-    check_env(SeekerSeatEnv(scenario=small, max_steps=30), skip_render_check=True)
+    # through gymnasium.make, so that check_env can test the render mode too
+    check_env(gymnasium.make("cdp/Collab-v0", domain=furniture).unwrapped)
+    check_env(gymnasium.make("cdp/HideSeek-v0", scenario=small, max_steps=30).unwrapped)
+    assert isinstance(RobotSeatEnv(domain=furniture), gymnasium.Env)
+    assert isinstance(SeekerSeatEnv(scenario=small), gymnasium.Env)
+
+
+def test_aec_envs_render(kitchen, small) -> None:
+    # render_test builds a first env with render_mode="human" only to read the metadata;
+    # the envs have no human mode (library code never prints): ansi only
+    def mode(m):
+        return None if m == "human" else m
+
+    render_test(
+        lambda render_mode=None: CollabEnv(domain=kitchen, goal=0, render_mode=mode(render_mode))
+    )
+    render_test(lambda render_mode=None: HideSeekEnv(scenario=small, render_mode=mode(render_mode)))
 
 
 # -- the same trajectory as cdp eval ------------------------------------------------

@@ -301,7 +301,7 @@ class RobotSeatEnv(gymnasium.Env):
     (a sampler that ignores the mask) is a pass that adds ``illegal_reward``, with
     ``info["illegal"]`` set."""
 
-    metadata = {"render_modes": ["ansi"]}
+    metadata = {"render_modes": ["ansi"], "render_fps": 4}
 
     def __init__(
         self,

@@ -285,7 +285,7 @@ class SeekerSeatEnv(gymnasium.Env):
     ``time_reward`` per step; truncated after ``max_steps`` time steps. A masked-out
     move is ``stay`` and adds ``illegal_reward`` (``info["illegal"]``)."""
 
-    metadata = {"render_modes": ["ansi"]}
+    metadata = {"render_modes": ["ansi"], "render_fps": 4}
 
     def __init__(
         self,
