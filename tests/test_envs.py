@@ -102,6 +102,7 @@ def _drive_robot_seat(env: RobotSeatEnv, ep, seed: int) -> float:
         assert not terminated
         a = core.index[PASS if step is None else step]
         assert obs["action_mask"][a] == 1
+        assert info["proposal"] == a  # the method proposes the step cdp eval's robot took
         obs, r, terminated, truncated, info = env.step(a)
         assert not truncated and not info["illegal"]
         total += r
@@ -126,6 +127,36 @@ def test_robot_seat_driven_with_eval_robot_steps_is_the_eval_episode(which, requ
         assert got.to_json() == ep.to_json(), job
         assert [(t.agent, t.step) for t in got.turns] == [(t.agent, t.step) for t in ep.turns]
         assert env.session.metrics() == episode_metrics(ep)
+        assert total == -episode_metrics(ep)["extra_steps"]
+
+
+@pytest.mark.parametrize("which", ["kitchen", "furniture"])
+def test_collab_env_driven_with_both_seats_of_eval_is_the_eval_episode(which, request) -> None:
+    dom = request.getfixturevalue(which)
+    options = EvalOptions(ties=Ties.RANDOM)
+    goals = (3, 5) if which == "kitchen" else (0, 1, 2)
+    jobs = [
+        Job(m, g, t) for m in ("cdp", "passive", "igm-best-leaf") for g in goals for t in (0, 1)
+    ]
+    episodes = run_here(dom.task, dom.bank, jobs, 5, options)
+    for job, ep in zip(jobs, episodes, strict=True):
+        env = CollabEnv(
+            domain=dom, goal=job.goal, seed=5, method=job.method, trial=job.trial, options=options
+        )
+        env.reset(seed=5)
+        total = 0.0
+        for t in ep.turns:
+            agent = "human" if t.agent == ep.human else "robot"
+            assert env.agent_selection == agent
+            obs, *_ = env.last()
+            a = env.core.index[PASS if t.step is None else t.step]
+            assert obs["action_mask"][a] == 1
+            if agent == "robot":  # the method's own step is the one proposed
+                assert env.infos["robot"]["proposal"] == a
+            env.step(a)
+            total += env.rewards["robot"]
+        assert all(env.terminations.values())
+        assert env.session.episode().to_json() == ep.to_json(), job
         assert total == -episode_metrics(ep)["extra_steps"]
 
 

@@ -170,7 +170,9 @@ class CollabEnv(AECEnv):
     person: the episode ends when a goal the belief allows is complete). ``method``:
     the robot method the session consults; its proposal for the robot's turn is in the
     robot's info (``proposal``), and its draws keep the random streams those of ``cdp
-    eval``. ``domain``: an already loaded domain instead of ``domain_dir``.
+    eval``. ``domain``: an already loaded domain instead of ``domain_dir``. ``trial``:
+    the first episode's trial (``cdp eval``'s episode ``(seed, goal, trial)``); a reset
+    without a seed moves to the next trial.
     """
 
     metadata = {"render_modes": ["ansi"], "name": "cdp_collab_v0", "is_parallelizable": False}
@@ -186,6 +188,7 @@ class CollabEnv(AECEnv):
         options: EvalOptions | None = None,
         extra_step_reward: float = -1.0,
         turn_reward: float = 0.0,
+        trial: int = 0,
         render_mode: str | None = None,
     ) -> None:
         super().__init__()
@@ -194,7 +197,8 @@ class CollabEnv(AECEnv):
         )
         self.goal_arg = goal
         core.goal_index(goal)  # refuse a bad goal now, not at reset
-        self.seed, self.trial = int(seed), -1
+        self.seed, self.first_trial = int(seed), int(trial)
+        self.trial = self.first_trial - 1
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise CdpInputError(f"unknown render_mode {render_mode!r}", param="render_mode")
         self.render_mode = render_mode
@@ -218,7 +222,7 @@ class CollabEnv(AECEnv):
 
     def reset(self, seed: int | None = None, options: dict | None = None) -> None:
         if seed is not None:
-            self.seed, self.trial = int(seed), 0
+            self.seed, self.trial = int(seed), self.first_trial
         else:
             self.trial += 1
         core = self.core
