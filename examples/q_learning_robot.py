@@ -1,6 +1,8 @@
 """Tabular Q-learning in the robot's seat on furniture (Gymnasium, issue 23).
 
-    python examples/q_learning_robot.py [--episodes N] [--eval 300] [--seed S]
+    python examples/q_learning_robot.py [--episodes 3000] [--eval 150] [--seed 0]
+
+(about 3 minutes on a shared core; the learning curve it prints is in docs/envs.md)
 
 The human is the toolkit's simulated human with a random goal (Chair, Stool or Table)
 that the robot never sees. Reward: -1 per extra step (a step outside the human's goal),
@@ -16,7 +18,7 @@ guesses (a step not in every live goal) and the share that are passes.
 """
 
 import argparse
-from collections import defaultdict
+from collections import Counter, defaultdict
 
 import numpy as np
 
@@ -24,9 +26,9 @@ from cdp_symbolic.envs import RobotSeatEnv
 
 parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 parser.add_argument("--domain", default="domains/furniture")
-parser.add_argument("--episodes", type=int, default=2000)
-parser.add_argument("--every", type=int, default=400)
-parser.add_argument("--eval", type=int, default=200)
+parser.add_argument("--episodes", type=int, default=3000)
+parser.add_argument("--every", type=int, default=500)
+parser.add_argument("--eval", type=int, default=150)
 parser.add_argument("--turn-cost", type=float, default=0.1)
 parser.add_argument("--alpha", type=float, default=0.02, help="the step size's floor")
 parser.add_argument("--gamma", type=float, default=1.0)
@@ -106,3 +108,21 @@ for ep in range(1, args.episodes + 1):
     episode(greedy, ep, learn=True, explore=max(0.05, 1.0 - ep / (0.5 * args.episodes)))
     if ep % args.every == 0:
         print(f"Q, {ep:>4} episodes", score(greedy), f"{len(Q)} states")
+
+
+def unneeded(counter):
+    """Count the robot's steps the goal did not need (it is complete without them)."""
+    s = env.session
+    g, done, vocab = env.core.bank.goals[s.play.goal], s.play.ctx.tracker.done, env.core.bank.vocab
+    for agent, step in s.done:
+        if agent == "robot" and step is not None:
+            bit = vocab.index.get(step)
+            if bit is None or g.is_complete(done & ~(1 << bit)):
+                counter[step] += 1
+
+
+wasted: Counter = Counter()
+for k in range(args.eval):
+    episode(greedy, 10**6 + k)
+    unneeded(wasted)
+print("the trained robot's unneeded steps on the held-out episodes:", dict(wasted.most_common(6)))
