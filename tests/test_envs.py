@@ -299,17 +299,29 @@ def test_registered_ids_take_any_domain_folder() -> None:
     assert set(info["belief"]) == set(load_scenario(MAP).names)
 
 
-def test_bad_arguments_are_refused_in_one_line(furniture, tmp_path) -> None:
+def test_bad_arguments_are_refused_in_one_line(furniture, small, tmp_path) -> None:
     with pytest.raises(CdpInputError, match="unknown goal"):
         CollabEnv(domain=furniture, goal="Sofa")
     with pytest.raises(CdpInputError, match="domain folder"):
         CollabEnv(tmp_path / "nope")
     env = CollabEnv(domain=furniture, goal=0)
     env.reset(seed=0)
+    before = (env.agent_selection, env.observe("human")["observation"].tobytes(), env.session.done)
     with pytest.raises(CdpInputError, match="cannot pass"):
         env.step(len(env.core.actions) - 1)  # the human cannot pass
     with pytest.raises(CdpInputError, match="expected an action"):
         env.step(10_000)
+    done_steps = np.flatnonzero(env.observe("human")["action_mask"] == 0)
+    with pytest.raises(CdpInputError, match="not legal"):
+        env.step(int(done_steps[0]))
+    after = (env.agent_selection, env.observe("human")["observation"].tobytes(), env.session.done)
+    assert after == before
+    hs = HideSeekEnv(scenario=small)
+    hs.reset(seed=0)
+    hs.step(MOVES.index("stay"))  # the hider stays: the seeker's turn
+    with pytest.raises(CdpInputError):
+        hs.step(int(np.flatnonzero(hs.observe("seeker")["action_mask"] == 0)[0]))
+    assert hs.agent_selection == "seeker" and hs.session.done == [("hider", "stay")]
 
 
 def test_import_is_lazy_and_a_missing_extra_names_it() -> None:

@@ -265,9 +265,8 @@ class CollabEnv(AECEnv):
             self._was_dead_step(action)
             return
         s, core = self.session, self.core
-        step = core.step_name(action)
+        s.observe(agent, core.step_name(action))  # a refused action changes nothing
         self._cumulative_rewards[agent] = 0.0
-        s.observe(agent, step)
         pot = core.potential(s)
         r = core.extra_step_reward * (pot - self._potential) + core.turn_reward
         self._potential = pot

@@ -230,11 +230,11 @@ class HideSeekEnv(AECEnv):
             return
         s, core = self.session, self.core
         move = core.move(action)
-        self._cumulative_rewards[agent] = 0.0
-        if agent == "hider":
+        if agent == "hider":  # a refused move changes nothing
             s.observe("hider", move)
         else:
             core.seeker_move(s, move)
+        self._cumulative_rewards[agent] = 0.0
         r = 0.0
         if s.finished and s.chase.caught:
             r = self.catch_reward
