@@ -339,3 +339,16 @@ def test_import_is_lazy_and_a_missing_extra_names_it() -> None:
         [sys.executable, "-c", code], check=True, cwd=ROOT, capture_output=True, text=True
     ).stdout
     assert out.count("\n") == 1 and "'envs' extra" in out and "CdpError" in out
+
+
+def test_masked_random_example_runs_and_reports_the_extra_steps() -> None:
+    out = subprocess.run(
+        [sys.executable, "examples/masked_random_agent.py", "--domain", "domains/furniture"],
+        check=True,
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    ).stdout.splitlines()
+    last = out[-1]
+    reward, extra = last.split("reward ")[1].split(", ")
+    assert -int(reward) == int(extra.split()[0]) and len(out) > 5
