@@ -26,6 +26,7 @@ COMMANDS: dict[str, str] = {
     "eval-predictor": "eval_predictor",
     "diagnose": "diagnose",
     "sweep": "sweep",
+    "export": "export",
 }
 
 HELP: dict[str, str] = {
@@ -40,6 +41,7 @@ HELP: dict[str, str] = {
     "eval-predictor": "measure a goal predictor against the exact Bayes belief",
     "diagnose": "exact goal ambiguity: wcd per pair, identification time, revealing steps",
     "sweep": "run a study file's grid of cells (joblib or Ray), resumable, into one table",
+    "export": "write the goals as HDDL (hddl) or as a goal-recognition benchmark (gr)",
 }
 
 
