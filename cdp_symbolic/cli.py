@@ -27,6 +27,7 @@ COMMANDS: dict[str, str] = {
     "diagnose": "diagnose",
     "sweep": "sweep",
     "export": "export",
+    "gr-score": "gr_score",
 }
 
 HELP: dict[str, str] = {
@@ -42,6 +43,7 @@ HELP: dict[str, str] = {
     "diagnose": "exact goal ambiguity: wcd per pair, identification time, revealing steps",
     "sweep": "run a study file's grid of cells (joblib or Ray), resumable, into one table",
     "export": "write the goals as HDDL (hddl) or as a goal-recognition benchmark (gr)",
+    "gr-score": "score the exact recogniser on a goal-recognition benchmark folder",
 }
 
 
