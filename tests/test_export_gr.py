@@ -240,6 +240,16 @@ def test_gr_score_cli(exported, capsys):
     assert "top-1" in capsys.readouterr().out
 
 
+def test_broken_archive_exit_2(exported, tmp_path, capsys):
+    bad = tmp_path / "bad"
+    (bad / "furniture" / "10").mkdir(parents=True)
+    (bad / "export.json").write_bytes((exported / "export.json").read_bytes())
+    (bad / "furniture" / "10" / "x.tar.bz2").write_bytes(b"not an archive")
+    assert _cli(["gr-score", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "x.tar.bz2" in err and "Traceback" not in err
+
+
 def test_bad_inputs_exit_2(tmp_path, root, capsys):
     furn = str(root / "domains" / "furniture")
     assert _cli(["export", "gr", furn, "--out", str(tmp_path / "a"), "--observed", "0,50"]) == 2

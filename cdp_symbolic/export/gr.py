@@ -31,8 +31,12 @@ import numpy as np
 
 from cdp_symbolic.errors import CdpInputError
 
-MAX_PROBLEMS = 200_000
-"""Archives one export may write (goals x per-goal x percentages x (1 + noisy?))."""
+MAX_PROBLEMS = 20_000
+"""Archives one export may write (goals x per-goal x percentages x (1 + noisy?)); they are
+held in memory until the folder is written (a kitchen archive is about 4.6 kB)."""
+
+MAX_MEMBER = 16 << 20
+"""Bytes one archive member may unpack to when an archive is read back."""
 
 HYPOTHESIS = "<HYPOTHESIS>"
 
@@ -89,13 +93,28 @@ def tar_bz2(files: dict[str, str]) -> bytes:
     return buf.getvalue()
 
 
-def read_tar(data: bytes) -> dict[str, str]:
-    with tarfile.open(fileobj=io.BytesIO(data), mode="r:bz2") as tar:
-        return {
-            m.name: tar.extractfile(m).read().decode("utf-8")  # type: ignore[union-attr]
-            for m in tar.getmembers()
-            if m.isfile()
-        }
+def read_tar(data: bytes, path: str = "archive") -> dict[str, str]:
+    """An archive's regular files as texts; a broken archive or a member past
+    :data:`MAX_MEMBER` bytes is refused (:class:`CdpInputError`)."""
+    out: dict[str, str] = {}
+    try:
+        with tarfile.open(fileobj=io.BytesIO(data), mode="r:bz2") as tar:
+            for m in tar.getmembers():
+                if not m.isfile():
+                    continue
+                if m.size > MAX_MEMBER:
+                    raise CdpInputError(
+                        f"expected members of at most {MAX_MEMBER:,} bytes, found "
+                        f"{m.name} of {m.size:,}",
+                        path=path,
+                    )
+                f = tar.extractfile(m)
+                out[m.name] = (f.read(MAX_MEMBER + 1) if f else b"").decode("utf-8")
+    except (tarfile.TarError, EOFError, OSError, UnicodeDecodeError) as err:
+        raise CdpInputError(
+            f"expected a .tar.bz2 archive of texts, found: {err}", path=path
+        ) from err
+    return out
 
 
 def episode_actions(dom: Any, goal: int, rng: np.random.Generator, agent: str) -> list[int]:

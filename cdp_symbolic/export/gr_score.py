@@ -167,7 +167,7 @@ def score(
     rows: dict[tuple[bool, int | None], list[dict[str, Any]]] = {}
     methods: set[str] = set()
     for arc in archives:
-        files = read_tar(arc.read_bytes())
+        files = read_tar(arc.read_bytes(), str(arc))
         for need in ("hyps.dat", "obs.dat", "real_hyp.dat"):
             if need not in files:
                 raise CdpInputError(
