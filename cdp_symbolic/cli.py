@@ -163,10 +163,19 @@ def _output_policy(parser: argparse.ArgumentParser, args: argparse.Namespace, co
     return policy
 
 
-def _subparser(parser: argparse.ArgumentParser, name: str) -> argparse.ArgumentParser:
+def _subparser(
+    parser: argparse.ArgumentParser, name: str, args: argparse.Namespace | None = None
+) -> argparse.ArgumentParser:
+    """The parser of command ``name``; with ``args``, of its chosen sub-command too
+    (``cdp export hddl``), so that errors name that parser's flags."""
     for action in parser._actions:
         if isinstance(action, argparse._SubParsersAction):
-            return action.choices[name]
+            sp = action.choices[name]
+            inner = next(
+                (a for a in sp._actions if isinstance(a, argparse._SubParsersAction)), None
+            )
+            chosen = getattr(args, inner.dest, None) if inner is not None and args else None
+            return inner.choices[chosen] if chosen in (inner.choices if inner else {}) else sp
     return parser
 
 
@@ -184,7 +193,7 @@ def _run(argv: Sequence[str] | None, only: str | None) -> int:
     try:
         from cdp_symbolic.artifacts import output_policy
 
-        sub = parser if only else _subparser(parser, command)
+        sub = parser if only else _subparser(parser, command, args)
         with output_policy(_output_policy(sub, args, command)):
             return run(args)
     except CdpInputError as err:
@@ -193,7 +202,7 @@ def _run(argv: Sequence[str] | None, only: str | None) -> int:
 
             from cdp_symbolic.commands.args import flag_of
 
-            flag = flag_of(parser if only else _subparser(parser, command), err.param)
+            flag = flag_of(parser if only else _subparser(parser, command, args), err.param)
             if flag == err.param:  # no such option here: argparse's spelling of the name
                 flag = "--" + err.param.replace("_", "-")
             err = replace(err, path=flag, param=None)

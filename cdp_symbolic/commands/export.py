@@ -14,42 +14,43 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-GR_ONLY = ("observed", "noisy", "per_goal", "seed")
-
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("format", choices=("hddl", "gr"), help="hddl or gr")
-    p.add_argument("domain_dir")
-    p.add_argument("--specs")
-    p.add_argument("--out", required=True, help="the output folder")
-    p.add_argument(
-        "--agent", default="human", help="the agent argument of every step (default: human)"
-    )
-    p.add_argument(
+    from cdp_symbolic.cli import _common, _with_defaults
+
+    sub = p.add_subparsers(dest="format", required=True, parser_class=type(p), metavar="FORMAT")
+    hddl = sub.add_parser("hddl", help="each goal as an HDDL domain + problem")
+    gr = sub.add_parser("gr", help="the Ramirez-Geffner / Pereira goal-recognition format")
+    for sp in (hddl, gr):
+        sp.add_argument("domain_dir")
+        sp.add_argument("--specs")
+        sp.add_argument("--out", required=True, help="the output folder")
+        sp.add_argument("--agent", default="human", help="the agent argument of every step")
+    gr.add_argument(
         "--observed",
-        help="gr: observed percentages, comma-separated (default: 10,30,50,70,100)",
+        default="10,30,50,70,100",
+        help="observed percentages, comma-separated",
     )
-    p.add_argument(
+    gr.add_argument(
         "--noisy",
         type=int,
-        help="gr: also write -noisy twins with K random extra observations (default: 0, none)",
+        default=0,
+        help="also write -noisy twins with K random extra observations (0: none)",
     )
-    p.add_argument("--per-goal", type=int, help="gr: episodes per goal (default: 1)")
-    p.add_argument("--seed", type=int, help="gr: random seed (default: 0)")
+    gr.add_argument("--per-goal", type=int, default=1, help="episodes per goal")
+    gr.add_argument("--seed", type=int, default=0)
+    for sp in (hddl, gr):
+        _common(sp)
+        _with_defaults(sp)
 
 
 def run(args: argparse.Namespace) -> int:
     from cdp_symbolic.compiler.pipeline import load
     from cdp_symbolic.errors import CdpInputError
 
-    if args.format == "hddl":
-        for dest in GR_ONLY:
-            if getattr(args, dest) is not None:
-                flag = "--" + dest.replace("_", "-")
-                raise CdpInputError(f"{flag} is an option of `export gr`, not of hddl", path=flag)
-    else:
+    if args.format == "gr":
         observed = parse_observed(args.observed)
-        noisy = 0 if args.noisy is None else args.noisy
+        noisy = args.noisy
         if noisy < 0 or noisy > 1000:
             raise CdpInputError(f"expected a count in [0, 1000], found {noisy}", path="--noisy")
     dom = load(args.domain_dir, args.specs, max_ground_actions=args.max_ground_actions)
@@ -63,8 +64,8 @@ def run(args: argparse.Namespace) -> int:
             dom,
             observed=observed,
             noisy=noisy,
-            per_goal=1 if args.per_goal is None else args.per_goal,
-            seed=0 if args.seed is None else args.seed,
+            per_goal=args.per_goal,
+            seed=args.seed,
             agent=args.agent,
         )
         problems = sum(1 for n in files if n.endswith(".tar.bz2"))
@@ -107,11 +108,9 @@ def hddl_files(dom, agent: str) -> dict[str, str | bytes]:
     return files
 
 
-def parse_observed(text: str | None) -> tuple[int, ...]:
+def parse_observed(text: str) -> tuple[int, ...]:
     from cdp_symbolic.errors import CdpInputError
 
-    if text is None:
-        return (10, 30, 50, 70, 100)
     out = []
     for part in text.split(","):
         part = part.strip()
