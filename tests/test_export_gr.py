@@ -168,7 +168,9 @@ def _brute_weight(lang: set[tuple[str, ...]], obs: list[str], pct: int | None) -
     return w / len(lang)
 
 
-def _check_against_brute(goals: list[Goal], obs: list[str], pct: int | None) -> None:
+def _check_against_brute(
+    goals: list[Goal], obs: list[str], pct: int | None, noise: int = 0
+) -> None:
     bank = build_bank(GoalSet(tuple(goals)))
     langs = [language(g.htn) for g in goals]
     for gb, lang in zip(bank.goals, langs, strict=True):
@@ -180,8 +182,20 @@ def _check_against_brute(goals: list[Goal], obs: list[str], pct: int | None) -> 
             if _is_subsequence(obs, list(seq)):
                 want[len(seq)] = want.get(len(seq), 0) + 1
         assert by_len == want
-    got = belief(bank, list(range(len(goals))), [bank.vocab.index[s] for s in obs], pct)
-    weights = [_brute_weight(lang, obs, pct) for lang in langs]
+    got = belief(
+        bank, list(range(len(goals))), [bank.vocab.index[s] for s in obs], pct, noise=noise
+    )
+    k = min(noise, len(obs))
+    weights = [
+        sum(
+            (
+                _brute_weight(lang, [o for i, o in enumerate(obs) if i not in drop], pct)
+                for drop in combinations(range(len(obs)), k)
+            ),
+            Fraction(0),
+        )
+        for lang in langs
+    ]
     z = sum(weights)
     if z == 0:
         assert not got.explained and set(got.probs) == {Fraction(1, len(goals))}
@@ -202,6 +216,7 @@ def test_belief_equals_brute_force_on_a_small_spec():
             for order in (list(obs), list(reversed(obs))):
                 for pct in (None, 30, 50, 100):
                     _check_against_brute(goals, order, pct)
+                    _check_against_brute(goals, order, pct, noise=1)
 
 
 @settings(max_examples=40, deadline=None)
@@ -213,7 +228,16 @@ def test_belief_equals_brute_force_on_random_specs(a, b, data):
     pct = data.draw(st.sampled_from([None, 10, 30, 50, 70, 100]))
     k = math.ceil((pct or 50) * len(seq) / 100)
     idx = sorted(data.draw(st.sets(st.integers(0, len(seq) - 1), min_size=k, max_size=k)))
-    _check_against_brute(goals, [seq[i] for i in idx], pct)
+    obs = [seq[i] for i in idx]
+    noise = data.draw(st.integers(0, 2))
+    steps = sorted(set(language_steps(a)) | set(language_steps(b)))
+    for _ in range(noise):  # inserted observations: any step, anywhere
+        obs.insert(data.draw(st.integers(0, len(obs))), data.draw(st.sampled_from(steps)))
+    _check_against_brute(goals, obs, pct, noise)
+
+
+def language_steps(n) -> tuple[str, ...]:
+    return n.steps()
 
 
 def test_monte_carlo_fallback_is_named(furniture):

@@ -55,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
         args.specs or (None if args.domain else meta.get("specs")),
         max_ground_actions=DEFAULT_MAX_GROUND_ACTIONS,
     )
-    data = score(folder, dom, meta["hypotheses"], args.max_states)
+    data = score(folder, dom, meta["hypotheses"], args.max_states, int(meta.get("noisy", 0)))
     if args.json:
         print_json(data)
         return 0

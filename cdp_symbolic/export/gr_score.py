@@ -16,15 +16,22 @@ done-sets (``count_containing``). When p is not known (an archive outside a
 ``<pct>/`` folder) the 1/C(|l|, |o|) factor and the length condition are still used
 with every length allowed. Past ``max_states`` done-sets for one (goal, observation)
 pair the count is estimated from ``MC_SAMPLES`` uniform samples instead (the row's
-``method`` then says so). Noise is not modelled: observations that no goal explains (an
-inserted action, or one that is no ground action of the domain) leave every weight 0,
-and the belief is then uniform over the hypotheses (``explained`` false).
+``method`` then says so).
+
+Noisy archives (K inserted observations, K from ``export.json``) are scored with K of
+the observations taken as noise, every K-subset equally likely and the noise's own
+likelihood the same under every goal: P(o | g) ∝ sum over K-subsets S of P(o \\ S | g).
+That last part is an approximation (the exporter draws a noise action from those
+applicable in the plan's state, which depends on the goal); the rest is exact.
+Observations that no goal explains leave every weight 0, and the belief is then uniform
+over the hypotheses (``explained`` false).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from fractions import Fraction
+from itertools import combinations
 from typing import Any
 
 import numpy as np
@@ -44,7 +51,7 @@ class _TooMany(Exception):
 def count_containing(bank: Any, obs: list[int], max_states: int = MAX_STATES) -> dict[int, int]:
     """Length -> number of linearizations of ``bank``'s goal of that length that contain
     the step bits ``obs`` as a subsequence (lengths with none are left out)."""
-    if len(set(obs)) != len(obs) or any(not (bank.mask >> b) & 1 for b in obs):
+    if len(set(obs)) != len(obs) or any(b < 0 or not (bank.mask >> b) & 1 for b in obs):
         return {}
     # each observed step waits on the one observed before it (-1: the first, or unobserved)
     prev = {b: (obs[i - 1] if i else -1) for i, b in enumerate(obs)}
@@ -109,28 +116,41 @@ def belief(
     pct: int | None = None,
     max_states: int = MAX_STATES,
     rng: np.random.Generator | None = None,
+    noise: int = 0,
 ) -> Belief:
-    """P(g | o) over ``goals`` (indices into the policy bank) for observed step bits at
-    ``pct`` % observed (None: not known)."""
+    """P(g | o) over ``goals`` (indices into the policy bank) for observed step bits
+    (-1: an observation that is no step) at ``pct`` % observed (None: not known).
+
+    ``noise`` K > 0: K of the observations are noise, every K-subset equally likely and
+    the noise's likelihood taken as the same under every goal (the exporter draws it
+    from the actions applicable in the plan's state, which this does not model), so
+    P(o | g) ∝ sum over K-subsets S of P(o without S | g)."""
     method = "exact"
+    k = min(noise, len(obs))
     weights: list[Fraction] = []
     for g in goals:
         gb = bank.goals[g]
-        try:
-            by_length = count_containing(gb, obs, max_states)
-            total = gb.num_policies
-        except _TooMany:
-            from cdp_symbolic.policies.sampling import sample_sequence
+        w = Fraction(0)
+        for drop in combinations(range(len(obs)), k):
+            kept = [b for i, b in enumerate(obs) if i not in drop]
+            if any(b < 0 or not (gb.mask >> b) & 1 for b in kept):
+                continue
+            try:
+                by_length = count_containing(gb, kept, max_states)
+                total = gb.num_policies
+            except _TooMany:
+                from cdp_symbolic.policies.sampling import sample_sequence
 
-            method = "monte-carlo"
-            r = rng or np.random.default_rng(0)
-            by_length = {}
-            for _ in range(MC_SAMPLES):
-                seq = sample_sequence(gb, r)
-                if contains(seq, obs):
-                    by_length[len(seq)] = by_length.get(len(seq), 0) + 1
-            total = MC_SAMPLES
-        weights.append(likelihood(by_length, len(obs), pct, total))
+                method = "monte-carlo"
+                r = rng or np.random.default_rng(0)
+                by_length = {}
+                for _ in range(MC_SAMPLES):
+                    seq = sample_sequence(gb, r)
+                    if contains(seq, kept):
+                        by_length[len(seq)] = by_length.get(len(seq), 0) + 1
+                total = MC_SAMPLES
+            w += likelihood(by_length, len(kept), pct, total)
+        weights.append(w)
     z = sum(weights)
     if z == 0:
         return Belief(tuple(Fraction(1, len(goals)) for _ in goals), method, False)
@@ -150,9 +170,14 @@ def parse_obs(task: Any, text: str, path: str) -> list[int | None]:
 
 
 def score(
-    folder: Any, dom: Any, hypotheses: dict[str, str], max_states: int = MAX_STATES
+    folder: Any,
+    dom: Any,
+    hypotheses: dict[str, str],
+    max_states: int = MAX_STATES,
+    noise: int = 0,
 ) -> dict[str, Any]:
-    """Top-1 and in-set accuracy by (noisy?, observed %) over every archive in ``folder``."""
+    """Top-1 and in-set accuracy by (noisy?, observed %) over every archive in ``folder``;
+    the archives under a ``-noisy`` folder are scored with ``noise`` K (``belief``)."""
     from pathlib import Path
 
     from cdp_symbolic.export.gr import read_tar
@@ -187,16 +212,9 @@ def score(
         pct = int(arc.parent.name) if arc.parent.name.isdigit() else None
         noisy = arc.parent.parent.name.endswith("-noisy")
         acts = parse_obs(task, files["obs.dat"], str(arc))
-        known = [a for a in acts if a is not None]
-        bits = [
-            bank.vocab.index[task.actions[a].step]
-            for a in known
-            if task.actions[a].step in bank.vocab.index
-        ]
-        if len(bits) == len(acts):
-            b = belief(bank, goals, bits, pct, max_states)
-        else:  # an observation that is no ground action of the domain: nothing explains it
-            b = Belief(tuple(Fraction(1, len(goals)) for _ in goals), "exact", False)
+        # -1: an observation that is no ground action of the domain (only noise explains it)
+        bits = [-1 if a is None else bank.vocab.index.get(task.actions[a].step, -1) for a in acts]
+        b = belief(bank, goals, bits, pct, max_states, noise=noise if noisy else 0)
         methods.add(b.method)
         best = max(b.probs)
         top = [i for i, p in enumerate(b.probs) if p == best]
@@ -230,5 +248,11 @@ def score(
         "archives": len(archives),
         "method": "exact" if methods == {"exact"} else "exact+monte-carlo",
         "max_states": max_states,
+        "noise_model": (
+            f"{noise} of each noisy problem's observations are noise, every {noise}-subset "
+            "equally likely, the noise's own likelihood the same under every goal"
+            if noise
+            else "none"
+        ),
         "rows": table,
     }
