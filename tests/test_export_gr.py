@@ -240,6 +240,15 @@ def language_steps(n) -> tuple[str, ...]:
     return n.steps()
 
 
+def test_noise_subsets_are_bounded(furniture):
+    from cdp_symbolic.errors import CdpInputError
+    from cdp_symbolic.export.gr_score import MAX_NOISE_SUBSETS
+
+    n = next(n for n in range(2, 200) if math.comb(n, n // 2) > MAX_NOISE_SUBSETS)
+    with pytest.raises(CdpInputError, match="noise observations"):
+        belief(furniture.bank, [0, 1, 2], [-1] * n, None, noise=n // 2)
+
+
 def test_monte_carlo_fallback_is_named(furniture):
     bank = furniture.bank
     gb = bank["Table"]

@@ -32,6 +32,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from fractions import Fraction
 from itertools import combinations
+from math import comb
 from typing import Any
 
 import numpy as np
@@ -42,6 +43,9 @@ MAX_STATES = 2_000_000
 """Done-sets the exact count may visit for one (goal, observation) pair."""
 
 MC_SAMPLES = 20_000
+
+MAX_NOISE_SUBSETS = 100_000
+"""K-subsets of one problem's observations the noise model may sum over."""
 
 
 class _TooMany(Exception):
@@ -127,6 +131,12 @@ def belief(
     P(o | g) ∝ sum over K-subsets S of P(o without S | g)."""
     method = "exact"
     k = min(noise, len(obs))
+    if comb(len(obs), k) > MAX_NOISE_SUBSETS:
+        raise CdpInputError(
+            f"expected at most {MAX_NOISE_SUBSETS:,} ways to pick the {k} noise observations, "
+            f"found {comb(len(obs), k):,} ({len(obs)} observations)",
+            param="noise",
+        )
     weights: list[Fraction] = []
     for g in goals:
         gb = bank.goals[g]
@@ -214,7 +224,12 @@ def score(
         acts = parse_obs(task, files["obs.dat"], str(arc))
         # -1: an observation that is no ground action of the domain (only noise explains it)
         bits = [-1 if a is None else bank.vocab.index.get(task.actions[a].step, -1) for a in acts]
-        b = belief(bank, goals, bits, pct, max_states, noise=noise if noisy else 0)
+        try:
+            b = belief(bank, goals, bits, pct, max_states, noise=noise if noisy else 0)
+        except CdpInputError as err:
+            from dataclasses import replace
+
+            raise replace(err, path=str(arc), param=None) from None
         methods.add(b.method)
         best = max(b.probs)
         top = [i for i, p in enumerate(b.probs) if p == best]
