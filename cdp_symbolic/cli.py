@@ -28,6 +28,8 @@ COMMANDS: dict[str, str] = {
     "sweep": "sweep",
     "serve": "serve",
     "sessions": "sessions",
+    "export": "export",
+    "gr-score": "gr_score",
 }
 
 HELP: dict[str, str] = {
@@ -44,6 +46,8 @@ HELP: dict[str, str] = {
     "sweep": "run a study file's grid of cells (joblib or Ray), resumable, into one table",
     "serve": "a browser page and JSON API for live sessions with people, stored in SQLite",
     "sessions": "export and report live sessions (cdp serve's database) like cdp eval",
+    "export": "write the goals as HDDL (hddl) or as a goal-recognition benchmark (gr)",
+    "gr-score": "score the exact recogniser on a goal-recognition benchmark folder",
 }
 
 
@@ -170,10 +174,19 @@ def _output_policy(parser: argparse.ArgumentParser, args: argparse.Namespace, co
     return policy
 
 
-def _subparser(parser: argparse.ArgumentParser, name: str) -> argparse.ArgumentParser:
+def _subparser(
+    parser: argparse.ArgumentParser, name: str, args: argparse.Namespace | None = None
+) -> argparse.ArgumentParser:
+    """The parser of command ``name``; with ``args``, of its chosen sub-command too
+    (``cdp export hddl``), so that errors name that parser's flags."""
     for action in parser._actions:
         if isinstance(action, argparse._SubParsersAction):
-            return action.choices[name]
+            sp = action.choices[name]
+            inner = next(
+                (a for a in sp._actions if isinstance(a, argparse._SubParsersAction)), None
+            )
+            chosen = getattr(args, inner.dest, None) if inner is not None and args else None
+            return inner.choices[chosen] if chosen in (inner.choices if inner else {}) else sp
     return parser
 
 
@@ -192,7 +205,7 @@ def _run(argv: Sequence[str] | None, only: str | None) -> int:
     try:
         from cdp_symbolic.artifacts import output_policy
 
-        sub = parser if only else _subparser(parser, command)
+        sub = parser if only else _subparser(parser, command, args)
         with output_policy(_output_policy(sub, args, command)):
             return run(args)
     except CdpInputError as err:
@@ -201,7 +214,7 @@ def _run(argv: Sequence[str] | None, only: str | None) -> int:
 
             from cdp_symbolic.commands.args import flag_of
 
-            flag = flag_of(parser if only else _subparser(parser, command), err.param)
+            flag = flag_of(parser if only else _subparser(parser, command, args), err.param)
             if flag == err.param:  # no such option here: argparse's spelling of the name
                 flag = "--" + err.param.replace("_", "-")
             err = replace(err, path=flag, param=None)
