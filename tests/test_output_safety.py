@@ -7,6 +7,7 @@ exit 2, one line on stderr, no traceback and no output folder.
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import signal
@@ -330,12 +331,21 @@ def test_every_bad_argument_exits_2_before_any_work(capsys, tmp_path, name, sp, 
     assert not out.exists() and list(tmp_path.iterdir()) == []
 
 
+def _all_parsers(parser, prefix=""):
+    """Every (command path, parser) below ``parser``, nested sub-commands included."""
+    for a in parser._actions:
+        if isinstance(a, argparse._SubParsersAction):
+            for name, sp in a.choices.items():
+                yield f"{prefix}{name}", sp
+                yield from _all_parsers(sp, f"{prefix}{name} ")
+
+
 def test_the_table_covers_every_numeric_option():
-    parser = build_parser()
-    sub = next(a for a in parser._actions if a.dest == "command")
+    parsers = list(_all_parsers(build_parser()))
+    assert any(" " in name for name, _ in parsers)  # nested ones (export hddl|gr) reached
     unchecked = [
         f"{n} {a.option_strings[0]}"
-        for n, sp in sub.choices.items()
+        for n, sp in parsers
         for a in sp._actions
         if a.type in (int, float) and a.dest not in RULES
     ]

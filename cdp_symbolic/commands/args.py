@@ -102,6 +102,7 @@ RULES: dict[str, Rule] = {
     "time_limit": POSITIVE,
     "port": Rule(int, 1, 65535),  # cdp serve
     "max_open": Rule(int, 1, 1_000_000),  # cdp serve
+    "noisy": Rule(int, 0, 1000),  # cdp export gr
     "alpha": POSITIVE,
     "workers": COUNT,
 }

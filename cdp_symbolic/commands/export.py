@@ -46,13 +46,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from cdp_symbolic.compiler.pipeline import load
-    from cdp_symbolic.errors import CdpInputError
 
     if args.format == "gr":
         observed = parse_observed(args.observed)
-        noisy = args.noisy
-        if noisy < 0 or noisy > 1000:
-            raise CdpInputError(f"expected a count in [0, 1000], found {noisy}", path="--noisy")
     dom = load(args.domain_dir, args.specs, max_ground_actions=args.max_ground_actions)
     if args.format == "hddl":
         files = hddl_files(dom, args.agent)
@@ -63,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
         files = export_gr(
             dom,
             observed=observed,
-            noisy=noisy,
+            noisy=args.noisy,
             per_goal=args.per_goal,
             seed=args.seed,
             agent=args.agent,
