@@ -127,6 +127,11 @@ def test_a_robot_step_in_a_second_block_does_not_pull_the_human_out() -> None:
     assert g.next_counts(d, 0) == (4, {ix["(b)"]: 1, ix["(c)"]: 1, ix["(e)"]: 2})
     # the human did both: two started blocks, the goal explains no further step
     assert g.next_counts(d, d) == (0, {})
+    # a caller that does not say who did what: a human-only reading where it has a
+    # completion, else the robot's (never stuck)
+    assert g.next_counts(d) == g.next_counts(d, 0)
+    a = g.vocab.mask(["(a)"])
+    assert g.next_counts(a) == g.next_counts(a, a) == (2, {ix["(b)"]: 1, ix["(c)"]: 1})
     for done, human in [({"(a)", "(d)"}, {"(a)"}), ({"(a)", "(d)"}, set())]:
         check_against_brute(g, NESTED_NI, done, human)
 

@@ -122,7 +122,8 @@ def update(
     """One Bayes step after the human does step ``bit`` at done-set ``done``.
 
     ``hazard``: the probability that the human switched goal just before this step;
-    ``human``: the steps of ``done`` that the human did (None: all of them).
+    ``human``: the steps of ``done`` that the human did (None: not known, read as
+    ``GoalBank._key`` says).
     """
     lik = likelihoods(bank, bit, done, epsilon, n_applicable, human)
     prior = switch_prior(belief, hazard)

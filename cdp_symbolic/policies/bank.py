@@ -4,9 +4,10 @@
 completions as SPEC §2 defines them (:mod:`cdp_symbolic.policies.compiled`): a human
 who follows a uniformly drawn completion. At a human-only prefix set this is
 ``C_g(D + {s}) / C_g(D)``. Who did a step matters only for non-interleaving cliques,
-so every method takes ``human``, the steps of D that the human did (None: all of
-them). For interleaving chain/clique networks ``pi`` is computed without big integers
-as a product, over the clique ancestors of s, of
+so every method takes ``human``, the steps of D that the human did (None: not
+known, read as a human-only history where that has a completion: ``GoalBank._key``).
+For interleaving chain/clique networks ``pi`` is computed without big integers as a
+product, over the clique ancestors of s, of
 ``(remaining steps in s's child) / (remaining steps in the clique)``.
 """
 
@@ -150,17 +151,36 @@ class GoalBank:
         return max(self._lengths)
 
     def _key(self, done: int, human: int | None) -> tuple[int, int]:
-        """The cache key of (D, who did what): who did a step matters only for the
-        blocks of non-interleaving cliques; ``human`` None: the human did all of D."""
+        """(D, the human's steps of D) as this goal reads them; who did a step matters
+        only for the blocks of non-interleaving cliques.
+
+        ``human`` None (a caller that does not know who did what) reads D as a
+        human-only history, the human did all of it, and when that reading has no
+        completion (two blocks of one clique started and unfinished: a human-only
+        history reaches that only through a step of pi 0), as the robot's (no block
+        started), so that such a caller never finds a goal stuck. Callers that replay a
+        joint history pass ``human`` (``Tracker.human_done``).
+        """
         d = done & self.mask
         if not self.root.has_block:
             return d, 0
-        return d, (d if human is None else human & d)
+        if human is not None:
+            return d, human & d
+        return (d, d) if self._next_at(d, d)[0] else (d, 0)
+
+    def _next_at(self, d: int, h: int) -> tuple[int, dict[int, int]]:
+        got = self._next.get((d, h))
+        if got is None:
+            got = self._completions(d, h)
+            if len(self._next) >= _CACHE_LIMIT:
+                self._next.clear()
+            self._next[d, h] = got
+        return got
 
     def count(self, done: DoneSet, human: int | None = None) -> int:
         """C_g(D): the distinct completions of ``done`` (SPEC §2), 1 when g is complete
         (the empty one). ``human``: the steps of ``done`` that the human did (None:
-        all of them, a human-only history)."""
+        not known; read as :meth:`_key` says: a human-only history)."""
         if self.fast is not None:
             key = done & self.mask
             got = self._count.get(key)
@@ -183,14 +203,7 @@ class GoalBank:
             return self.count(DoneSet(d)), {
                 b: self.count(DoneSet(d | (1 << b))) for b in self.enabled(DoneSet(d))
             }
-        key = self._key(done, human)
-        got = self._next.get(key)
-        if got is None:
-            got = self._completions(*key)
-            if len(self._next) >= _CACHE_LIMIT:
-                self._next.clear()
-            self._next[key] = got
-        return got
+        return self._next_at(*self._key(done, human))
 
     def _completions(self, d: int, h: int) -> tuple[int, dict[int, int]]:
         if complete(self.root, d):
@@ -291,7 +304,7 @@ class GoalBank:
     def pi(self, bit: int, done: DoneSet, human: int | None = None) -> float:
         """pi_g(s | D) for step bit ``s``: the share of D's completions that start with s
         (SPEC §2; 0 when none does, and for every s once g is complete). ``human``: the
-        steps of ``done`` the human did (None: all of them)."""
+        steps of ``done`` the human did (None: not known, see :meth:`_key`)."""
         fast = self.fast
         if fast is not None:
             entry = fast.get(bit)
@@ -357,7 +370,7 @@ class PolicyBank:
 
     def likelihood(self, bit: int, done: DoneSet, human: int | None = None) -> np.ndarray:
         """pi_g(s | D) for every goal g, as one vector (Eq. 2's likelihood); ``human``:
-        the steps of ``done`` that the human did (None: all of them)."""
+        the steps of ``done`` that the human did (None: not known, see ``GoalBank._key``)."""
         out = np.zeros(len(self.goals))
         rem = ~done
         if not (rem >> bit) & 1:
