@@ -290,3 +290,30 @@ def test_every_goal_complete_keeps_a_defined_belief() -> None:
         res = update(bank, np.array([0.25, 0.75]), ix["(z)"], done, eps, 2, human=done)
         assert res.inconsistent
         assert np.array_equal(res.belief, [0.25, 0.75])
+
+
+def test_the_tracker_tells_the_filter_who_did_what(furniture) -> None:
+    """Furniture: the robot fetched the front legs (a block nobody started), then the
+    human fetched the back legs. Table keeps its belief (the done-set alone would say
+    the front block was started and must be finished first), and the tracker's belief
+    equals the brute-force posterior over the three goals' completions."""
+    from cdp_symbolic.inference.tracker import Tracker
+
+    bank = furniture.bank
+    turns = [
+        ("human", "(fetch tabletop)"),
+        ("robot", "(fetch front_legs)"),
+        ("human", "(fetch back_legs)"),
+        ("robot", "(attach front_legs tabletop)"),
+        ("human", "(attach back_legs tabletop)"),
+    ]
+    tr = Tracker(furniture.task, bank)
+    for agent, step in turns:
+        tr.apply(agent, step)
+    assert tr.human_done == bank.vocab.mask([s for a, s in turns if a == "human"])
+    assert tr.inconsistent == 0
+    ref = brute_posterior([g.goal.htn for g in bank.goals], turns)
+    assert np.max(np.abs(tr.belief - np.array([float(x) for x in ref]))) < 1e-12
+    assert tr.belief[bank.index("Table")] == 1.0
+    # copies carry who did what
+    assert tr.copy().human_done == tr.human_done

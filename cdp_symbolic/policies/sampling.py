@@ -2,7 +2,8 @@
 
 Choice-free networks are sampled structurally (a uniform shuffle of child labels is a
 uniform interleaving); networks with choices step by step with exact integer draws,
-``P(s) = C_g(D + {s}) / C_g(D)``. Randomness only from the passed Generator.
+``P(s)`` = (completions of D that start with s) / ``C_g(D)`` (SPEC §2; at a prefix
+set ``C_g(D + {s}) / C_g(D)``). Randomness only from the passed Generator.
 """
 
 from __future__ import annotations
@@ -54,13 +55,14 @@ def sample_sequence(bank: GoalBank, rng: np.random.Generator, done: int = 0) -> 
         return _structural(bank.root, rng)
     out: list[int] = []
     while not bank.is_complete(done):
-        en = bank.enabled(done)
-        counts = [bank.count(done | (1 << b)) for b in en]
-        r = randbelow(rng, sum(counts))
-        pick = en[-1]
-        for bit, c in zip(en, counts, strict=True):
+        total, firsts = bank.next_counts(done)  # completions of D by first step (exact)
+        if not total:
+            raise ValueError("the done-set has no completion in this goal")
+        r = randbelow(rng, total)
+        pick = -1
+        for bit, c in sorted(firsts.items()):
+            pick = bit
             if r < c:
-                pick = bit
                 break
             r -= c
         out.append(pick)
