@@ -262,24 +262,37 @@ def test_belief_matches_brute_force_with_choices_and_blocks(nets, seed) -> None:
 
 
 # -- a complete goal explains no further human step ----------------------------------------
+COMPLETE_CASES = [
+    # (x) then (y): complete; the robot did (z) of the other alternative
+    (chain("(x)", choice("(y)", chain("(z)", "(w)"))), ["(x)", "(y)"], ["(z)"], "(w)"),
+    # (x) (y) complete the first alternative; before the fix the robot's (z) of the
+    # second kept pi((w)) = 1 for the complete goal, so it kept its belief
+    (choice(chain("(x)", "(y)"), chain("(z)", "(w)")), ["(x)", "(y)"], ["(z)"], "(w)"),
+]
+
+
 @pytest.mark.parametrize("epsilon", [0.0, 0.2])
-def test_a_complete_goal_drops_at_the_next_human_step(epsilon) -> None:
+@pytest.mark.parametrize(("small", "by_human", "by_robot", "nxt"), COMPLETE_CASES)
+def test_a_complete_goal_drops_at_the_next_human_step(
+    small, by_human, by_robot, nxt, epsilon
+) -> None:
     """A goal completed through one alternative (the robot did a step of the other) has
     pi = 0 for every step, with or without noise, and loses its belief at once."""
-    small = chain("(x)", choice("(y)", chain("(z)", "(w)")))
     big = chain("(x)", "(y)", "(z)", "(w)", "(v)")
     bank = build_bank(GoalSet((Goal("small", small), Goal("big", big))))
     ix = bank.vocab.index
-    done = sum(1 << ix[s] for s in ("(x)", "(y)", "(z)"))
-    human = (1 << ix["(x)"]) | (1 << ix["(y)"])
+    human = bank.vocab.mask(by_human)
+    done = human | bank.vocab.mask(by_robot)
     g = bank["small"]
     assert g.is_complete(done)
     assert g.next_counts(done, human) == (1, {})
     assert all(g.pi(b, done, human) == 0 for b in bank.vocab.index.values())
-    res = update(bank, np.array([0.5, 0.5]), ix["(w)"], done, epsilon, 3, human=human)
+    assert not g.distribution(done, human)
+    res = update(bank, np.array([0.5, 0.5]), ix[nxt], done, epsilon, 3, human=human)
     assert not res.inconsistent
     assert res.belief[bank.index("small")] == 0.0
     assert res.belief[bank.index("big")] == 1.0
+    check_against_brute(g, small, set(by_human) | set(by_robot), set(by_human))
 
 
 def test_every_goal_complete_keeps_a_defined_belief() -> None:
