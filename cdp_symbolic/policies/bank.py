@@ -212,11 +212,10 @@ class GoalBank:
         total = sum(comp.lang(self.root)[1].values())
         firsts: dict[int, int] = {}
         if total:
-            for b in self.bits:
-                if not (d >> b) & 1:
-                    k = sum(comp.first(self.root, b)[1].values())
-                    if k:
-                        firsts[b] = k
+            for b, words in sorted(comp.firsts(self.root).items()):
+                k = sum(words.values())
+                if k:
+                    firsts[b] = k
         return total, firsts
 
     def realized_length(self, done: DoneSet) -> int:

@@ -31,8 +31,6 @@ from cdp_symbolic.htn.model import Node, NodeKind
 
 Poly = dict[int, int]  # remaining length -> number of distinct words
 Lang = tuple[Poly, Poly]  # (untouched, every): see the module docstring
-_NONE: Lang = ({}, {})
-_ONE_STEP: Lang = ({1: 1}, {1: 1})
 
 
 @dataclass(frozen=True, slots=True)
@@ -107,8 +105,13 @@ def _conv(a: Poly, b: Poly, multinomial: bool) -> Poly:
     return out
 
 
-def _scale(a: Poly, k: int) -> Poly:
-    return {ln: c * k for ln, c in a.items()} if k else {}
+def _conv2(a: Poly, t: Poly, ca: Poly, ct: Poly, multinomial: bool) -> tuple[Poly, Poly]:
+    """:func:`_conv` of (untouched, every) pairs, computed once when both sides' two
+    parts are one object."""
+    if a is t and ca is ct:
+        out = _conv(t, ct, multinomial)
+        return out, out
+    return _conv(a, ca, multinomial), _conv(t, ct, multinomial)
 
 
 def _shift(a: Poly, by: int) -> Poly:
@@ -144,7 +147,7 @@ def count_simple(n: CNode, done: int, human: int = -1) -> tuple[int, int]:
 class Completions:
     """The distinct completions of done-set ``done`` (``human``: the steps the human
     did) in a goal's network, by node (memoised): :meth:`lang` counts a node's words,
-    :meth:`first` those that start with a given step."""
+    :meth:`firsts` those that start with each step."""
 
     __slots__ = ("done", "human", "_memo", "_kept")
 
@@ -182,14 +185,15 @@ class Completions:
                 ca, ct = self.lang(c)
                 for src, dst in ((ca, untouched), (ct, every)):
                     for ln, k in src.items():
-                        dst[ln] = 1 if ln == 0 else dst.get(ln, 0) + k
+                        if k:
+                            dst[ln] = 1 if ln == 0 else dst.get(ln, 0) + k
             return untouched, every
         if n.kind is NodeKind.CHAIN or n.interleave:
             multi = n.kind is NodeKind.CLIQUE
-            ua, ut = {0: 1}, {0: 1}
+            ua = ut = {0: 1}  # the same object while no human step is met (the usual case)
             for c in n.children:
                 ca, ct = self.lang(c)
-                ua, ut = _conv(ua, ca, multi), _conv(ut, ct, multi)
+                ua, ut = _conv2(ua, ut, ca, ct, multi)
             return ua, ut
         return self._blocks(n)
 
@@ -228,44 +232,55 @@ class Completions:
             ua[ln] = ua.get(ln, 0) + cnt * factorial(k)
         return _prune(ua), _prune(ut)
 
-    def first(self, n: CNode, bit: int) -> Lang:
-        """(untouched, every) words of ``n`` by length that start with step ``bit``
-        (``bit`` must be in ``n``'s subtree)."""
+    def firsts(self, n: CNode) -> dict[int, Poly]:
+        """Per step bit s: the words of ``n`` by length that start with s (steps that
+        start none are left out). Whether such a word touches the human's steps never
+        matters: where it counts, in a non-interleaving clique, its block goes first."""
         if n.kind is NodeKind.STEP:
-            return _NONE if n.mask & self.done else _ONE_STEP
-        j = next(i for i, c in enumerate(n.children) if c.mask >> bit & 1)
-        child = n.children[j]
+            return {} if n.mask & self.done else {n.bit: {1: 1}}
         if n.kind is NodeKind.CHOICE:
-            return self.first(child, bit) if any(c is child for c in self.kept(n)) else _NONE
+            out: dict[int, Poly] = {}
+            for c in self.kept(n):
+                out.update(self.firsts(c))
+            return out
+        kids = n.children
+        every = [self.lang(c)[1] for c in kids]
+        out = {}
         if n.kind is NodeKind.CHAIN:
-            pa = pt = 1  # the children before j must have nothing left
-            for c in n.children[:j]:
-                ca, ct = self.lang(c)
-                pa, pt = pa * ca.get(0, 0), pt * ct.get(0, 0)
-            if not pt:
-                return _NONE
-            fa, ft = self.first(child, bit)
-            fa, ft = _scale(fa, pa), _scale(ft, pt)
-            for c in n.children[j + 1 :]:
-                ca, ct = self.lang(c)
-                fa, ft = _conv(fa, ca, False), _conv(ft, ct, False)
-            return fa, ft
-        fa, ft = self.first(child, bit)
-        if not ft:
-            return _NONE
-        others = [self.lang(c) for i, c in enumerate(n.children) if i != j]
-        if n.interleave:  # s first, the rest of child j's word shuffled with the others
-            fa, ft = _shift(fa, -1), _shift(ft, -1)
-            for ca, ct in others:
-                fa, ft = _conv(fa, ca, True), _conv(ft, ct, True)
-            return _shift(fa, 1), _shift(ft, 1)
-        # child j's block first; every other block must be one that may be unstarted
-        ua: dict[tuple[int, int], int] = {(0, 0): 1}
-        ut: dict[tuple[int, int], int] = {(0, 0): 1}
-        for ca, ct in others:
-            free = {ln: k for ln, k in ca.items() if ln} | ({0: ct[0]} if ct.get(0) else {})
-            ua, ut = _blocks_step(ua, ca), _blocks_step(ut, free)
-        return _after(fa, ua), _after(ft, ut)
+            before = 1  # the children before j have nothing left
+            for j, c in enumerate(kids):
+                sub = self.firsts(c)
+                if sub:
+                    rest = {0: before}
+                    for ct in every[j + 1 :]:
+                        rest = _conv(rest, ct, False)
+                    for b, ft in sub.items():
+                        out[b] = _conv(ft, rest, False)
+                before *= every[j].get(0, 0)
+                if not before:
+                    break
+            return out
+        for j, c in enumerate(kids):
+            sub = self.firsts(c)
+            if not sub:
+                continue
+            if n.interleave:  # s first, the rest of child j's word shuffled with the others
+                rest = {0: 1}
+                for ct in every[:j] + every[j + 1 :]:
+                    rest = _conv(rest, ct, True)
+                for b, ft in sub.items():
+                    out[b] = _shift(_conv(_shift(ft, -1), rest, True), 1)
+                continue
+            # child j's block first; every other block must be one that may be unstarted
+            blocks: dict[tuple[int, int], int] = {(0, 0): 1}
+            for i, c2 in enumerate(kids):
+                if i != j:
+                    ca, ct = self.lang(c2)
+                    free = {ln: k for ln, k in ca.items() if ln} | ({0: ct[0]} if ct.get(0) else {})
+                    blocks = _blocks_step(blocks, free)
+            for b, ft in sub.items():
+                out[b] = _after(ft, blocks)
+        return out
 
 
 def _blocks_step(acc: dict[tuple[int, int], int], words: Poly) -> dict[tuple[int, int], int]:
