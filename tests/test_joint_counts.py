@@ -127,6 +127,11 @@ def test_a_robot_step_in_a_second_block_does_not_pull_the_human_out() -> None:
     assert g.next_counts(d, 0) == (4, {ix["(b)"]: 1, ix["(c)"]: 1, ix["(e)"]: 2})
     # the human did both: two started blocks, the goal explains no further step
     assert g.next_counts(d, d) == (0, {})
+    # a caller that does not say who did what: a human-only reading where it has a
+    # completion, else the robot's (never stuck)
+    assert g.next_counts(d) == g.next_counts(d, 0)
+    a = g.vocab.mask(["(a)"])
+    assert g.next_counts(a) == g.next_counts(a, a) == (2, {ix["(b)"]: 1, ix["(c)"]: 1})
     for done, human in [({"(a)", "(d)"}, {"(a)"}), ({"(a)", "(d)"}, set())]:
         check_against_brute(g, NESTED_NI, done, human)
 
@@ -257,24 +262,37 @@ def test_belief_matches_brute_force_with_choices_and_blocks(nets, seed) -> None:
 
 
 # -- a complete goal explains no further human step ----------------------------------------
+COMPLETE_CASES = [
+    # (x) then (y): complete; the robot did (z) of the other alternative
+    (chain("(x)", choice("(y)", chain("(z)", "(w)"))), ["(x)", "(y)"], ["(z)"], "(w)"),
+    # (x) (y) complete the first alternative; before the fix the robot's (z) of the
+    # second kept pi((w)) = 1 for the complete goal, so it kept its belief
+    (choice(chain("(x)", "(y)"), chain("(z)", "(w)")), ["(x)", "(y)"], ["(z)"], "(w)"),
+]
+
+
 @pytest.mark.parametrize("epsilon", [0.0, 0.2])
-def test_a_complete_goal_drops_at_the_next_human_step(epsilon) -> None:
+@pytest.mark.parametrize(("small", "by_human", "by_robot", "nxt"), COMPLETE_CASES)
+def test_a_complete_goal_drops_at_the_next_human_step(
+    small, by_human, by_robot, nxt, epsilon
+) -> None:
     """A goal completed through one alternative (the robot did a step of the other) has
     pi = 0 for every step, with or without noise, and loses its belief at once."""
-    small = chain("(x)", choice("(y)", chain("(z)", "(w)")))
     big = chain("(x)", "(y)", "(z)", "(w)", "(v)")
     bank = build_bank(GoalSet((Goal("small", small), Goal("big", big))))
     ix = bank.vocab.index
-    done = sum(1 << ix[s] for s in ("(x)", "(y)", "(z)"))
-    human = (1 << ix["(x)"]) | (1 << ix["(y)"])
+    human = bank.vocab.mask(by_human)
+    done = human | bank.vocab.mask(by_robot)
     g = bank["small"]
     assert g.is_complete(done)
     assert g.next_counts(done, human) == (1, {})
     assert all(g.pi(b, done, human) == 0 for b in bank.vocab.index.values())
-    res = update(bank, np.array([0.5, 0.5]), ix["(w)"], done, epsilon, 3, human=human)
+    assert not g.distribution(done, human)
+    res = update(bank, np.array([0.5, 0.5]), ix[nxt], done, epsilon, 3, human=human)
     assert not res.inconsistent
     assert res.belief[bank.index("small")] == 0.0
     assert res.belief[bank.index("big")] == 1.0
+    check_against_brute(g, small, set(by_human) | set(by_robot), set(by_human))
 
 
 def test_every_goal_complete_keeps_a_defined_belief() -> None:
@@ -285,3 +303,30 @@ def test_every_goal_complete_keeps_a_defined_belief() -> None:
         res = update(bank, np.array([0.25, 0.75]), ix["(z)"], done, eps, 2, human=done)
         assert res.inconsistent
         assert np.array_equal(res.belief, [0.25, 0.75])
+
+
+def test_the_tracker_tells_the_filter_who_did_what(furniture) -> None:
+    """Furniture: the robot fetched the front legs (a block nobody started), then the
+    human fetched the back legs. Table keeps its belief (the done-set alone would say
+    the front block was started and must be finished first), and the tracker's belief
+    equals the brute-force posterior over the three goals' completions."""
+    from cdp_symbolic.inference.tracker import Tracker
+
+    bank = furniture.bank
+    turns = [
+        ("human", "(fetch tabletop)"),
+        ("robot", "(fetch front_legs)"),
+        ("human", "(fetch back_legs)"),
+        ("robot", "(attach front_legs tabletop)"),
+        ("human", "(attach back_legs tabletop)"),
+    ]
+    tr = Tracker(furniture.task, bank)
+    for agent, step in turns:
+        tr.apply(agent, step)
+    assert tr.human_done == bank.vocab.mask([s for a, s in turns if a == "human"])
+    assert tr.inconsistent == 0
+    ref = brute_posterior([g.goal.htn for g in bank.goals], turns)
+    assert np.max(np.abs(tr.belief - np.array([float(x) for x in ref]))) < 1e-12
+    assert tr.belief[bank.index("Table")] == 1.0
+    # copies carry who did what
+    assert tr.copy().human_done == tr.human_done
