@@ -23,7 +23,7 @@ class ExpectimaxPolicy:
     def decide(self, ctx: Context, rng: np.random.Generator) -> Decision:
         tr, ex = ctx.tracker, ctx.expander
         search = Expectimax(ex, self.config, tr.epsilon, tuple(t.step for t in tr.history))
-        scored = search.first_moves(tr.state, tr.done, tr.belief)
+        scored = search.first_moves(tr.state, tr.done, tr.belief, tr.human_done)
         if not scored:
             return Decision(None, {"nodes": 0.0})
         lam = self.config.lam

@@ -37,18 +37,23 @@ def bd_prior(ex: Expander, done: int) -> np.ndarray:
 
 
 def bd_likelihood(
-    ex: Expander, state: int, done: int, bit: int, beta: float = BD_BETA
+    ex: Expander,
+    state: int,
+    done: int,
+    bit: int,
+    beta: float = BD_BETA,
+    human: int | None = None,
 ) -> np.ndarray:
     """P_g(a | s) = softmax_a(-beta Q_g(s, a)) over the human's applicable steps, at the
     step taken. Q_g(s, a) = 1 + (g's remaining steps after a); a step counts as
     progress only if g's network allows it now, so P_g(a) ∝ exp(beta [a enabled in g]).
     Their form, softmax(beta (Q_taken - Q_a)) at the taken action, needs only the
     differences Q_taken - Q_a = [a enabled] - [taken enabled] (the remaining count
-    cancels exactly)."""
+    cancels exactly). ``human``: the steps of ``done`` that the human did."""
     moves = ex.moves(state, done, ex.human)
     out = np.empty(len(ex.bank))
     for i, g in enumerate(ex.bank.goals):
-        en = set(g.enabled(done))
+        en = set(g.enabled(done, human))
         e = np.array([1.0 if m.bit in en else 0.0 for m in moves])
         e_taken = 1.0 if bit in en else 0.0
         z = np.exp(beta * (e - e_taken)).sum()
@@ -70,24 +75,26 @@ class BdOriginalPolicy:
         tr, ex = ctx.tracker, ctx.expander
         hist = [(t.agent, t.step) for t in tr.history]
         task, idx = ex.task, ex.bank.vocab.index
-        seen, state, done, b = self.memo.get("at", ([], task.init, 0, bd_prior(ex, 0)))
+        start = ([], task.init, 0, 0, bd_prior(ex, 0))
+        seen, state, done, mine, b = self.memo.get("at", start)
         if hist[: len(seen)] != seen:
-            seen, state, done, b = [], task.init, 0, bd_prior(ex, 0)
+            seen, state, done, mine, b = start
         for agent, step in hist[len(seen) :]:
             bit = idx[step]
             if agent == ex.human:
-                post = b * bd_likelihood(ex, state, done, bit, self.beta)
+                post = b * bd_likelihood(ex, state, done, bit, self.beta, mine)
                 z = post.sum()
                 b = post / z if z > 0 else b
+                mine |= 1 << bit
             state = task.successor(state, task.step_action(agent, step))
             done |= 1 << bit
-        self.memo["at"] = (hist, state, done, b)
+        self.memo["at"] = (hist, state, done, mine, b)
         return b
 
     def decide(self, ctx: Context, rng: np.random.Generator) -> Decision:
         tr, ex = ctx.tracker, ctx.expander
         b = self.belief(ctx)
-        root = Root(tr.state, tr.done, b, tuple(t.step for t in tr.history))
+        root = Root(tr.state, tr.done, b, tuple(t.step for t in tr.history), tr.human_done)
         plan = search(ex, root, DelegationCost(ex.bank), rng, ctx.tie_rng)
         terms = dict(plan.terms, leaves=plan.leaves, ties=plan.ties, b_map=float(b.max()))
         return Decision(plan.move, terms, _considered(plan), plan.alternatives)
@@ -108,7 +115,7 @@ class IgmOriginalPolicy:
     def decide(self, ctx: Context, rng: np.random.Generator) -> Decision:
         tr, ex = ctx.tracker, ctx.expander
         hist = tuple(t.step for t in tr.history)
-        start = Node(tr.state, tr.done, tr.belief, np.ones(len(ex.bank)))
+        start = Node(tr.state, tr.done, tr.belief, np.ones(len(ex.bank)), human=tr.human_done)
         h0 = entropy(tr.belief)
         goal = ex.bank.goals[int(np.argmax(tr.belief))]
         moves = ex.robot_moves(start, hist)
@@ -160,7 +167,9 @@ class IgmOriginalPolicy:
             if p_end >= 1.0 - 1e-12:
                 return v_end
             keep = node.belief * ex.unfinished(node.done)
-            node = Node(node.state, node.done, keep / keep.sum(), node.lik, node.path)
+            node = Node(
+                node.state, node.done, keep / keep.sum(), node.lik, node.path, human=node.human
+            )
         if ply % 2 == 0:
             kids = [ex.child(node, m) for m in ex.robot_moves(node, hist)]
             if kids:
@@ -172,7 +181,7 @@ class IgmOriginalPolicy:
             if not replies:
                 v = self._leaf(node, h0, goal, ex.robot)
             else:
-                w = ex.mixture(replies, node.done, node.belief)
+                w = ex.mixture(replies, node.done, node.belief, human=node.human)
                 w = w / w.sum() if w.sum() > 0 else np.full(len(replies), 1 / len(replies))
                 v = float(
                     sum(

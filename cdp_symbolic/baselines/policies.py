@@ -33,7 +33,7 @@ class RhpPolicy:
 
     def decide(self, ctx: Context, rng: np.random.Generator) -> Decision:
         tr = ctx.tracker
-        root = Root(tr.state, tr.done, tr.belief, tuple(t.step for t in tr.history))
+        root = Root(tr.state, tr.done, tr.belief, tuple(t.step for t in tr.history), tr.human_done)
         plan = search(ctx.expander, root, self.cost, rng, ctx.tie_rng)
         return Decision(
             plan.move,
@@ -77,11 +77,12 @@ def _next_step_of(ctx: Context, goal: int) -> Decision:
     """The most likely next step of ``goal`` that the robot can do now, else pass."""
     tr, ex = ctx.tracker, ctx.expander
     g = ex.bank.goals[goal]
-    moves = [m for m in ex.moves(tr.state, tr.done, ex.robot) if g.pi(m.bit, tr.done) > 0]
+    h = tr.human_done
+    moves = [m for m in ex.moves(tr.state, tr.done, ex.robot) if g.pi(m.bit, tr.done, h) > 0]
     if not moves:
         return Decision(None, {"fits": 0.0})
-    best = min(moves, key=lambda m: (-g.pi(m.bit, tr.done), m.step))
-    return Decision(best, {"fits": 1.0}, tuple((m.step, -g.pi(m.bit, tr.done)) for m in moves))
+    best = min(moves, key=lambda m: (-g.pi(m.bit, tr.done, h), m.step))
+    return Decision(best, {"fits": 1.0}, tuple((m.step, -g.pi(m.bit, tr.done, h)) for m in moves))
 
 
 @dataclass(frozen=True, slots=True)

@@ -117,16 +117,19 @@ def belief(dom: Any, turns: list[Any], args: argparse.Namespace) -> dict[str, An
             raise replace(err, path=t.path, line=t.line, col=t.col) from None
     bank, b = dom.bank, tr.belief
     alive = [i for i in range(len(bank)) if b[i] > 0]
-    m = score(bank, tr.done, b, args.divergence, History.CONDITIONED, args.weighted)
+    h = tr.human_done
+    m = score(bank, tr.done, b, args.divergence, History.CONDITIONED, args.weighted, h)
     m_agnostic = score(bank, tr.done, None, args.divergence, History.AGNOSTIC)
     theta = args.theta if args.theta is not None else default_theta(args.divergence, len(alive))
     order = sorted(alive, key=lambda i: (-b[i], i))
     names = bank.vocab.steps
     next_steps = {
-        bank.names[i]: {names[s]: p for s, p in sorted(bank.goals[i].distribution(tr.done).items())}
+        bank.names[i]: {
+            names[s]: p for s, p in sorted(bank.goals[i].distribution(tr.done, h).items())
+        }
         for i in order
     }
-    decisive = decisive_steps(bank, tr.done, order, limit=8)
+    decisive = decisive_steps(bank, tr.done, order, limit=8, human=h)
     return {
         "history": [str(t) for t in tr.history],
         "belief": {bank.names[i]: float(b[i]) for i in order},

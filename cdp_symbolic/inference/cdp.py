@@ -29,14 +29,16 @@ class History(Enum):
 
 
 def dist_matrix(
-    bank: PolicyBank, done: DoneSet, goals: Sequence[int]
+    bank: PolicyBank, done: DoneSet, goals: Sequence[int], human: int | None = None
 ) -> tuple[np.ndarray, list[int]]:
-    """Rows: the goals' next-step distributions over the union of their supports.
+    """Rows: the goals' next-step distributions over the union of their supports;
+    ``human``: the steps of ``done`` that the human did (``Tracker.human_done``; None:
+    not known, read as ``GoalBank._key`` says).
 
     A goal with nothing left to do puts its mass on a virtual "finished" column
     (support entry ``-1``), so every row is a distribution.
     """
-    parts = [bank.goals[g].support(done) for g in goals]
+    parts = [bank.goals[g].support(done, human) for g in goals]
     full = np.zeros((len(goals), len(bank.vocab) + 1))
     if parts:
         rows = np.repeat(np.arange(len(goals)), [len(b) for b, _ in parts])
@@ -88,10 +90,12 @@ def score(
     divergence: str = "tv",
     mode: History = History.CONDITIONED,
     weighted: bool = False,
+    human: int | None = None,
 ) -> float:
-    """M(s, H) at done-set ``done`` with belief ``b(.|H)``."""
+    """M(s, H) at done-set ``done`` with belief ``b(.|H)``; ``human`` as in
+    :func:`dist_matrix`."""
     goals = participants(bank, belief, mode)
-    mat, _ = dist_matrix(bank, done, goals)
+    mat, _ = dist_matrix(bank, done, goals, human)
     w = belief[goals] if (weighted and belief is not None) else None
     return informativeness(mat, divergence, w)
 
@@ -106,10 +110,15 @@ class Decisive:
 
 
 def decisive_steps(
-    bank: PolicyBank, done: DoneSet, goals: Sequence[int], limit: int = 8
+    bank: PolicyBank,
+    done: DoneSet,
+    goals: Sequence[int],
+    limit: int = 8,
+    human: int | None = None,
 ) -> list[Decisive]:
-    """Next steps prescribed by some but not all of ``goals``, most balanced split first."""
-    mat, support = dist_matrix(bank, done, goals)
+    """Next steps prescribed by some but not all of ``goals``, most balanced split first;
+    ``human`` as in :func:`dist_matrix`."""
+    mat, support = dist_matrix(bank, done, goals, human)
     out = []
     n = len(goals)
     for c, bit in enumerate(support):

@@ -102,7 +102,7 @@ def _t_id(bank: PolicyBank, cand: np.ndarray, me: int, seq: Sequence[int]) -> in
     alive = np.ones(len(cand), dtype=bool)
     done = 0
     for t, bit in enumerate(seq, 1):
-        alive &= bank.likelihood(bit, done)[cand] > 0
+        alive &= bank.likelihood(bit, done, done)[cand] > 0  # a solo human's sequence
         done |= 1 << bit
         if alive.sum() == 1:
             return t

@@ -109,7 +109,8 @@ def _slow_likelihood(
             key = (bit, done & goal.mask)
             p = memo.get(key)
             if p is None:
-                p = memo[key] = goal.pi(bit, done) if not (done >> bit) & 1 else 0.0
+                # a human-only history: the human did all of D (SPEC §2)
+                p = memo[key] = goal.pi(bit, done, done) if not (done >> bit) & 1 else 0.0
             out[k, i] = p
             done |= 1 << bit
     return out

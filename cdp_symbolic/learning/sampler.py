@@ -73,8 +73,9 @@ def sample_batch(
 
 def _next_step(goal: GoalBank, done: int, rng: np.random.Generator) -> int:
     """One step drawn with pi_g(s | D) = C_g(D + {s}) / C_g(D), exact integer draws."""
-    en = goal.enabled(done)
-    counts = [goal.count(done | (1 << b)) for b in en]
+    # a human-only history: the human did all of D (SPEC §2)
+    en = goal.enabled(done, done)
+    counts = [goal.count(done | (1 << b), done | (1 << b)) for b in en]
     r = randbelow(rng, sum(counts))
     for bit, c in zip(en, counts, strict=True):
         if r < c:
@@ -98,7 +99,7 @@ def sample_switching(
     switches: list[tuple[int, int]] = []
     while not bank.goals[z].is_complete(done):
         if len(switches) < max_switches and rng.random() < p:
-            others = switch_targets(bank, z, done)
+            others = switch_targets(bank, z, done, done)
             if others:
                 z = others[randbelow(rng, len(others))]
                 switches.append((len(steps), z))

@@ -124,8 +124,8 @@ class CdpCost:
         return j, {"G": g, "cos": sim, "J": j}
 
 
-def _key(leaf: Node) -> tuple[int, int, bytes]:
-    return leaf.done, leaf.state, np.round(leaf.belief, 12).tobytes()
+def _key(leaf: Node) -> tuple[int, int, bytes, int | None]:
+    return leaf.done, leaf.state, np.round(leaf.belief, 12).tobytes(), leaf.human
 
 
 @dataclass(frozen=True, slots=True)
@@ -144,13 +144,15 @@ class GeneralCost:
     # (goal, its done steps) -> remaining steps: robot steps outside a goal leave it alone
     remaining: dict = field(default_factory=dict, compare=False, repr=False)
 
-    def _remaining(self, done: int) -> np.ndarray:
+    def _remaining(self, done: int, human: int | None = None) -> np.ndarray:
         out = []
         for i, g in enumerate(self.bank.goals):
-            k = (i, done & g.mask)
+            # who did what matters only inside a non-interleaving clique's blocks
+            h = human if g.root.has_block else 0
+            k = (i, done & g.mask, h if h is None else h & g.mask)
             r = self.remaining.get(k)
             if r is None:
-                r = g.remaining(done)
+                r = g.remaining(done, h)
                 self.remaining[k] = r
             out.append(r)
         return np.array(out, float)
@@ -159,9 +161,16 @@ class GeneralCost:
         key = _key(leaf)
         got = self.table.get(key)
         if got is None:
-            rem = self._remaining(leaf.done)
+            rem = self._remaining(leaf.done, leaf.human)
             c_task = dot(leaf.belief, rem)
-            m = score(self.bank, leaf.done, leaf.belief, self.divergence, History.CONDITIONED)
+            m = score(
+                self.bank,
+                leaf.done,
+                leaf.belief,
+                self.divergence,
+                History.CONDITIONED,
+                human=leaf.human,
+            )
             got = (c_task, m)
             self.table[key] = got
         c_task, m = got

@@ -74,8 +74,8 @@ class _Models:
     def __len__(self) -> int:
         return len(self.ex.bank)
 
-    def likelihood(self, bit: int, done: int) -> np.ndarray:
-        return self.ex.likelihood(bit, done)
+    def likelihood(self, bit: int, done: int, human: int | None = None) -> np.ndarray:
+        return self.ex.likelihood(bit, done, human)
 
 
 @dataclass
@@ -105,21 +105,27 @@ class Expectimax:
             self._member[bit] = v
         return max(0.0, 1.0 - dot(belief, v))
 
-    def info(self, done: int, belief: np.ndarray) -> float:
-        """The leaf term at (done, belief); 0 when lam = 0 (never read)."""
+    def info(self, done: int, belief: np.ndarray, human: int | None = None) -> float:
+        """The leaf term at (done, belief); 0 when lam = 0 (never read). ``human``: the
+        steps of ``done`` that the human did (every method here takes it: SPEC §2)."""
         if self.config.lam == 0:
             return 0.0
         if self.config.term is LeafTerm.ENTROPY:
             return entropy(belief)
         # unweighted history-conditioned M reads the belief only through its support
-        key = (done, (belief > 0).tobytes())
+        h = self.ex.who(human)
+        key = (done, (belief > 0).tobytes(), h)
         got = self._info.get(key)
         if got is None:
-            got = -score(self.ex.bank, done, belief, self.config.divergence, History.CONDITIONED)
+            got = -score(
+                self.ex.bank, done, belief, self.config.divergence, History.CONDITIONED, human=h
+            )
             self._info[key] = got
         return got
 
-    def ended_info(self, done: int, belief: np.ndarray, fin: np.ndarray) -> float:
+    def ended_info(
+        self, done: int, belief: np.ndarray, fin: np.ndarray, human: int | None = None
+    ) -> float:
         """The leaf term of a branch that the true goal's "done" move ends.
 
         Entropy: of the belief over the goals just finished (0 when one finished).
@@ -128,15 +134,21 @@ class Expectimax:
         """
         if self.config.term is LeafTerm.ENTROPY:
             post = belief * fin
-            return self.info(done, post / post.sum())
-        return self.info(done, belief)
+            return self.info(done, post / post.sum(), human)
+        return self.info(done, belief, human)
 
     # -- the recursion ----------------------------------------------------------
     def value(
-        self, state: int, done: int, belief: np.ndarray, ply: int, path: tuple[Move, ...] = ()
+        self,
+        state: int,
+        done: int,
+        belief: np.ndarray,
+        ply: int,
+        path: tuple[Move, ...] = (),
+        human: int | None = None,
     ) -> Value:
         """The expectimax value of a node: split off the ended mass, then recurse."""
-        key = (state, done, belief.tobytes(), ply)
+        key = (state, done, belief.tobytes(), ply, self.ex.who(human))
         if self.ex.config.width is Width.NGRAM:  # the n-gram width reads the path
             key += (tuple(m.step for m in path),)
         got = self.table.get(key)
@@ -148,45 +160,52 @@ class Expectimax:
         keep = belief * (1.0 - fin)
         z = keep.sum()
         if p_end > 0 and z > 0:
-            end = self.ended_info(done, belief, fin)
-            run = self._running(state, done, keep / z, ply, path)
+            end = self.ended_info(done, belief, fin, human)
+            run = self._running(state, done, keep / z, ply, path, human)
             q = z / (z + p_end)  # the belief's share of unfinished goals
             got = Value(q * run.waste, (1 - q) * end + q * run.info, q * run.pruned)
         elif p_end > 0:  # every goal with belief is finished: the episode is over
-            got = Value(0.0, self.ended_info(done, belief, fin))
+            got = Value(0.0, self.ended_info(done, belief, fin, human))
         else:
-            got = self._running(state, done, belief, ply, path)
+            got = self._running(state, done, belief, ply, path, human)
         self.table[key] = got
         return got
 
     def _running(
-        self, state: int, done: int, belief: np.ndarray, ply: int, path: tuple[Move, ...]
+        self,
+        state: int,
+        done: int,
+        belief: np.ndarray,
+        ply: int,
+        path: tuple[Move, ...],
+        human: int | None = None,
     ) -> Value:
         """The value while the episode runs: a leaf, a robot min or a chance node."""
         if ply >= self.ex.config.depth:
-            return Value(0.0, self.info(done, belief))
+            return Value(0.0, self.info(done, belief, human))
         if ply % 2 == 0:
-            moves = self.robot_moves(state, done, belief, path)
+            moves = self.robot_moves(state, done, belief, path, human)
             if not moves:  # the robot passes
-                return self.value(state, done, belief, ply + 1, path)
+                return self.value(state, done, belief, ply + 1, path, human)
             return min(
-                (self.robot_child(state, done, belief, ply, path, m) for m in moves),
+                (self.robot_child(state, done, belief, ply, path, m, human) for m in moves),
                 key=lambda v: v.total(self.config.lam),
             )
-        replies, probs, left = self.replies(state, done, belief)
+        replies, probs, left = self.replies(state, done, belief, human)
         if not replies:  # no human reply is possible: a leaf, as in the paper's tree
-            return Value(0.0, self.info(done, belief))
+            return Value(0.0, self.info(done, belief, human))
         last = ply + 1 >= self.ex.config.depth and self.config.lam == 0
         waste = info = pruned = 0.0
         covered = float(probs.sum())
         for m, p in zip(replies, probs, strict=True):
-            post = belief if last else self.posterior(state, done, belief, m.bit)
+            post = belief if last else self.posterior(state, done, belief, m.bit, human)
             v = self.value(
                 self.ex.task.successor(state, m.action),
                 done | (1 << m.bit),
                 post,
                 ply + 1,
                 path + (m,),
+                None if human is None else human | (1 << m.bit),
             )
             waste += p * v.waste
             info += p * v.info
@@ -195,7 +214,14 @@ class Expectimax:
         return Value(waste / covered, info / covered, left + pruned)
 
     def robot_child(
-        self, state: int, done: int, belief: np.ndarray, ply: int, path: tuple[Move, ...], m: Move
+        self,
+        state: int,
+        done: int,
+        belief: np.ndarray,
+        ply: int,
+        path: tuple[Move, ...],
+        m: Move,
+        human: int | None = None,
     ) -> Value:
         """A robot move's value: its expected waste plus the value after it (robot steps
         change D but are no evidence: the belief is unchanged)."""
@@ -205,33 +231,49 @@ class Expectimax:
             belief,
             ply + 1,
             path + (m,),
+            human,
         )
         return Value(self.waste(m.bit, belief) + v.waste, v.info, v.pruned)
 
     def robot_moves(
-        self, state: int, done: int, belief: np.ndarray, path: tuple[Move, ...]
+        self,
+        state: int,
+        done: int,
+        belief: np.ndarray,
+        path: tuple[Move, ...],
+        human: int | None = None,
     ) -> list[Move]:
         """The tree's robot width rule (top-B by the belief mixture, n-gram, or full)."""
         # lik unread
-        return self.ex.robot_moves(Node(state, done, belief, belief, path), self.history)
+        node = Node(state, done, belief, belief, path, human=human)
+        return self.ex.robot_moves(node, self.history)
 
-    def posterior(self, state: int, done: int, belief: np.ndarray, bit: int) -> np.ndarray:
+    def posterior(
+        self, state: int, done: int, belief: np.ndarray, bit: int, human: int | None = None
+    ) -> np.ndarray:
         """The filter's update after the human does ``bit`` (with its epsilon and the
         expander's switching hazard)."""
         n_app = len(self.ex.moves(state, done, self.ex.human)) if self.epsilon > 0 else 0
         return update(
-            _Models(self.ex), belief, bit, done, self.epsilon, n_app, hazard=self.ex.hazard
+            _Models(self.ex),
+            belief,
+            bit,
+            done,
+            self.epsilon,
+            n_app,
+            hazard=self.ex.hazard,
+            human=human,
         ).belief
 
     def replies(
-        self, state: int, done: int, belief: np.ndarray
+        self, state: int, done: int, belief: np.ndarray, human: int | None = None
     ) -> tuple[list[Move], np.ndarray, float]:
         """The human's applicable replies with P(s | H, D), most likely first (then by
         name), cut once ``coverage`` of the mass is covered; and the mass left out."""
         moves = self.ex.moves(state, done, self.ex.human)
         if not moves:
             return [], np.zeros(0), 0.0
-        dense = self.ex.bank.mixture(done, belief)
+        dense = self.ex.bank.mixture(done, belief, self.ex.who(human))
         p = dense[[m.bit for m in moves]]
         z = p.sum()
         # normalised over the applicable steps, as the simulated human draws them
@@ -250,13 +292,16 @@ class Expectimax:
         return [moves[i] for i in keep], p[keep], max(0.0, 1.0 - cum)
 
     # -- the root ---------------------------------------------------------------
-    def first_moves(self, state: int, done: int, belief: np.ndarray) -> list[tuple[Move, Value]]:
+    def first_moves(
+        self, state: int, done: int, belief: np.ndarray, human: int | None = None
+    ) -> list[tuple[Move, Value]]:
         """Each robot first move with its value. The robot acts only while the true goal
-        is unfinished, so the root's belief is conditioned on that when it can be."""
+        is unfinished, so the root's belief is conditioned on that when it can be.
+        ``human``: the steps of ``done`` that the human did (``Tracker.human_done``)."""
         keep = belief * self.ex.unfinished(done)
         if keep.sum() > 0:
             belief = keep / keep.sum()
         return [
-            (m, self.robot_child(state, done, belief, 0, (), m))
-            for m in self.robot_moves(state, done, belief, ())
+            (m, self.robot_child(state, done, belief, 0, (), m, human))
+            for m in self.robot_moves(state, done, belief, (), human)
         ]

@@ -19,12 +19,14 @@ from cdp_symbolic.planning.tree import Expander, Move, Node, Ties
 @dataclass(frozen=True, slots=True)
 class Root:
     """What every leaf is scored against: the current belief b(.|H) and state; and the
-    real joint history's steps, the n-gram models' context."""
+    real joint history's steps, the n-gram models' context; ``human``: the steps of
+    ``done`` that the human did (``Tracker.human_done``; None: not known)."""
 
     state: int
     done: int
     belief: np.ndarray
     history: tuple[str, ...] = ()
+    human: int | None = None
 
 
 CostFn = Callable[[Root, Node], tuple[float, dict[str, float]]]
@@ -60,7 +62,7 @@ def search(
     """
     depth = expander.config.depth
     n = len(expander.bank)
-    start = Node(root.state, root.done, root.belief, np.ones(n))
+    start = Node(root.state, root.done, root.belief, np.ones(n), human=root.human)
     best: tuple[float, int, Node, dict[str, float]] | None = None
     by_first: dict[str, float] = {}
     best_of: dict[str, tuple[float, Node, dict[str, float]]] = {}
@@ -91,13 +93,13 @@ def search(
     # a cost that depends on F only through P_g(F) scores every leaf below an impossible
     # node (P_g(F) = 0 for every goal) alike: score one, count the rest
     flat = getattr(cost, "constant_when_impossible", False)
-    counts: dict[tuple[int, int, bytes, int], int] = {}
+    counts: dict[tuple[int, int, bytes, int, int | None], int] = {}
 
     def count(node: Node, ply: int) -> int:
         """The leaves below ``node``, expanded exactly as the loop below would."""
         if ply >= depth:
             return 1 if node.path else 0
-        key = (node.state, node.done, node.belief.tobytes(), ply)
+        key = (node.state, node.done, node.belief.tobytes(), ply, expander.who(node.human))
         got = counts.get(key)
         if got is not None:
             return got

@@ -66,7 +66,10 @@ class Node:
     agents), the quantity behind G(F) and bel(F). A goal that F completes continues
     with a virtual "done" move of probability 1 (as in M(s, H)) and gives any real
     step after that probability 0. ``tail`` lists the agents of those virtual moves
-    on a *done-leaf*: the path ended there, padded to the horizon.
+    on a *done-leaf*: the path ended there, padded to the horizon. ``human``: the
+    steps of ``done`` that the human did (the root's ``Tracker.human_done`` plus the
+    path's human moves; SPEC §2: pi reads who did what); None: not known, read as
+    ``GoalBank._key`` says.
     """
 
     state: int
@@ -75,6 +78,7 @@ class Node:
     lik: np.ndarray
     path: tuple[Move, ...] = ()
     tail: tuple[str, ...] = ()
+    human: int | None = None
 
     @property
     def future(self) -> tuple[Move, ...]:
@@ -99,14 +103,23 @@ class Expander:
     # the filter's goal-switching hazard (SPEC §11): the switch prior is applied before
     # each simulated human step's Bayes update; 0 skips it (today's tree, bit for bit)
     hazard: float = 0.0
-    _lik: dict[tuple[int, int], np.ndarray] = field(default_factory=dict)
+    _lik: dict[tuple[int, int, int | None], np.ndarray] = field(default_factory=dict)
     _cands: dict[tuple[int, int, str], list[Move]] = field(default_factory=dict)
     _open: dict[int, np.ndarray] = field(default_factory=dict)
-    _step_lik: dict[tuple[int, int], np.ndarray] = field(default_factory=dict)
+    _step_lik: dict[tuple[int, int, int | None], np.ndarray] = field(default_factory=dict)
     _share: dict[int, int] = field(default_factory=dict)
-    _replies: dict[tuple[int, int, bytes], list[Move]] = field(default_factory=dict)
+    _replies: dict[tuple[int, int, bytes, int | None], list[Move]] = field(default_factory=dict)
     # the human's Move for each step bit (None: the human has no action for it)
     _human_acts: dict[int, Move | None] = field(default_factory=dict)
+    # whether some goal has a non-interleaving clique (only then does pi read ``human``)
+    _blocks: bool | None = None
+
+    def who(self, human: int | None) -> int | None:
+        """``human`` as the caches' key: who did what matters only for the blocks of
+        non-interleaving cliques, so without any it is dropped (one cache entry per D)."""
+        if self._blocks is None:
+            self._blocks = any(g.root.has_block for g in self.bank.goals)
+        return human if self._blocks else 0
 
     def unfinished(self, done: int) -> np.ndarray:
         """1.0 for every goal not complete at ``done``, 0.0 for the finished ones."""
@@ -116,12 +129,13 @@ class Expander:
             self._open[done] = v
         return v
 
-    def likelihood(self, bit: int, done: int) -> np.ndarray:
-        """pi_g(s | D) for every goal, cached by (s, D)."""
-        key = (bit, done)
+    def likelihood(self, bit: int, done: int, human: int | None = None) -> np.ndarray:
+        """pi_g(s | D) for every goal, cached by (s, D, who did D's steps)."""
+        h = self.who(human)
+        key = (bit, done, h)
         v = self._lik.get(key)
         if v is None:
-            v = self.bank.likelihood(bit, done)
+            v = self.bank.likelihood(bit, done, h)
             self._lik[key] = v
         return v
 
@@ -147,16 +161,22 @@ class Expander:
         return n
 
     def mixture(
-        self, moves: list[Move], done: int, belief: np.ndarray, use_map: bool = False
+        self,
+        moves: list[Move],
+        done: int,
+        belief: np.ndarray,
+        use_map: bool = False,
+        human: int | None = None,
     ) -> np.ndarray:
-        """Next-step probability of each move under the belief (or the MAP goal)."""
+        """Next-step probability of each move under the belief (or the MAP goal);
+        ``human``: the steps of ``done`` that the human did."""
         if not moves:
             return np.zeros(0)
         w = belief
         if use_map:
             w = np.zeros_like(belief)
             w[int(np.argmax(belief))] = 1.0
-        return self.bank.mixture(done, w)[[m.bit for m in moves]]
+        return self.bank.mixture(done, w, self.who(human))[[m.bit for m in moves]]
 
     def robot_moves(self, node: Node, history: tuple[str, ...] = ()) -> list[Move]:
         """The robot's width rule at ``node``; ``history``: the real joint history's steps
@@ -169,7 +189,7 @@ class Expander:
         if self.config.width is Width.NGRAM:
             score = self._ngram_scores(moves, node, history)
         if score is None or not score.any():
-            score = self.mixture(moves, node.done, node.belief)
+            score = self.mixture(moves, node.done, node.belief, human=node.human)
         share = [self.share(m.bit) for m in moves]
         order = sorted(range(len(moves)), key=lambda i: (-score[i], -share[i], moves[i].step))
         return [moves[i] for i in order[:top]]
@@ -189,7 +209,7 @@ class Expander:
         cfg = self.config
         if cfg.human_model in (HumanModel.MIXTURE, HumanModel.MAP):
             # a transposition table: the replies depend on (state, done, belief) only
-            key = (node.state, node.done, node.belief.tobytes())
+            key = (node.state, node.done, node.belief.tobytes(), self.who(node.human))
             got = self._replies.get(key)
             if got is None:
                 got = self._human_moves(node, rng, history)
@@ -215,7 +235,7 @@ class Expander:
         if cfg.human_model is HumanModel.MAP:
             w = np.zeros_like(node.belief)
             w[int(np.argmax(node.belief))] = 1.0
-        dense = self.bank.mixture(node.done, w)
+        dense = self.bank.mixture(node.done, w, self.who(node.human))
         acts = self.task.actions
         live = []
         for bit in np.flatnonzero(dense > 0).tolist():
@@ -237,10 +257,14 @@ class Expander:
         if cfg.human_model is HumanModel.NGRAM:
             score = self._ngram_scores(moves, node, history)
             if not score.any():  # the paper's fallback: the belief's likely goals
-                score = self.mixture(moves, node.done, node.belief)
+                score = self.mixture(moves, node.done, node.belief, human=node.human)
         else:
             score = self.mixture(
-                moves, node.done, node.belief, use_map=cfg.human_model is HumanModel.MAP
+                moves,
+                node.done,
+                node.belief,
+                use_map=cfg.human_model is HumanModel.MAP,
+                human=node.human,
             )
         live = [i for i in range(len(moves)) if score[i] > 0]
         if cfg.human_model is HumanModel.SAMPLED and rng is not None and live:
@@ -255,11 +279,14 @@ class Expander:
         """The node after ``move``; ``update_belief=False`` keeps the parent's belief (a
         leaf whose cost never reads it)."""
         # a goal finished at node.done has only its virtual "done" move left
-        key = (move.bit, node.done)
+        key = (move.bit, node.done, self.who(node.human))
         lik_step = self._step_lik.get(key)
         if lik_step is None:
-            lik_step = self.likelihood(move.bit, node.done) * self.unfinished(node.done)
+            lik_step = self.likelihood(move.bit, node.done, node.human) * self.unfinished(node.done)
             self._step_lik[key] = lik_step
+        human = node.human
+        if human is not None and move.agent == self.human:
+            human |= 1 << move.bit
         belief = node.belief
         if update_belief and move.agent == self.human:
             prior = switch_prior(belief, self.hazard) if self.hazard > 0 else belief
@@ -271,6 +298,7 @@ class Expander:
             belief,
             node.lik * lik_step,
             node.path + (move,),
+            human=human,
         )
 
     def done_leaf(self, node: Node, ply: int) -> Node | None:
@@ -292,4 +320,5 @@ class Expander:
             node.lik * fin,
             node.path,
             tail,
+            node.human,
         )

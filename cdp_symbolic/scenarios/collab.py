@@ -212,15 +212,20 @@ def _record(
     )
 
 
-def completable(goal: GoalBank, done: int) -> bool:
+def completable(goal: GoalBank, done: int, human: int | None = None) -> bool:
     """g can still be completed from ``done`` and has a step left: ``C_g(D) > 0`` (its
-    remaining tree absorbs what is done) and g is not complete already."""
-    return goal.count(done) > 0 and not goal.is_complete(done)
+    remaining tree absorbs what is done) and g is not complete already. ``human``: the
+    steps of ``done`` that the human did (``Tracker.human_done``; None: not known, read
+    as ``GoalBank._key`` says)."""
+    return goal.count(done, human) > 0 and not goal.is_complete(done)
 
 
-def switch_targets(bank: PolicyBank, current: int, done: int) -> list[int]:
-    """The goals a switching human may take up at ``done``: every other completable one."""
-    return [g for g in range(len(bank)) if g != current and completable(bank.goals[g], done)]
+def switch_targets(
+    bank: PolicyBank, current: int, done: int, human: int | None = None
+) -> list[int]:
+    """The goals a switching human may take up at ``done``: every other completable one
+    (``human`` as in :func:`completable`)."""
+    return [g for g in range(len(bank)) if g != current and completable(bank.goals[g], done, human)]
 
 
 def human_step(ctx: Context, goal: int, rng: np.random.Generator, epsilon: float) -> Move:
@@ -228,9 +233,9 @@ def human_step(ctx: Context, goal: int, rng: np.random.Generator, epsilon: float
     tr, ex = ctx.tracker, ctx.expander
     g = ex.bank.goals[goal]
     moves = ex.moves(tr.state, tr.done, ex.human)
-    probs = np.array([g.pi(m.bit, tr.done) for m in moves])
+    probs = np.array([g.pi(m.bit, tr.done, tr.human_done) for m in moves])
     if not probs.sum() > 0:
-        names = [ex.bank.vocab.steps[b] for b in g.enabled(tr.done)]
+        names = [ex.bank.vocab.steps[b] for b in g.enabled(tr.done, tr.human_done)]
         raise StuckError(
             f"goal {g.name!r} is stuck after {[str(t) for t in tr.history]}: "
             f"no enabled step is applicable (enabled: {names})"
@@ -347,7 +352,7 @@ class Play:
             and len(self.switches) < sw.max_switches
             and (k == sw.at or (sw.prob > 0 and self.switch_rng.random() < sw.prob))
         ):
-            others = switch_targets(bank, self.goal, tr.done)
+            others = switch_targets(bank, self.goal, tr.done, tr.human_done)
             if others:
                 new = others[randbelow(self.switch_rng, len(others))]
                 self.switches.append(

@@ -73,19 +73,21 @@ class ApiClient:
         return self._call("GET", f"/api/sessions/{sid}/log", token)
 
 
-def goal_follower(bank: Any, goal: str) -> Callable[[dict], str]:
+def goal_follower(bank: Any, goal: str, human: str = "human") -> Callable[[dict], str]:
     """A chooser ``state -> step``: the legal step with the largest pi_g(s | D) for the
-    done-set D of ``state["done"]`` (the first by name on a tie; any legal step once no
-    step of the goal is left)."""
+    done-set D of ``state["done"]`` and the steps of D that ``human`` did (the first by
+    name on a tie; any legal step once no step of the goal is left)."""
     g = bank.goals[bank.index(goal)]
     index = bank.vocab.index
 
     def choose(state: dict) -> str:
-        done = 0
-        for _, step in state["done"]:
+        done = mine = 0
+        for agent, step in state["done"]:
             if step is not None and step in index:
                 done |= 1 << index[step]
-        scored = [(-g.pi(index[s], done), s) for s in state["legal"] if s in index]
+                if agent == human:
+                    mine |= 1 << index[step]
+        scored = [(-g.pi(index[s], done, mine), s) for s in state["legal"] if s in index]
         return min(scored)[1] if scored else state["legal"][0]
 
     return choose

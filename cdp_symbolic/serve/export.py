@@ -124,13 +124,13 @@ def replay_episode(
     from cdp_symbolic.inference.tracker import Tracker
     from cdp_symbolic.policies.moves import open_moves
 
-    tr = Tracker(task, bank, epsilon=epsilon)
+    tr = Tracker(task, bank, human=human, epsilon=epsilon)
     raw, steps, robot_bits = [], [], []
     for t in s.turns:
         agent, step = t["agent"], t["step"]
         if agent == human and step is not None:
             moves = open_moves(task, bank.vocab, tr.state, tr.done, human)
-            steps.append((tr.state, tr.done, step, moves))
+            steps.append((tr.state, tr.done, tr.human_done, step, moves))
         if step is not None:
             tr.apply(agent, step)
             if agent != human:
@@ -149,8 +149,8 @@ def replay_episode(
     gi = bank.index(goal)
     g = bank.goals[gi]
     terms_out = []
-    for state, done, step, moves in steps:
-        probs = [g.pi(m.bit, done) if m.bit is not None else 0.0 for m in moves]
+    for state, done, mine, step, moves in steps:
+        probs = [g.pi(m.bit, done, mine) if m.bit is not None else 0.0 for m in moves]
         z = sum(probs)
         k = [m.step for m in moves].index(step)
         terms_out.append(

@@ -387,7 +387,7 @@ class CollabSession:
         bank, tr = self.bank, self.play.ctx.tracker
         b = tr.belief
         alive = int((b > 0).sum())
-        m = float(score(bank, tr.done, b, DIVERGENCE, History.CONDITIONED))
+        m = float(score(bank, tr.done, b, DIVERGENCE, History.CONDITIONED, human=tr.human_done))
         theta = default_theta(DIVERGENCE, alive)
         step = dec.move.step if dec.move is not None else None
         top = tuple(top_k(bank, b, TOP_K))
