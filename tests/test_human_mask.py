@@ -167,3 +167,37 @@ def test_tree_leaves_equal_the_enumeration_after_a_robot_step(depth) -> None:
     assert set(blind) != set(want) or any(
         not np.allclose(blind[p][0], [float(x) for x in want[p][0]], atol=1e-12) for p in want
     )
+
+
+def test_dist_matrix_and_switch_targets_read_who_did_what() -> None:
+    """M(s, H)'s rows and the switching human's targets at (D, H) equal the enumeration:
+    after robot (c), human (a), the clique's goal must go on with (b), not (d)."""
+    from cdp_symbolic.inference.cdp import dist_matrix
+    from cdp_symbolic.scenarios.collab import switch_targets
+
+    task, bank = tiny_domain(NETS)
+    tr = Tracker(task, bank)
+    tr.apply("robot", "(c)")
+    tr.apply("human", "(a)")
+    mat, support = dist_matrix(bank, tr.done, [0, 1, 2], tr.human_done)
+    for row, net in zip(mat, NETS, strict=True):
+        want = {}
+        if not _complete(net, bank, tr.done):
+            for bit in range(len(bank.vocab)):
+                p = _pi(net, bank, bit, tr.done, tr.human_done)
+                if p:
+                    want[bit] = float(p)
+        else:
+            want[-1] = 1.0
+        got = {s: float(v) for s, v in zip(support, row, strict=True) if v}
+        assert got == pytest.approx(want, abs=1e-12)
+    assert mat[0][support.index(bank.vocab.index["(b)"])] == 1.0
+    # the human left the clique's block it started (a, then c): g0 explains nothing more
+    tr = Tracker(task, bank)
+    tr.apply("human", "(a)")
+    tr.apply("human", "(c)")
+    assert _names(bank, tr.human_done) == {"(a)", "(c)"}
+    assert bank.goals[0].count(tr.done, tr.human_done) == 0
+    assert not joint_completions(NETS[0], {"(a)", "(c)"}, {"(a)", "(c)"})[1]
+    assert 0 not in switch_targets(bank, 1, tr.done, tr.human_done)
+    assert 0 in switch_targets(bank, 1, tr.done)  # the blind reading falls back
