@@ -55,7 +55,7 @@ CASES = {
     "dead end (lab)": (
         lambda t: [str(LAB), "--no-fd"],
         2,
-        lambda t: f"{LAB.parent.parent}/htn_specs/lab/bench.yaml:18:5: error: goal 'PCR Mix'",
+        lambda t: f"{LAB.parent.parent}/htn_specs/lab/bench.yaml:18:58: error: goal 'PCR Mix'",
         ("dead end: goal condition unreachable", "unmet (not (contains tube ethanol))"),
     ),
     "kitchen, a goal not executable after 30 good ones": (

@@ -281,7 +281,7 @@ def test_the_lab_cli_exits_2_with_the_error_as_its_first_and_only_line(tmp_path)
     assert out.returncode == 2, out.stderr
     lines = out.stderr.splitlines()
     assert len(lines) == 1, out.stderr  # no progress line before it, said once
-    assert lines[0].startswith(f"{LAB_SPEC}:18:5: error: goal 'PCR Mix': dead end: ")
+    assert lines[0].startswith(f"{LAB_SPEC}:18:58: error: goal 'PCR Mix': dead end: ")
     assert "Traceback" not in out.stderr and not (tmp_path / "o").exists()
 
 
@@ -444,9 +444,9 @@ def test_goals_failing_alike_at_one_place_share_a_line(tmp_path) -> None:
         compile_domain(LAB, tmp_path / "o", spec, Options(fd=False))
     lines = str(info.value).splitlines()
     assert len(lines) == 2
-    assert lines[0].startswith(f"{spec}:18:5: error: goals 'PCR Mix', 'PCR Mix Primed': dead end")
+    assert lines[0].startswith(f"{spec}:18:58: error: goals 'PCR Mix', 'PCR Mix Primed': dead end")
     assert lines[0].endswith(f"(exact over 16098 {SEARCH_UNIT})")  # the same search, too
-    assert lines[1].startswith(f"{spec}:18:5: error: goal 'PCR Mix Salted': dead end")
+    assert lines[1].startswith(f"{spec}:18:58: error: goal 'PCR Mix Salted': dead end")
 
 
 def test_failures_alike_but_found_differently_share_a_line_without_the_count(lab) -> None:

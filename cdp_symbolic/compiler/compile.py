@@ -215,7 +215,7 @@ def _well_formed(m: dict[str, Any]) -> bool:
                 and ok(g["executable"], text)
                 for g in m["goals"]
             )
-            and all(ok(k, text) and ok(v, text) for k, v in m["checks"].items())
+            and all(ok(k, text) and (ok(v, text) or strs(v)) for k, v in m["checks"].items())
             and all(ok(c[k], text) for k in ("divergence", "state_space"))
             and all(ok(c[k], num) for k in ("theta", "states", "num_cdps"))
             and all(ok(c["M"][k], num) for k in ("min", "median", "max"))
