@@ -199,7 +199,16 @@ def parse_names(
     return names
 
 
-PATH_INPUTS = ("domain_dir", "specs", "data", "belief", "study")
+PATH_INPUTS = (
+    "domain_dir",
+    "specs",
+    "data",
+    "belief",
+    "study",
+    "source",  # cdp sessions export|report
+    "from_sessions",  # cdp dataset --from-sessions
+    "history_file",  # cdp belief
+)
 
 
 def input_paths(args: argparse.Namespace) -> tuple[Path, ...]:
