@@ -30,6 +30,7 @@ COMMANDS: dict[str, str] = {
     "sessions": "sessions",
     "export": "export",
     "gr-score": "gr_score",
+    "generate": "generate",
 }
 
 HELP: dict[str, str] = {
@@ -48,6 +49,7 @@ HELP: dict[str, str] = {
     "sessions": "export and report live sessions (cdp serve's database) like cdp eval",
     "export": "write the goals as HDDL (hddl) or as a goal-recognition benchmark (gr)",
     "gr-score": "score the exact recogniser on a goal-recognition benchmark folder",
+    "generate": "write a family of synthetic PDDL + CC-HTN task domains from parameters",
 }
 
 
