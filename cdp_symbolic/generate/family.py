@@ -65,6 +65,8 @@ def load_family(path: Path | str) -> Family:
         raise CdpInputError(
             "empty family file: expected a mapping with 'name', 'seed', 'count' and 'params'",
             path=path,
+            line=1,
+            col=1,
         )
     c = Ctx(path, text)
     top = _known(c, doc, "the family", TOP_KEYS)
