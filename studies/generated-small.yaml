@@ -21,3 +21,4 @@ params:
   human_only: [0, 1]
   enabling: [0, 1]
   blocking: [0, 1]
+  epsilon: [0, 0.1]          # human noise, recorded for cdp eval --epsilon

@@ -32,6 +32,7 @@ def test_the_small_family_covers_every_parameter() -> None:
     assert any(p["blocking"] for p in ps)
     assert any(p["clique"] > 1 and p["prefix"] > 1 for p in ps)  # a real prefix clique
     assert any(p["choices"] for p in ps)
+    assert len({p["epsilon"] for p in ps}) > 1  # human noise, recorded for cdp eval
 
 
 def test_layout_and_params_json(family_dir: Path) -> None:
@@ -157,6 +158,13 @@ def test_enumerate_walks_the_grid_in_order(tmp_path) -> None:
     f.write_text(f.read_text().replace("count: 4", "count: 5"))
     with pytest.raises(Exception, match="fewer than count 5"):
         draw_params(load_family(f))
+    f.write_text(f.read_text().replace("count: 5", "count: 8") + "  epsilon: [0, 0.05]\n")
+    ps = draw_params(load_family(f))  # epsilon is the last axis of the grid
+    assert [(p["goals"], p["specific"], p["epsilon"]) for p in ps[:3]] == [
+        (2, 1, 0.0),
+        (2, 1, 0.05),
+        (2, 2, 0.0),
+    ]
 
 
 H = "name: x\nseed: 0\ncount: 1\n"  # a good head: line 4 on is the test's own
@@ -173,6 +181,10 @@ BAD = [
     (H + "mode: sample\nparams: {}\n", "4:7", "expected mode draw or enumerate"),
     (H + "params: [1\n", "", "YAML syntax error"),
     (H + "params:\n  goals: '3'\n", "5:10", "found the string '3'"),
+    (H + "params:\n  epsilon: [0, 1.5]\n", "5:16", "epsilon: expected a number in [0, 1]"),
+    (H + "params:\n  epsilon: [.nan]\n", "5:13", "epsilon: expected a number in [0, 1]"),
+    (H + "params:\n  epsilon: [0.1, 0.1]\n", "5:18", "listed twice"),
+    (H + "params:\n  epsilon: [low]\n", "5:13", "found the string 'low'"),
     (H + "params:\n  blocking: [1]\n  goals: [6]\n  specific: [6]\n", "", "at most 13 distinct"),
 ]  # fmt: skip
 

@@ -5,7 +5,8 @@
 
 Generates the family (``cdp generate``) into a temporary folder (or ``--keep DIR``),
 then for each domain runs ``cdp-compile`` (every check), ``cdp diagnose --json``
-(wcd_max) and ``cdp eval --methods ... --trials T``, and prints one JSON object:
+(wcd_max) and ``cdp eval --methods ... --trials T --epsilon E`` (E: the domain's
+drawn human noise, ``params.json``), and prints one JSON object:
 per domain its parameters, wcd_max, E[T_id] per goal, the headroom (passive's mean
 extra steps minus the oracle's) and each method's mean extra steps, plus a summary of
 where ``cdp`` is ahead of, level with or behind the best other goal-aware method.
@@ -58,8 +59,9 @@ def one(domain: Path, work: Path, methods: str, trials: int, seed: int) -> dict:
     compile_domain(domain, work / "build" / name)
     diag = json.loads(cdp("diagnose", str(domain), "--json"))
     out = work / "eval" / name
+    eps = str(params.get("epsilon", 0.0))  # the human noise the family drew for it
     cdp("eval", str(domain), "--methods", methods, "--trials", str(trials), "--seed", str(seed),
-        "--out", str(out))  # fmt: skip
+        "--epsilon", eps, "--out", str(out))  # fmt: skip
     res = json.loads((out / "results.json").read_text())
     extra = {m: v["extra_steps"]["mean"] for m, v in res["methods"].items()}
     headroom = round(extra["passive"] - extra["oracle"], 6)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import random
+from typing import Any
 
 from cdp_symbolic.errors import CdpInputError
 from cdp_symbolic.generate.build import MAX_BLOCKING_STEPS, Generated, build
@@ -13,26 +14,31 @@ from cdp_symbolic.generate.family import PARAMS, Family, load_family
 __all__ = ["PARAMS", "Family", "Generated", "build", "draw_params", "generate", "load_family"]
 
 
-def draw_params(family: Family) -> list[dict[str, int]]:
+def draw_params(family: Family) -> list[dict[str, Any]]:
     """Each domain's parameters: a function of the family (its seed) alone.
 
     ``draw``: domain ``i`` draws each parameter uniformly from its values with
     ``random.Random("cdp-generate:<seed>:<i>")`` (string seeds hash with SHA-512: the
     same on every platform and Python >= 3.2); a draw past the blocking bound is drawn
     again from the same stream. ``enumerate``: the grid's points in
-    order (the last parameter fastest), the first ``count`` of them.
+    order (the last parameter fastest), the first ``count`` of them. ``epsilon`` (the
+    human noise a study runs the domain with) is drawn from its own stream
+    (``...:<i>:epsilon``) and enumerated last; it is recorded, not built.
     """
     keys = [k for k, _ in family.values]
     if family.mode == "enumerate":
         points = list(
-            itertools.islice(itertools.product(*(v for _, v in family.values)), family.count)
+            itertools.islice(
+                itertools.product(*(v for _, v in family.values), family.epsilon), family.count
+            )
         )
         if len(points) < family.count:
             raise CdpInputError(
                 f"count: the grid has {len(points)} points, fewer than count {family.count}",
                 path=None,
             )
-        return [dict(zip(keys, pt, strict=True)) for pt in points]
+        out = [dict(zip(keys, pt[:-1], strict=True)) for pt in points]
+        return [{**p, "epsilon": pt[-1]} for p, pt in zip(out, points, strict=True)]
     out = []
     for i in range(family.count):
         rng = random.Random(f"cdp-generate:{family.seed}:{i}")
@@ -45,7 +51,8 @@ def draw_params(family: Family) -> list[dict[str, int]]:
                 f"domain {i}: {REDRAWS} draws in a row broke the blocking bound "
                 f"(at most {MAX_BLOCKING_STEPS} distinct steps with blocking); narrow the ranges"
             )
-        out.append(p)
+        eps = random.Random(f"cdp-generate:{family.seed}:{i}:epsilon")
+        out.append({**p, "epsilon": family.epsilon[eps.randrange(len(family.epsilon))]})
     return out
 
 
@@ -54,11 +61,11 @@ def draw_params(family: Family) -> list[dict[str, int]]:
 REDRAWS = 1000
 
 
-def feasible(p: dict[str, int]) -> bool:
+def feasible(p: dict[str, Any]) -> bool:
     return not p["blocking"] or domain_steps(p) <= MAX_BLOCKING_STEPS
 
 
-def goal_steps(p: dict[str, int]) -> int:
+def goal_steps(p: dict[str, Any]) -> int:
     """Steps of one linearization of one goal."""
     return (
         p["prefix"]
@@ -70,7 +77,7 @@ def goal_steps(p: dict[str, int]) -> int:
     )
 
 
-def domain_steps(p: dict[str, int]) -> int:
+def domain_steps(p: dict[str, Any]) -> int:
     """Distinct steps of the domain (the goals' steps, shared ones once)."""
     own = p["specific"] + p["human_only"] + 2 * p["enabling"] + 3 * p["blocking"]
     return p["prefix"] + 2 * p["choices"] + p["goals"] * own

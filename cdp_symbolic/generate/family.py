@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
+from yaml.constructor import SafeConstructor
 
 from cdp_symbolic.errors import CdpInputError
 from cdp_symbolic.htn.yamlread import MAX_SPEC_BYTES, Ctx, compose, describe
@@ -40,10 +41,14 @@ PARAMS: dict[str, tuple[int, int, int]] = {
     "enabling": (0, 1, 0),  # 1: each goal has an either-agent step that enables a human-only one
     "blocking": (0, 1, 0),  # 1: each goal's gated step closes a step of the next goal
 }
+#: run parameters recorded in params.json, not built into the domain: the human noise
+#: epsilon that a study passes to ``cdp eval --epsilon`` (values in [0, 1])
+RUN_PARAMS: dict[str, float] = {"epsilon": 0.0}
 MAX_COUNT = 1000
 MAX_GRID = 100_000
 MODES = ("draw", "enumerate")
 TOP_KEYS = ("name", "seed", "count", "mode", "params", "description")
+_FLOAT = "tag:yaml.org,2002:float"
 _NAME = re.compile(r"^[a-z][a-z0-9_-]{0,39}$")
 
 
@@ -55,6 +60,7 @@ class Family:
     mode: str
     values: tuple[tuple[str, tuple[int, ...]], ...]  # parameter -> its allowed values
     description: str = ""
+    epsilon: tuple[float, ...] = (0.0,)  # the human noise values (RUN_PARAMS)
 
 
 def load_family(path: Path | str) -> Family:
@@ -90,7 +96,7 @@ def load_family(path: Path | str) -> Family:
         if mode not in MODES:
             raise c.err(mode_node, f"expected mode draw or enumerate, found {mode!r}")
     params_node = top["params"][1]
-    given = _known(c, params_node, "params", tuple(PARAMS))
+    given = _known(c, params_node, "params", (*PARAMS, *RUN_PARAMS))
     values = []
     for key, (lo, hi, default) in PARAMS.items():
         if key in given:
@@ -104,10 +110,37 @@ def load_family(path: Path | str) -> Family:
         raise c.err(
             params_node, f"the grid has {grid:,} points, more than the {MAX_GRID:,} allowed"
         )
+    epsilon = (RUN_PARAMS["epsilon"],)
+    if "epsilon" in given:
+        epsilon = _probabilities(c, given["epsilon"][1], "epsilon")
+        grid *= len(epsilon)
+        if mode == "enumerate" and grid > MAX_GRID:
+            raise c.err(
+                params_node, f"the grid has {grid:,} points, more than the {MAX_GRID:,} allowed"
+            )
     description = ""
     if "description" in top:
         description = c.scalar(top["description"][1], "a description")
-    return Family(name, seed, count, mode, tuple(values), description)
+    return Family(name, seed, count, mode, tuple(values), description, epsilon)
+
+
+def _probabilities(c: Ctx, node: yaml.Node, key: str) -> tuple[float, ...]:
+    import math
+
+    items = c.seq(node, key) if isinstance(node, yaml.SequenceNode) else [node]
+    if not items:
+        raise c.err(node, f"{key}: expected at least one value, found an empty list")
+    out: list[float] = []
+    for n in items:
+        if not (c.is_int(n) or (isinstance(n, yaml.ScalarNode) and n.tag == _FLOAT)):
+            raise c.err(n, f"{key}: expected a number in [0, 1], found {describe(n)}")
+        v = float(SafeConstructor().construct_object(n))
+        if not (math.isfinite(v) and 0.0 <= v <= 1.0):
+            raise c.err(n, f"{key}: expected a number in [0, 1], found {n.value}")
+        if v in out:
+            raise c.err(n, f"{key}: value {n.value} is listed twice")
+        out.append(v)
+    return tuple(out)
 
 
 def _known(
