@@ -291,3 +291,24 @@ def test_a_fresh_search_cache_changes_no_decision(furniture, monkeypatch) -> Non
     s.human_turn()
     s.robot_turn()  # the search filled the cache
     assert wb.expander("cdp") is not first
+
+
+def test_proposed_step_is_proposes_step_and_draws_nothing(kitchen) -> None:
+    """``proposed_step()`` (no reasons) gives ``propose().step`` at every robot turn, and
+    asking it first leaves the episode as it was."""
+    options = EvalOptions()
+    for method in ("cdp", "recursive-bayes"):
+        a = CollabSession(kitchen, method, options, 2, 4, True, 0)
+        b = CollabSession(kitchen, method, options, 2, 4, True, 0)
+        while not a.finished:
+            if a.turn == "human":
+                with pytest.raises(IllegalMove):
+                    a.proposed_step()
+                assert a.human_turn() == b.human_turn()
+                continue
+            step = a.proposed_step()
+            assert a.proposed_step() == step
+            assert a.robot_turn().step == step == b.robot_turn().step
+        assert a.episode() == b.episode()
+        with pytest.raises(IllegalMove, match="finished"):
+            a.proposed_step()

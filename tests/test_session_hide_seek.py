@@ -192,3 +192,47 @@ def test_open_session_picks_the_scenario(small, kitchen) -> None:
         open_session(small, "cpd")
     with pytest.raises(CdpInputError, match="unknown hider strategy"):
         HideSeekSession(small, "cdp", None, 0, "nowhere", True)
+
+
+def test_an_outside_agent_moves_the_seeker_after_the_method_decides(small) -> None:
+    """``observe("seeker", move)``: the method's own move gives the method's episode;
+    any other legal move is applied after the method decided (its belief and draws
+    advance as in ``cdp eval``); refused moves change nothing."""
+    for method in ("cdp", "random-explore"):
+        ref = HideSeekSession(small, method, None, 4, None, True, 0, max_steps=30)
+        told = HideSeekSession(small, method, None, 4, None, True, 0, max_steps=30)
+        while not ref.finished:
+            if ref.turn == "hider":
+                assert ref.human_turn() == told.human_turn()
+                continue
+            told.observe("seeker", ref.robot_turn().step.lower())
+            assert told.belief() == ref.belief()
+        assert told.finished and told.done == ref.done and told.record() == ref.record()
+    s = HideSeekSession(small, "cdp", None, 1, None, True, 0, max_steps=30)
+    s.human_turn()
+    decided = s.propose()
+    other = next(m for m in s.legal("seeker") if m != decided.step)
+    c = s.chase
+    before = (c.state, c.t, c.seeker_pose, s.done, c.pending)
+    for bad in (
+        "NNE",
+        *sorted({"N", "NE", "E", "SE", "S", "SW", "W", "NW"} - set(s.legal("seeker"))),
+    ):
+        with pytest.raises(IllegalMove):
+            s.observe("seeker", bad)
+        assert (c.state, c.t, c.seeker_pose, s.done, c.pending) == before
+    with pytest.raises(IllegalMove, match="seeker's turn"):
+        s.observe("hider", "stay")
+    src = c.seeker_pose.cell
+    s.observe("seeker", other)
+    assert move_name(src, c.seeker_pose.cell) == other
+    assert s.done[-1] == ("seeker", other) and c.pending is None
+    # the method decided as it does when it moves: the same belief and random stream
+    ref = HideSeekSession(small, "cdp", None, 1, None, True, 0, max_steps=30)
+    ref.human_turn()
+    assert ref.robot_turn() == decided
+    assert s.belief() == ref.belief()
+    assert c.rng.bit_generator.state == ref.chase.rng.bit_generator.state
+    assert s.turn == "hider" or s.finished
+    with pytest.raises(IllegalMove):
+        s.observe("seeker", "stay")  # the hider's turn now

@@ -147,9 +147,10 @@ class CollabCore:
     def proposal(self, s: CollabSession) -> int:
         """The method's step for the robot's turn, as an action. The decision is the one
         the session applies when the robot moves (``Play.decide`` draws it once per
-        turn), so asking consumes no randomness; ``propose()``'s reasons are skipped."""
-        dec = s.play.decide()
-        return self.index[dec.move.step] if dec.move is not None else len(self.actions) - 1
+        turn), so asking consumes no randomness; ``propose()``'s reasons are skipped
+        (``CollabSession.proposed_step``)."""
+        step = s.proposed_step()
+        return self.index[step] if step is not None else len(self.actions) - 1
 
     def step_name(self, action: Any) -> str | None:
         a = int(action)

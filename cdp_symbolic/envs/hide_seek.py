@@ -18,9 +18,7 @@ onto the seeker).
 
 The seeker's move is the agent's; the seeker method (``method``) still decides at every
 seeker turn, so its belief (in the infos) follows the episode and its random draws are
-``cdp eval``'s. The session lets only the method move the seeker, so the env sets the
-decided move to the agent's before applying it (``Chase.pending``): the one place this
-package reaches past the session's public methods.
+``cdp eval``'s (``HideSeekSession.observe("seeker", move)``).
 """
 
 from __future__ import annotations
@@ -43,7 +41,7 @@ from cdp_symbolic.scenarios.hide_seek.episode import MAX_STEPS  # noqa: E402
 from cdp_symbolic.scenarios.hide_seek.grid import Heading  # noqa: E402
 from cdp_symbolic.scenarios.hide_seek.world import Pose  # noqa: E402
 from cdp_symbolic.session import HideSeekSession  # noqa: E402
-from cdp_symbolic.session.hide_seek import STAY, move_name  # noqa: E402
+from cdp_symbolic.session.hide_seek import STAY  # noqa: E402
 
 __all__ = ["MOVES", "HideSeekEnv", "SeekerSeatEnv"]
 
@@ -123,21 +121,10 @@ class HideSeekCore:
         return MOVES[a]
 
     def seeker_move(self, s: HideSeekSession, move: str) -> None:
-        """The seeker's turn with the agent's ``move``: the method decides first (its
-        belief and draws advance as in ``cdp eval``), then the agent's move replaces
-        the decided one."""
-        if s.finished or s.turn != "seeker":
-            raise CdpInputError("it is not the seeker's turn")
-        c = s.chase
-        here = c.seeker_pose.cell
-        dests = {move_name(here, d): d for d in c.world.moves(here)}
-        if move not in dests:
-            raise CdpInputError(f"move {move} is not legal for the seeker here", param="action")
-        s.propose()  # the method's decision (cached by the session)
-        c.pending = dests[move]
-        c.apply_seeker()
-        s._turns.append(("seeker", move))
-        s._proposal = None
+        """The seeker's turn with the agent's ``move`` (``HideSeekSession.observe``: the
+        method decides first, so its belief and draws advance as in ``cdp eval``, then
+        the agent's move replaces the decided one)."""
+        s.observe("seeker", move)
 
     def info(self, s: HideSeekSession) -> dict[str, Any]:
         cell = s.chase.seeker_pose.cell

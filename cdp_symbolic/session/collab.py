@@ -365,6 +365,19 @@ class CollabSession:
             self._proposal = self._reasons(self.play.decide())
         return self._proposal
 
+    def proposed_step(self) -> str | None:
+        """The step :meth:`propose` returns (None: pass) without its reasons (no M, no
+        belief top, no why line): the cheap form for a loop that needs only the step.
+        The same decision (drawn once per turn), so asking consumes no randomness."""
+        if self.finished:
+            raise IllegalMove("the session is finished")
+        if self.turn != "robot":
+            raise IllegalMove("it is the human's turn, not the robot's")
+        if self._proposal is not None:
+            return self._proposal.step
+        dec = self.play.decide()
+        return dec.move.step if dec.move is not None else None
+
     def robot_turn(self) -> Proposal:
         """:meth:`propose`, then apply its step."""
         p = self.propose()

@@ -133,17 +133,20 @@ class HideSeekSession:
         return sorted(self._moves(agent))
 
     def observe(self, agent: str, step: str) -> None:
-        """The person's (hider's) move; the seeker's must be its method's: use
-        :meth:`robot_turn`. Refused (nothing changes) for an unknown or illegal move, the
-        other agent's turn, a simulated hider or a finished session."""
+        """Apply ``agent``'s move. The hider's: a person's move (refused for a simulated
+        hider). The seeker's: an outside agent's move (an RL policy in
+        :mod:`cdp_symbolic.envs`); the seeker's method still decides first, as
+        :meth:`propose` does, so its belief and random draws advance exactly as in
+        ``cdp eval``, then the given move replaces the decided one. Refused (nothing
+        changes) for an unknown or illegal move, the other agent's turn or a finished
+        session. A session whose seeker was moved so replays with :meth:`resume` only
+        where the given moves were the method's."""
         moves = self._moves(agent)
         if self.finished:
             raise IllegalMove("the session is finished")
         if agent != self.turn:
             raise IllegalMove(f"it is the {self.turn}'s turn, not the {agent}'s")
-        if agent == "seeker":
-            raise IllegalMove("the seeker is the method's: its move comes from robot_turn()")
-        if self.simulated_human:
+        if agent == "hider" and self.simulated_human:
             raise IllegalMove("this session's hider is simulated: its moves are drawn")
         key = step.strip() if isinstance(step, str) else step
         if isinstance(key, str) and key.lower() == STAY:
@@ -157,9 +160,15 @@ class HideSeekSession:
                     f"unknown move {step!r}; expected one of {', '.join(known)}",
                     hint=suggest(str(step), known),
                 )
-            raise IllegalMove(f"move {key} is not legal for the hider here (a wall or the edge)")
-        self.chase.apply_hider(moves[key])
-        self._turns.append(("hider", key))
+            raise IllegalMove(f"move {key} is not legal for the {agent} here (a wall or the edge)")
+        if agent == "seeker":
+            self.propose()  # the method's decision: its belief and draws advance
+            self.chase.pending = moves[key]
+            self.chase.apply_seeker()
+            self._turns.append(("seeker", key))
+        else:
+            self.chase.apply_hider(moves[key])
+            self._turns.append(("hider", key))
         self._proposal = None
 
     def human_turn(self) -> str:
