@@ -358,11 +358,7 @@ def report_files(folder: Path) -> dict[str, str | bytes]:
         )
     card = json.loads(card_path.read_text(encoding="utf-8"))
     if card.get("kind") == "hideseek":
-        raise CdpInputError(
-            "a hide-and-seek export: its episodes.jsonl is cdp eval's hide-and-seek record; "
-            "the report covers collaborative sessions",
-            path=card_path,
-        )
+        return hideseek_report_files(folder, card)
     lines = read_jsonl(folder / "episodes.jsonl")
     episodes = [episode_from_json(d) for d in lines]
     methods = list(dict.fromkeys(e.method for e in episodes))
@@ -390,6 +386,117 @@ def report_files(folder: Path) -> dict[str, str | bytes]:
     if methods:
         files["results.png"] = bar_chart(res, methods, PANELS, f"{config['domain']}: live sessions")
     return files
+
+
+@dataclass(frozen=True)
+class _Outcome:
+    """What ``experiment.results`` reads of a record: the method, caught, steps."""
+
+    method: str
+    caught: bool
+    steps: int
+
+    @property
+    def result(self) -> _Outcome:
+        return self
+
+
+HIDESEEK_METRICS = ("time_to_catch",)  # lower is better (paired.verdict's default)
+
+
+def hideseek_report_files(folder: Path, card: dict[str, Any]) -> dict[str, str | bytes]:
+    """A hide-and-seek export's report: ``cdp eval``'s hide-and-seek ``results.json`` /
+    ``.md`` / ``.png`` (time to catch per method, ``experiment.results``), the paired
+    comparison with the first method on the episodes that share participant and
+    episode draw (one map per database; clustered by participant), the questionnaire."""
+    from cdp_symbolic.artifacts import dumps
+    from cdp_symbolic.evaluation.paired import paired
+    from cdp_symbolic.scenarios.hide_seek import experiment as ex
+    from cdp_symbolic.scenarios.hide_seek.episode import MAX_STEPS
+
+    lines = read_jsonl(folder / "episodes.jsonl")
+    for k, d in enumerate(lines, start=1):
+        missing = {"method", "caught", "steps", "sightings", "participant", "episode"} - set(d)
+        if missing:
+            raise CdpInputError(
+                f"episode {k}: expected a hide-and-seek record, missing {sorted(missing)}",
+                path=folder / "episodes.jsonl",
+            )
+    order = {m: i for i, m in enumerate(ex.METHODS)}
+    methods = sorted(dict.fromkeys(d["method"] for d in lines), key=lambda m: order.get(m, 99))
+    participants = sorted({d["participant"] for d in lines})
+    max_steps = int(card.get("max_steps", MAX_STEPS))
+    config = {
+        "domain": card.get("domain_name") or Path(str(card.get("domain"))).name,
+        "methods": methods,
+        "source": "live sessions (cdp serve)",
+        "participants": len(participants),
+        "episodes": len(lines),
+        "seed": 0,
+        "max_steps": max_steps,
+        "paired_by": "participant and episode draw (the map is the database's)",
+    }
+    recs = [_Outcome(d["method"], bool(d["caught"]), int(d["steps"])) for d in lines]
+    res = ex.results(recs, methods, config)  # type: ignore[arg-type]
+    per = {
+        m: [
+            {
+                "goal": d["participant"],
+                "trial": d["episode"],
+                "time_to_catch": d["steps"],
+            }
+            for d in lines
+            if d["method"] == m
+        ]
+        for m in methods
+    }
+    res["paired"] = paired(per, methods, HIDESEEK_METRICS, 0)
+    answers = read_jsonl(folder / "answers.jsonl")
+    res["questionnaire"] = questionnaire_summary(answers, methods)
+    md = _hideseek_md(res) + _questionnaire_md(res["questionnaire"])
+    files: dict[str, str | bytes] = {"results.json": dumps(res), "results.md": md}
+    if methods:
+        files["results.png"] = ex.bar_chart(res)
+    return files
+
+
+def _hideseek_md(res: dict[str, Any]) -> str:
+    cfg = res["config"]
+    lines = [
+        f"## {cfg['domain']}: time to catch (live sessions)",
+        "",
+        "| method | episodes | caught | time to catch (mean ± se) |",
+        "|---|---:|---:|---:|",
+    ]
+    for m, r in res["methods"].items():
+        t = r["time_to_catch"]
+        lines.append(f"| {m} | {r['episodes']} | {r['caught']} | {t['mean']:.2f} ± {t['se']:.2f} |")
+    lines += [
+        "",
+        f"Steps until capture, capped at {cfg['max_steps']} (uncaught episodes count "
+        f"{cfg['max_steps']}); {cfg['participants']} participant(s) as the hider.",
+    ]
+    pr = res.get("paired") or {}
+    if pr.get("methods"):
+        lines += [
+            "",
+            f"Paired against {pr['baseline']} (same participant and episode draw): mean "
+            "difference (method − baseline) [95 % percentile cluster bootstrap CI, "
+            "participants resampled], Holm-adjusted p of the sign-flip test on the "
+            f"participant means, verdict (α = {pr['alpha']}).",
+            "",
+            "| method | pairs | participants | time to catch |",
+            "|---|---:|---:|---:|",
+        ]
+        for m, r in pr["methods"].items():
+            cells = [
+                f"{r[c]['mean']:+.2f} [{r[c]['ci'][0]:+.2f}, {r[c]['ci'][1]:+.2f}] "
+                f"p_holm={r[c]['p_holm']:.3g} {r[c]['verdict']}"
+                for c in HIDESEEK_METRICS
+            ]
+            k = r[HIDESEEK_METRICS[0]]["n_clusters"]
+            lines.append(f"| {m} | {r['episodes']} | {k} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def questionnaire_summary(answers: list[dict[str, Any]], methods: list[str]) -> dict[str, Any]:
@@ -446,6 +553,7 @@ def export_hideseek_files(
     (``HideSeekSession.resume``) and written as ``cdp eval``'s hide-and-seek record
     (``experiment.record_json``) plus ``participant`` and ``session``."""
     from cdp_symbolic.artifacts import dumps, jsonl
+    from cdp_symbolic.scenarios.hide_seek.episode import MAX_STEPS
     from cdp_symbolic.scenarios.hide_seek.experiment import record_json
     from cdp_symbolic.session import HideSeekSession
 
@@ -497,6 +605,8 @@ def export_hideseek_files(
         "source": "cdp serve sessions database",
         "kind": "hideseek",
         "domain": meta.get("domain"),
+        "domain_name": scenario.world.grid.name,
+        "max_steps": MAX_STEPS,
         "sessions": len(sessions),
         "episodes": len(lines),
         "files": ["episodes.jsonl", "answers.jsonl", "sessions.json"],
