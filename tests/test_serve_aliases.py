@@ -92,3 +92,29 @@ def test_the_aliases_file_is_not_a_compile_input(tmp_path) -> None:
         with_file = _input_hash(dom, None, Options())
         (dom / "aliases.yaml").unlink()
         assert _input_hash(dom, None, Options()) == with_file
+
+
+def test_the_pages_own_example_is_taken_by_the_server(kitchen, tmp_path) -> None:
+    """``cdp serve domains/kitchen`` reads the file: "I'll get the oats" is a step."""
+    pytest.importorskip("fastapi")
+    pytest.importorskip("httpx")
+    from fastapi.testclient import TestClient
+
+    from cdp_symbolic.evaluation.options import EvalOptions
+    from cdp_symbolic.serve.app import build_app
+    from cdp_symbolic.serve.game import collab_domain
+    from cdp_symbolic.serve.service import Service
+    from cdp_symbolic.serve.store import open_store
+
+    dom = collab_domain(kitchen, ROOT / "domains" / "kitchen")
+    store = open_store(tmp_path / "db" / "sessions.db", {"domain": "kitchen", "epsilon": "0.0"})
+    c = TestClient(build_app(Service(dom, store, method="passive", options=EvalOptions())))
+    r = c.post("/api/sessions", json={"goal": "Plain Oatmeal", "participant": "p0"}).json()
+    resp = c.post(
+        f"/api/sessions/{r['id']}/human",
+        json={"text": "I'll get the oats"},
+        headers={"Authorization": f"Bearer {r['token']}"},
+    ).json()
+    assert resp["parsed"] == "(gather oats)"
+    assert resp["state"]["done"][0] == ["human", "(gather oats)"]
+    store.close()
