@@ -38,8 +38,14 @@ from pathlib import Path
 from typing import Any
 
 from cdp_symbolic.errors import CdpInputError
+from cdp_symbolic.textfile import read_bytes
 
 MARKER = ".cdp-output.json"
+MAX_MARKER_BYTES = 8_000_000
+"""Largest marker read: its file list and their sha256 (a bigger one is not ours)."""
+MAX_INPUT_BYTES = 8_000_000
+"""Largest input file :func:`input_hash` reads: above every reader's own limit (PDDL
+2 MB, specs and maps 1 MB), so a file it refuses would be refused by its reader too."""
 TOOL = "cdp_symbolic"
 SYSTEM_ROOTS = ("/proc", "/sys", "/dev")
 
@@ -94,10 +100,14 @@ def input_hash(files: Iterable[Path], options: dict[str, Any]) -> str:
 
     The files are taken in the order of their resolved paths, so that the hash does
     not depend on how a path was spelled (``domains/x`` or ``/abs/domains/x``).
+    Each file is read with :func:`~cdp_symbolic.textfile.read_bytes`' guard: a regular
+    file of at most :data:`MAX_INPUT_BYTES` bytes (a FIFO, a device, a ``/proc`` file or
+    a huge file raises CdpInputError naming it, unread).
     """
     h = hashlib.sha256()
     for f in sorted((Path(p) for p in files), key=lambda p: p.resolve()):
-        h.update(f.name.encode() + b"\0" + f.read_bytes() + b"\0")
+        data = read_bytes(f, limit=MAX_INPUT_BYTES, what="input file")
+        h.update(f.name.encode() + b"\0" + data + b"\0")
     h.update(json.dumps(options, sort_keys=True).encode())
     return h.hexdigest()
 
@@ -136,10 +146,13 @@ def _is_within(path: Path, root: Path) -> bool:
 
 
 def read_marker(folder: Path) -> dict[str, Any] | None:
-    """The marker of a folder the toolkit wrote, or None."""
+    """The marker of a folder the toolkit wrote, or None (also for a marker that is not
+    a regular file of at most :data:`MAX_MARKER_BYTES` bytes: a FIFO is never opened
+    for a blocking read)."""
     try:
-        data = json.loads((Path(folder) / MARKER).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        raw = read_bytes(Path(folder) / MARKER, limit=MAX_MARKER_BYTES, what="marker")
+        data = json.loads(raw.decode("utf-8"))
+    except (CdpInputError, ValueError):  # UnicodeDecodeError is a ValueError
         return None
     return data if isinstance(data, dict) and data.get("tool") == TOOL else None
 

@@ -173,7 +173,7 @@ def test_large_problem_file_is_refused_unparsed(tmp_path: Path) -> None:
     run = _cdp("ground", folder)
     assert run.returncode == 2 and time.perf_counter() - start < 20
     (line,) = _errors(run)
-    assert line.startswith(f"{folder / 'problem.pddl'}: error: file too large")
+    assert line.startswith(f"{folder / 'problem.pddl'}: error: PDDL file too large")
 
 
 def test_slow_parse_reports_progress(tmp_path: Path) -> None:

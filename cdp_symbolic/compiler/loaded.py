@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from cdp_symbolic.artifacts import MARKER, TOOL, input_hash
+from cdp_symbolic.errors import CdpInputError
 from cdp_symbolic.layout import build_dir
 
 MANIFEST = "manifest.json"
@@ -125,7 +126,8 @@ def verify_input_hash(manifest: dict[str, Any], files: Sequence[Path]) -> str | 
         return f"has a {MANIFEST} without its options and input_hash"
     try:
         digest = input_hash(files, {**options, "toolkit": __version__, "format": FORMAT})
-    except (OSError, TypeError, ValueError) as err:  # an input vanished; odd options
+    except (OSError, CdpInputError, TypeError, ValueError) as err:  # an input vanished or
+        # is no longer a bounded regular file; odd options
         return f"cannot be checked ({err})"
     if digest != recorded:
         return (

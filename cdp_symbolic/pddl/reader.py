@@ -29,14 +29,11 @@ from cdp_symbolic.pddl.outline import (
 )
 from cdp_symbolic.pddl.progress import heartbeat, size_text
 from cdp_symbolic.pddl.sexpr import blank_comments, parse_sexpr
-from cdp_symbolic.pddl.source import Source
+from cdp_symbolic.pddl.source import MAX_PDDL_BYTES, Source
 
 DOMAIN_FILE = "domain.pddl"
 PROBLEM_FILE = "problem.pddl"
 PROBLEMS_DIR = "problems"
-# Largest domain or problem file read. unified-planning needs about a minute a
-# megabyte (5 MB: 199 s), and its memory grows with the text too.
-MAX_PDDL_BYTES = 2_000_000
 
 
 class PddlModel:
@@ -165,11 +162,9 @@ def read_pddl(
     on first use of ``problem`` (or another process calls :func:`read_sources`).
     """
     domain_path, problem_path = Path(domain_path), Path(problem_path)
-    for path in (domain_path, problem_path):
-        _check_size(path, max_bytes)
-    dom_src = Source.read(domain_path)
+    dom_src = Source.read(domain_path, max_bytes)
     domain = _read_domain(dom_src, agents)  # before the problem is read: its errors first
-    return _read_problem(dom_src, domain, Source.read(problem_path), parse_up)
+    return _read_problem(dom_src, domain, Source.read(problem_path, max_bytes), parse_up)
 
 
 def read_sources(domain: Source, problem: Source) -> PddlModel:
@@ -207,20 +202,6 @@ def _up_checked(dom_src: Source, prob_src: Source) -> Any:
         up_problem = _parse_with_up(dom_src, prob_src)
     check_kind(up_problem, dom_src)
     return up_problem
-
-
-def _check_size(path: Path, max_bytes: int) -> None:
-    try:
-        size = path.stat().st_size
-    except OSError:
-        return  # Source.read reports a missing or unreadable file
-    if size > max_bytes:
-        raise CdpInputError(
-            f"file too large: {size_text(size)}, over the {size_text(max_bytes)} limit"
-            f" (unified-planning parses about 30 kB a second)",
-            path,
-            hint="split the problem, or raise max_bytes of read_pddl / load_domain",
-        )
 
 
 def _shown(path: Path) -> str:

@@ -6,6 +6,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from cdp_symbolic.errors import CdpInputError, line_col_of
+from cdp_symbolic.textfile import read_text
+
+# Largest domain or problem file read. unified-planning needs about a minute a
+# megabyte (5 MB: 199 s), and its memory grows with the text too.
+MAX_PDDL_BYTES = 2_000_000
 
 
 @dataclass(frozen=True, slots=True)
@@ -16,25 +21,10 @@ class Source:
     path: Path
 
     @classmethod
-    def read(cls, path: Path) -> Source:
-        """The file, decoded as UTF-8 (a BOM is dropped); errors carry a location."""
-        try:
-            data = path.read_bytes()
-        except OSError as err:
-            raise CdpInputError(f"cannot read file: {err.strerror}", path) from err
-        try:
-            return cls(data.decode("utf-8-sig"), path)
-        except UnicodeDecodeError as err:
-            line = data.count(b"\n", 0, err.start) + 1
-            line_start = data.rfind(b"\n", 0, err.start) + 1
-            col = len(data[line_start : err.start].decode("utf-8", errors="replace")) + 1
-            raise CdpInputError(
-                f"not valid UTF-8: byte 0x{data[err.start]:02x} cannot be decoded",
-                path,
-                line,
-                col,
-                hint="save the file as UTF-8",
-            ) from err
+    def read(cls, path: Path, max_bytes: int = MAX_PDDL_BYTES) -> Source:
+        """The file, read with :func:`~cdp_symbolic.textfile.read_text`'s guard (a regular
+        file of at most ``max_bytes`` bytes, UTF-8, a BOM dropped); errors carry a location."""
+        return cls(read_text(path, limit=max_bytes, what="PDDL file"), path)
 
     def where(self, offset: int) -> str:
         """``line:col`` of a character offset."""

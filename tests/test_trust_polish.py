@@ -1,0 +1,135 @@
+"""Issue 20's loose ends: bounded PDDL and artifact reads, the FD helper's cleanup,
+grouped FD failures, expectimax waste, the learned-belief doc script."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from cdp_symbolic.errors import CdpInputError
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _run(*args: str, timeout: float = 60) -> subprocess.CompletedProcess[str]:
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.run(
+        [sys.executable, *args], capture_output=True, text=True, timeout=timeout, env=env
+    )
+
+
+# -- 1. PDDL files are read through textfile.read_text ----------------------------------
+
+
+def _domain_copy(tmp_path: Path) -> Path:
+    folder = tmp_path / "kitchen"
+    shutil.copytree(ROOT / "domains" / "kitchen", folder)
+    return folder
+
+
+def test_pddl_from_proc_is_refused_as_a_pseudo_file() -> None:
+    from cdp_symbolic.pddl.reader import read_pddl
+
+    problem = ROOT / "domains" / "kitchen" / "problem.pddl"
+    with pytest.raises(CdpInputError, match="kernel pseudo-file under /proc") as err:
+        read_pddl("/proc/self/status", problem, parse_up=False)
+    assert str(err.value.path) == "/proc/self/status"
+
+
+def test_pddl_fifo_is_refused_without_hanging(tmp_path: Path) -> None:
+    fifo = tmp_path / "domain.pddl"
+    os.mkfifo(fifo)
+    code = (
+        "import sys; from cdp_symbolic.pddl.reader import read_pddl\n"
+        "from cdp_symbolic.errors import CdpInputError\n"
+        "try: read_pddl(sys.argv[1], sys.argv[2], parse_up=False)\n"
+        "except CdpInputError as e: print(e)\n"
+    )
+    run = _run(
+        "-c", code, str(fifo), str(ROOT / "domains" / "kitchen" / "problem.pddl"), timeout=30
+    )
+    assert "expected a regular PDDL file, found a named pipe (FIFO)" in run.stdout, run
+
+
+def test_pddl_size_limit_comes_from_read_text(tmp_path: Path) -> None:
+    from cdp_symbolic.pddl.reader import read_pddl
+
+    folder = _domain_copy(tmp_path)
+    size = (folder / "domain.pddl").stat().st_size
+    with pytest.raises(CdpInputError, match=f"PDDL file too large: expected at most {size - 1:,}"):
+        read_pddl(folder / "domain.pddl", folder / "problem.pddl", max_bytes=size - 1)
+
+
+# -- 2. input_hash and read_marker read with a bound -----------------------------------
+
+_NO_HANG = (
+    "import sys; from pathlib import Path\n"
+    "from cdp_symbolic.artifacts import input_hash, read_marker\n"
+    "from cdp_symbolic.errors import CdpInputError\n"
+    "print('marker', read_marker(Path(sys.argv[1])))\n"
+    "try: input_hash([Path(sys.argv[2])], {})\n"
+    "except CdpInputError as e: print(e)\n"
+)
+
+
+def test_fifo_marker_and_input_do_not_hang(tmp_path: Path) -> None:
+    from cdp_symbolic.artifacts import MARKER
+
+    out = tmp_path / "out"
+    out.mkdir()
+    os.mkfifo(out / MARKER)
+    os.mkfifo(tmp_path / "domain.pddl")
+    run = _run("-c", _NO_HANG, str(out), str(tmp_path / "domain.pddl"), timeout=30)
+    assert run.returncode == 0, run.stderr
+    marker_line, error = run.stdout.splitlines()
+    assert marker_line == "marker None"
+    assert error == (
+        f"{tmp_path / 'domain.pddl'}: error: expected a regular input file, "
+        "found a named pipe (FIFO)"
+    )
+
+
+def test_huge_input_is_refused_unhashed(tmp_path: Path) -> None:
+    from cdp_symbolic.artifacts import MAX_INPUT_BYTES, input_hash
+    from cdp_symbolic.htn.yamlread import MAX_SPEC_BYTES
+    from cdp_symbolic.pddl.reader import MAX_PDDL_BYTES
+
+    assert MAX_INPUT_BYTES >= max(MAX_PDDL_BYTES, MAX_SPEC_BYTES)  # readers refuse first
+    huge = tmp_path / "domain.pddl"
+    with open(huge, "wb") as fh:  # sparse, past the limit: refused by its size alone
+        fh.truncate(MAX_INPUT_BYTES * 16)
+    with pytest.raises(CdpInputError, match="input file too large: expected at most"):
+        input_hash([huge], {})
+    small = tmp_path / "problem.pddl"
+    small.write_text("(define)")
+    assert input_hash([small], {"a": 1}) == input_hash([small], {"a": 1})
+
+
+def test_huge_marker_reads_as_none(tmp_path: Path) -> None:
+    from cdp_symbolic.artifacts import MARKER, read_marker
+
+    with open(tmp_path / MARKER, "wb") as fh:
+        fh.truncate(128 << 20)
+    assert read_marker(tmp_path) is None
+    (tmp_path / MARKER).unlink()
+    (tmp_path / MARKER).write_text('{"tool": "cdp_symbolic", "files": []}')
+    assert read_marker(tmp_path) == {"tool": "cdp_symbolic", "files": []}
+
+
+def test_check_build_with_a_fifo_input_says_why(tmp_path: Path) -> None:
+    from cdp_symbolic.compiler.loaded import verify_input_hash
+
+    os.mkfifo(tmp_path / "spec.yaml")
+    manifest = {
+        "format": __import__("cdp_symbolic.compiler.loaded", fromlist=["FORMAT"]).FORMAT,
+        "toolkit_version": __import__("cdp_symbolic").__version__,
+        "options": {},
+        "input_hash": "0" * 64,
+    }
+    why = verify_input_hash(manifest, [tmp_path / "spec.yaml"])
+    assert why is not None and "cannot be checked" in why and "named pipe" in why
