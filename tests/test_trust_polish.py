@@ -133,3 +133,37 @@ def test_check_build_with_a_fifo_input_says_why(tmp_path: Path) -> None:
     }
     why = verify_input_hash(manifest, [tmp_path / "spec.yaml"])
     assert why is not None and "cannot be checked" in why and "named pipe" in why
+
+
+# -- 6. docs/learned-belief.md's cross.py reads today's paired keys ---------------------
+
+
+def _doc_script(doc: Path, summary: str) -> str:
+    text = doc.read_text(encoding="utf-8")
+    start = text.index("```python\n", text.index(summary)) + len("```python\n")
+    return text[start : text.index("```", start)]
+
+
+def test_learned_belief_cross_script_runs(tmp_path: Path) -> None:
+    script = tmp_path / "cross.py"
+    script.write_text(_doc_script(ROOT / "docs" / "learned-belief.md", "cross.py (joint"))
+    out = tmp_path / "eval"
+    cli = ("-m", "cdp_symbolic.cli", "eval", str(ROOT / "domains" / "kitchen"))
+    run = _run(
+        *cli,
+        "--methods",
+        "cdp,passive",
+        "--trials",
+        "1",
+        "--seed",
+        "0",
+        "--out",
+        str(out),
+        timeout=300,
+    )
+    assert run.returncode == 0, run.stderr
+    episodes = str(out / "episodes.jsonl")
+    run = _run(str(script), episodes, episodes)
+    assert run.returncode == 0, run.stderr
+    rows = [ln for ln in run.stdout.splitlines() if ln.startswith("| cdp |")]
+    assert len(rows) == 1 and "+0.00 [+0.00, +0.00] p=1" in rows[0], run.stdout
