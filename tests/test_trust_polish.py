@@ -167,3 +167,41 @@ def test_learned_belief_cross_script_runs(tmp_path: Path) -> None:
     assert run.returncode == 0, run.stderr
     rows = [ln for ln in run.stdout.splitlines() if ln.startswith("| cdp |")]
     assert len(rows) == 1 and "+0.00 [+0.00, +0.00] p=1" in rows[0], run.stdout
+
+
+# -- 4. FD failures are grouped like the other compile checks ---------------------------
+
+
+def _fd_domain():
+    from types import SimpleNamespace
+
+    from cdp_symbolic.errors import Location
+    from cdp_symbolic.htn.model import Goal, GoalSet, Node, NodeKind
+
+    cond_at = Location("specs/g.yaml", 4, 16)
+    lit = ((True, "(cooked pan)"),)
+    htn = Node(NodeKind.STEP, step="s")
+    goals = [
+        Goal("base", htn, lit, Location("specs/g.yaml", 2, 3), (cond_at,)),
+        Goal("base-a", htn, lit, Location("specs/g.yaml", 7, 3), (cond_at,)),
+        Goal("base-b", htn, lit, Location("specs/g.yaml", 9, 3), (cond_at,)),
+        Goal("other", htn, ((True, "(x)"),), Location("specs/g.yaml", 11, 3)),
+        Goal("fine", htn, lit, Location("specs/g.yaml", 13, 3), (cond_at,)),
+    ]
+    return SimpleNamespace(goals=GoalSet(tuple(goals)))
+
+
+def test_fd_failures_share_one_line_per_condition() -> None:
+    from cdp_symbolic.compiler.compile import _refuse_fd_failures
+
+    dom = _fd_domain()
+    fd = {"base": (False, None), "base-a": (False, None), "other": (False, None)}
+    fd |= {"base-b": (False, None), "fine": (True, 3)}
+    with pytest.raises(CdpInputError) as err:
+        _refuse_fd_failures(dom, fd)  # type: ignore[arg-type]
+    assert str(err.value).splitlines() == [
+        "specs/g.yaml:4:16: error: goals 'base', 'base-a', 'base-b': Fast Downward found "
+        "no plan for their condition",
+        "specs/g.yaml:11:3: error: goal 'other': Fast Downward found no plan for its condition",
+    ]
+    _refuse_fd_failures(dom, {"fine": (True, 3)})  # type: ignore[arg-type]

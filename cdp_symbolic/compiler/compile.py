@@ -299,15 +299,35 @@ def _checks(
 
 
 def _refuse_fd_failures(dom: Domain, fd: _FD) -> None:
-    fail = [name for name, (ok, _) in fd.items() if not ok]
-    if fail:
-        lines = [f"goal {name!r}: Fast Downward found no plan for its condition" for name in fail]
-        where = dom.goals.get(fail[0]).where  # type: ignore[union-attr]
-        more = "".join(
-            f"\n{dom.goals.get(f).where}: error: {ln}"  # type: ignore[union-attr]
-            for f, ln in zip(fail[1:], lines[1:], strict=True)
+    """One error for the goals whose condition Fast Downward cannot reach, pointing at
+    the condition's line (the goal's, when it has none). Goals that fail alike (variants
+    of one base, with the same condition from the same line) share one line naming them
+    all, as :func:`~cdp_symbolic.policies.checks.input_error` groups the other checks."""
+    from cdp_symbolic.errors import Location
+    from cdp_symbolic.policies.checks import MAX_LINES, _goal_names
+
+    groups: dict[tuple[Location, tuple[tuple[bool, str], ...]], list[str]] = {}
+    for name, (ok, _) in fd.items():
+        if not ok:
+            goal = dom.goals.get(name)
+            assert goal is not None  # fd holds the goals of dom
+            where = goal.condition_where[0] if goal.condition_where else goal.where
+            groups.setdefault((where, goal.condition), []).append(name)
+    if not groups:
+        return
+    located = [
+        (
+            where,
+            f"{_goal_names(names)}: Fast Downward found no plan for "
+            f"{'its' if len(names) == 1 else 'their'} condition",
         )
-        raise CdpInputError(lines[0] + more, path=where.path, line=where.line, col=where.col)
+        for (where, _), names in groups.items()
+    ]
+    (first, text), rest = located[0], located[1:MAX_LINES]
+    lines = [text, *(f"{loc}: error: {msg}" for loc, msg in rest)]
+    if len(located) > MAX_LINES:
+        lines.append(f"and {len(located) - MAX_LINES} more failing goals")
+    raise CdpInputError("\n".join(lines), path=first.path, line=first.line, col=first.col)
 
 
 DISTINCT_STATES = 500_000  # the compile's budget for the exact (D, L) pass
