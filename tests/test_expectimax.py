@@ -20,6 +20,7 @@ from cdp_symbolic.grounding.task import GroundAction, GroundTask
 from cdp_symbolic.htn.model import Goal, GoalSet, Node, NodeKind
 from cdp_symbolic.inference.belief import uniform, update
 from cdp_symbolic.inference.tracker import Tracker
+from cdp_symbolic.planning.costs import progresses
 from cdp_symbolic.planning.expectimax import ExpectConfig, Expectimax, LeafTerm
 from cdp_symbolic.planning.tree import Expander, TreeConfig
 from cdp_symbolic.policies.bank import build_bank
@@ -137,7 +138,11 @@ class Brute:
         return (1 - p_end) * w, p_end * end + (1 - p_end) * i
 
     def robot(self, state, done, b, ply, a, bit):
-        waste = 1 - sum(p for p, g in zip(b, self.bank.goals, strict=True) if (g.mask >> bit) & 1)
+        # progress as costs.progresses (brute-forced in test_progress_order.py): a step
+        # of a choice alternative the done steps ruled out is extra
+        waste = 1 - sum(
+            p for p, g in zip(b, self.bank.goals, strict=True) if progresses(g, done, bit)
+        )
         w, i = self.value(self.task.successor(state, a), done | (1 << bit), b, ply + 1)
         return waste + w, i
 

@@ -205,3 +205,29 @@ def test_fd_failures_share_one_line_per_condition() -> None:
         "specs/g.yaml:11:3: error: goal 'other': Fast Downward found no plan for its condition",
     ]
     _refuse_fd_failures(dom, {"fine": (True, 3)})  # type: ignore[arg-type]
+
+
+# -- 5. expectimax's waste counts a ruled-out choice step as extra ----------------------
+
+
+def test_expectimax_waste_of_a_ruled_out_choice_step() -> None:
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from cdp_symbolic.htn.model import Goal, GoalSet, chain, choice
+    from cdp_symbolic.planning.expectimax import ExpectConfig, Expectimax
+    from cdp_symbolic.policies import build_bank
+
+    net = chain("(get)", choice(chain("(fetch a)", "(use a)"), chain("(fetch b)", "(use b)")))
+    bank = build_bank(GoalSet((Goal("g", net), Goal("h", chain("(get)", "(fetch b)")))))
+    ix = bank.vocab.index
+    search = Expectimax(SimpleNamespace(bank=bank), ExpectConfig())  # type: ignore[arg-type]
+    belief = np.array([0.75, 0.25])
+    after_a = bank.vocab.mask(["(get)", "(fetch a)"])  # the human chose g's a branch
+    assert search.waste(ix["(fetch b)"], after_a, belief) == pytest.approx(0.75)  # h only
+    assert search.waste(ix["(use a)"], after_a, belief) == pytest.approx(0.25)
+    assert search.waste(ix["(use b)"], after_a, belief) == pytest.approx(1.0)
+    opened = bank.vocab.mask(["(get)"])  # both of g's branches still open
+    assert search.waste(ix["(fetch b)"], opened, belief) == pytest.approx(0.0)
+    assert search.waste(ix["(fetch b)"], after_a, belief) == pytest.approx(0.75)  # cached

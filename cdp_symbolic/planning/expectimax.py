@@ -23,7 +23,7 @@ import numpy as np
 
 from cdp_symbolic.inference.belief import update
 from cdp_symbolic.inference.cdp import History, score
-from cdp_symbolic.planning.costs import entropy
+from cdp_symbolic.planning.costs import entropy, progresses
 from cdp_symbolic.planning.tree import Expander, Move, Node, Width
 from cdp_symbolic.reductions import dot
 
@@ -92,18 +92,34 @@ class Expectimax:
     epsilon: float = 0.0
     history: tuple[str, ...] = ()  # the real joint history's steps (the n-gram context)
     table: dict[tuple, Value] = field(default_factory=dict)
-    _member: dict[int, np.ndarray] = field(default_factory=dict)
+    _member: dict[tuple[int, int], np.ndarray] = field(default_factory=dict)
+    _relevant: dict[int, int] = field(default_factory=dict)
     _info: dict[tuple[int, bytes], float] = field(default_factory=dict)
     nodes: int = 0
 
     # -- terms ------------------------------------------------------------------
-    def waste(self, bit: int, belief: np.ndarray) -> float:
-        """1 - sum_g b(g) [s in steps(g)]: the chance that the robot's step is extra."""
-        v = self._member.get(bit)
+    def waste(self, bit: int, done: int, belief: np.ndarray) -> float:
+        """1 - sum_g b(g) [the step is progress on g at ``done``]: the chance that the
+        robot's step is extra. Progress is :func:`~cdp_symbolic.planning.costs.progresses`:
+        a step of a ``choice`` alternative the done steps have ruled out is extra too."""
+        key = (bit, done & self._choice_mask(bit))
+        v = self._member.get(key)
         if v is None:
-            v = np.array([float((g.mask >> bit) & 1) for g in self.ex.bank.goals])
-            self._member[bit] = v
-        return max(0.0, 1.0 - dot(belief, v))
+            v = np.array([float(progresses(g, done, bit)) for g in self.ex.bank.goals])
+            self._member[key] = v
+        return max(0.0, 1.0 - float(belief @ v))
+
+    def _choice_mask(self, bit: int) -> int:
+        """The done steps that can change whether ``bit`` is progress: those of the
+        goals holding ``bit`` that have a choice (0 when none has): the cache key."""
+        got = self._relevant.get(bit)
+        if got is None:
+            got = 0
+            for g in self.ex.bank.goals:
+                if (g.mask >> bit) & 1:
+                    got |= g.mask if g.root.has_choice else 1 << bit
+            self._relevant[bit] = got
+        return got
 
     def info(self, done: int, belief: np.ndarray) -> float:
         """The leaf term at (done, belief); 0 when lam = 0 (never read)."""
@@ -206,7 +222,7 @@ class Expectimax:
             ply + 1,
             path + (m,),
         )
-        return Value(self.waste(m.bit, belief) + v.waste, v.info, v.pruned)
+        return Value(self.waste(m.bit, done, belief) + v.waste, v.info, v.pruned)
 
     def robot_moves(
         self, state: int, done: int, belief: np.ndarray, path: tuple[Move, ...]
