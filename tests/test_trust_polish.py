@@ -231,3 +231,96 @@ def test_expectimax_waste_of_a_ruled_out_choice_step() -> None:
     opened = bank.vocab.mask(["(get)"])  # both of g's branches still open
     assert search.waste(ix["(fetch b)"], opened, belief) == pytest.approx(0.0)
     assert search.waste(ix["(fetch b)"], after_a, belief) == pytest.approx(0.75)  # cached
+
+
+# -- 3. a SIGTERM anywhere in _fd_run leaves no helper and no temp folder ---------------
+
+
+def _tiny_problem():
+    from unified_planning.shortcuts import (
+        BoolType,
+        Fluent,
+        InstantaneousAction,
+        Object,
+        Problem,
+        UserType,
+    )
+
+    item = UserType("Item")
+    stored, at = Fluent("stored", BoolType(), i=item), Fluent("at", BoolType(), i=item)
+    fetch = InstantaneousAction("fetch", i=item)
+    fetch.add_precondition(stored(fetch.parameter("i")))
+    fetch.add_effect(at(fetch.parameter("i")), True)
+    p = Problem("tiny")
+    p.add_fluent(stored, default_initial_value=False)
+    p.add_fluent(at, default_initial_value=False)
+    p.add_action(fetch)
+    box = Object("box", item)
+    p.add_object(box)
+    p.set_initial_value(stored(box), True)
+    return p
+
+
+class _Signal(SystemExit):
+    """What the worker's SIGTERM handler raises (worker._exit), at a chosen line."""
+
+
+def test_sigterm_at_any_line_of_fd_run_leaves_nothing(tmp_path, monkeypatch) -> None:
+    """The worker's signal handler raises at a bytecode boundary; each line of _fd_run,
+    _temp_folder and the helper's start (up to its first goal) is tried in turn."""
+    import contextlib
+    import tempfile
+
+    from cdp_symbolic.compiler import reachability as R
+
+    problem, conds = _tiny_problem(), {"reach": ((True, "(at box)"),)}
+    started: list[subprocess.Popen] = []
+    real = subprocess.Popen
+
+    class Tracked(real):  # type: ignore[misc, valid-type]
+        def __init__(self, *args, **kw) -> None:
+            super().__init__(*args, **kw)
+            started.append(self)
+
+    monkeypatch.setattr(R.subprocess, "Popen", Tracked)
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    watched = {"_fd_run", "_temp_folder", "__init__", "start", "remove"}
+    here = R.__file__
+    k, reached_end = 0, False
+    while not reached_end:
+        k += 1
+        seen = [0]
+
+        def trace(frame, event, arg, k=k, seen=seen):
+            if frame.f_code.co_filename != here:
+                return None
+            if event == "line" and frame.f_code.co_name in watched:
+                seen[0] += 1
+                if seen[0] == k:
+                    sys.settrace(None)
+                    raise _Signal(143)
+            if event == "call" and frame.f_code.co_name == "run":  # first goal: inside
+                sys.settrace(None)
+            return trace
+
+        cleanup = contextlib.ExitStack()
+        try:
+            sys.settrace(trace)
+            try:
+                R._fd_run(problem, conds, fork=True, cleanup=cleanup)
+                reached_end = True
+            except _Signal:
+                pass
+            finally:
+                sys.settrace(None)
+        finally:
+            cleanup.close()  # serve() closes it on every way out
+        alive = [p for p in started if p.poll() is None]
+        for p in alive:  # a leak: end it (our own child) before failing
+            p.kill()
+            p.wait()
+        assert not alive, f"helper left running by a signal at traced line {k}"
+        assert list(tmp_path.iterdir()) == [], f"temp folder left by a signal at line {k}"
+        started.clear()
+        assert k < 200
+    assert k > 5  # the signal was tried at several lines before the first goal ran

@@ -18,6 +18,8 @@ import contextlib
 import json
 import os
 import re
+import secrets
+import shutil
 import signal
 import subprocess
 import sys
@@ -100,7 +102,10 @@ class _Texts:
 
 
 def fd_reachable(
-    problem: Any, conditions: dict[str, Sequence[tuple[bool, str]]], progress: Progress = None
+    problem: Any,
+    conditions: dict[str, Sequence[tuple[bool, str]]],
+    progress: Progress = None,
+    cleanup: contextlib.ExitStack | None = None,
 ) -> dict[str, tuple[bool, int | None]]:
     """{goal: (solved?, plan length)} for every non-empty condition, via Fast Downward.
 
@@ -109,8 +114,14 @@ def fd_reachable(
     writes the PDDL, in the calling thread (its expression manager is not thread-safe);
     FD runs in the helper, so a caller may run this whole function in a background
     thread. An FD failure other than "unsolvable" raises CdpError.
+
+    ``cleanup`` (a worker handler's, :func:`cdp_symbolic.compiler.worker.serve`) gets
+    the helper's kill and the temp folder's removal before either exists, so a SIGTERM
+    anywhere in here leaves neither behind; without it they are undone on return.
     """
-    return _fd_run(problem, conditions, fork=hasattr(os, "fork"), progress=progress)
+    return _fd_run(
+        problem, conditions, fork=hasattr(os, "fork"), progress=progress, cleanup=cleanup
+    )
 
 
 def _fd_run(
@@ -118,30 +129,59 @@ def _fd_run(
     conditions: dict[str, Sequence[tuple[bool, str]]],
     fork: bool,
     progress: Progress = None,
+    cleanup: contextlib.ExitStack | None = None,
 ) -> dict[str, tuple[bool, int | None]]:
     todo = {name: cond for name, cond in conditions.items() if cond}
     out: dict[str, tuple[bool, int | None]] = {}
     if not todo:
         return out
     texts = _Texts(problem)
-    with tempfile.TemporaryDirectory(prefix="cdp-fd-") as tmp:
-        helper = _Helper(Path(tmp), fork)  # starts while the PDDL is written
-        try:
-            files: dict[str, Path] = {}  # domain text -> its file
-            for name, cond in todo.items():
-                domain, text = texts.texts(cond)
-                if domain not in files:
-                    files[domain] = Path(tmp) / f"domain{len(files)}.pddl"
-                    files[domain].write_text(domain)
-                (Path(tmp) / "problem.pddl").write_text(text)
-                reply = helper.run(str(files[domain]), str(Path(tmp) / "problem.pddl"))
-                out[name] = _outcome(name, reply)
-                if progress is not None:
-                    progress(len(out), len(todo))
-            helper.close()
-        finally:
-            helper.kill()
+    undo = contextlib.ExitStack()  # holds nothing yet: a signal here leaks nothing
+    if cleanup is not None:
+        cleanup.callback(undo.close)  # idempotent: a normal return has closed it already
+    with undo:
+        tmp = _temp_folder(undo)  # its removal is registered before it is made
+        helper = _Helper(tmp, fork)
+        undo.callback(helper.kill)  # before the process exists
+        helper.start()  # starts while the PDDL is written
+        files: dict[str, Path] = {}  # domain text -> its file
+        for name, cond in todo.items():
+            domain, text = texts.texts(cond)
+            if domain not in files:
+                files[domain] = tmp / f"domain{len(files)}.pddl"
+                files[domain].write_text(domain)
+            (tmp / "problem.pddl").write_text(text)
+            reply = helper.run(str(files[domain]), str(tmp / "problem.pddl"))
+            out[name] = _outcome(name, reply)
+            if progress is not None:
+                progress(len(out), len(todo))
+        helper.close()
     return out
+
+
+def _temp_folder(undo: contextlib.ExitStack) -> Path:
+    """A new private ``cdp-fd-*`` folder in the temp dir, its removal on ``undo`` first.
+
+    The name is chosen and its removal registered before ``mkdir`` (unlike ``mkdtemp``,
+    which returns the folder made: a signal before the caller registers it leaks it).
+    A name that exists already is someone else's: it is dropped, never removed.
+    """
+    held: list[Path] = []
+
+    def remove() -> None:
+        for path in held:
+            shutil.rmtree(path, ignore_errors=True)
+
+    undo.callback(remove)
+    base = Path(tempfile.gettempdir())
+    while True:
+        held[:] = [base / f"cdp-fd-{secrets.token_hex(8)}"]
+        try:
+            held[0].mkdir(mode=0o700)
+        except FileExistsError:
+            held.clear()
+            continue
+        return held[0]
 
 
 def _outcome(name: str, reply: dict[str, Any]) -> tuple[bool, int | None]:
@@ -160,9 +200,14 @@ class _Helper:
     """The main side of the helper process: one JSON line per goal each way."""
 
     def __init__(self, tmp: Path, fork: bool) -> None:
-        fd_root = _fd_root()
-        (tmp / "work").mkdir()
+        self.tmp, self.fork = tmp, fork
         self.err = tmp / "helper.err"
+        self.proc: subprocess.Popen[str] | None = None  # start() runs it
+
+    def start(self) -> None:
+        fd_root = _fd_root()
+        tmp = self.tmp
+        (tmp / "work").mkdir()
         pkg_root = str(Path(__file__).resolve().parents[2])
         boot = (
             "import sys; sys.path.append(sys.argv[1]); "
@@ -172,7 +217,7 @@ class _Helper:
         cmd = [sys.executable, "-c", boot, pkg_root, str(fd_root), str(tmp / "work")]
         with open(self.err, "w") as err:
             self.proc = subprocess.Popen(
-                [*cmd, "fork" if fork else "spawn"],
+                [*cmd, "fork" if self.fork else "spawn"],
                 stdin=subprocess.PIPE,
                 stdout=subprocess.PIPE,
                 stderr=err,
@@ -182,7 +227,9 @@ class _Helper:
             )
 
     def run(self, domain: str, problem: str) -> dict[str, Any]:
-        assert self.proc.stdin is not None and self.proc.stdout is not None
+        assert (
+            self.proc is not None and self.proc.stdin is not None and self.proc.stdout is not None
+        )
         try:
             self.proc.stdin.write(json.dumps({"domain": domain, "problem": problem}) + "\n")
             self.proc.stdin.flush()
@@ -195,14 +242,17 @@ class _Helper:
         return json.loads(line)
 
     def close(self) -> None:
-        assert self.proc.stdin is not None
+        assert self.proc is not None and self.proc.stdin is not None
         self.proc.stdin.close()
         code = self.proc.wait(timeout=60)
         if code:
             raise CdpError(f"Fast Downward helper exit code {code}: {_last_line(self.err)}")
 
     def kill(self) -> None:
-        """Kill the helper (and its translator or search) unless it has exited."""
+        """Kill the helper (and its translator or search) unless it has exited (or was
+        never started)."""
+        if self.proc is None:
+            return
         if self.proc.poll() is None:  # not reaped yet: its pid (and group) are still ours
             with contextlib.suppress(ProcessLookupError):  # exited meanwhile
                 if os.name == "posix":
@@ -366,12 +416,14 @@ def fd_reachable_cached(
     conditions: dict[str, Sequence[tuple[bool, str]]],
     cache: dict[str, Any],
     progress: Progress = None,
+    cleanup: contextlib.ExitStack | None = None,
 ) -> tuple[dict[str, tuple[bool, int | None]], dict[str, Any]]:
     """:func:`fd_reachable`, asking Fast Downward only about conditions not in ``cache``.
 
     ``cache`` maps a hash of (planner, domain text, problem text, condition) to the
     earlier ``[solved, plan length]``; Fast Downward is deterministic, so an entry is
     as good as a new run. Returns the results and the cache of the goals seen now.
+    ``cleanup``: as for :func:`fd_reachable`.
     """
     keys = {name: _fd_key(model, cond) for name, cond in conditions.items() if cond}
     hits = {
@@ -383,7 +435,7 @@ def fd_reachable_cached(
         and (v[1] is None or (type(v[1]) is int and v[1] >= 0))
     }
     todo = {name: conditions[name] for name, k in keys.items() if k not in hits}
-    fresh = fd_reachable(model.problem, todo, progress) if todo else {}
+    fresh = fd_reachable(model.problem, todo, progress, cleanup) if todo else {}
     out: dict[str, tuple[bool, int | None]] = {}
     new_cache: dict[str, Any] = {}
     for name, k in keys.items():

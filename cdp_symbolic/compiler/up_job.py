@@ -89,7 +89,7 @@ class UpJob:
         self._worker.cancel()
 
 
-def _handle(request: UpRequest, send: Send, _cleanup: contextlib.ExitStack) -> None:
+def _handle(request: UpRequest, send: Send, cleanup: contextlib.ExitStack) -> None:
     from cdp_symbolic.compiler.reachability import fd_reachable_cached
     from cdp_symbolic.pddl.reader import read_sources
 
@@ -99,7 +99,8 @@ def _handle(request: UpRequest, send: Send, _cleanup: contextlib.ExitStack) -> N
         send(b"f", ({}, {}))
         return
     progress = lambda k, n: send(b"p", (k, n))  # noqa: E731 - goals run by Fast Downward
-    send(b"f", fd_reachable_cached(model, request.conditions, request.cache, progress))
+    # the FD helper's kill and temp folder go on cleanup: a cancel's SIGTERM leaks neither
+    send(b"f", fd_reachable_cached(model, request.conditions, request.cache, progress, cleanup))
 
 
 def _warm() -> None:
