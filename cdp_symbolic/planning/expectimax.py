@@ -107,7 +107,7 @@ class Expectimax:
         if v is None:
             v = np.array([float(progresses(g, done, bit)) for g in self.ex.bank.goals])
             self._member[key] = v
-        return max(0.0, 1.0 - float(belief @ v))
+        return max(0.0, 1.0 - dot(belief, v))
 
     def _choice_mask(self, bit: int) -> int:
         """The done steps that can change whether ``bit`` is progress: those of the
