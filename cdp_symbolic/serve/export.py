@@ -461,16 +461,10 @@ def hideseek_report_files(folder: Path, card: dict[str, Any]) -> dict[str, str |
 
 
 def _hideseek_md(res: dict[str, Any]) -> str:
+    from cdp_symbolic.scenarios.hide_seek import experiment as ex
+
     cfg = res["config"]
-    lines = [
-        f"## {cfg['domain']}: time to catch (live sessions)",
-        "",
-        "| method | episodes | caught | time to catch (mean ± se) |",
-        "|---|---:|---:|---:|",
-    ]
-    for m, r in res["methods"].items():
-        t = r["time_to_catch"]
-        lines.append(f"| {m} | {r['episodes']} | {r['caught']} | {t['mean']:.2f} ± {t['se']:.2f} |")
+    lines = ex.catch_table(res, f"{cfg['domain']}: time to catch (live sessions)")
     lines += [
         "",
         f"Steps until capture, capped at {cfg['max_steps']} (uncaught episodes count "

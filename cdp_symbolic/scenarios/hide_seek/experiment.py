@@ -169,11 +169,11 @@ def record_json(scenario: Scenario, rec: Record) -> dict[str, Any]:
     }
 
 
-def markdown(res: dict[str, Any]) -> str:
-    """The results table (mean ± standard error of the time to catch)."""
-    cfg = res["config"]
+def catch_table(res: dict[str, Any], title: str) -> list[str]:
+    """The time-to-catch table's lines (mean ± standard error per method), under
+    ``title``: ``cdp eval``'s results.md and the live-session report share it."""
     lines = [
-        f"## {cfg['domain']}: time to catch",
+        f"## {title}",
         "",
         "| method | episodes | caught | time to catch (mean ± se) |",
         "|---|---:|---:|---:|",
@@ -181,6 +181,13 @@ def markdown(res: dict[str, Any]) -> str:
     for m, r in res["methods"].items():
         t = r["time_to_catch"]
         lines.append(f"| {m} | {r['episodes']} | {r['caught']} | {t['mean']:.2f} ± {t['se']:.2f} |")
+    return lines
+
+
+def markdown(res: dict[str, Any]) -> str:
+    """The results table (mean ± standard error of the time to catch)."""
+    cfg = res["config"]
+    lines = catch_table(res, f"{cfg['domain']}: time to catch")
     lines += [
         "",
         f"Steps until capture, capped at {cfg['max_steps']} (uncaught episodes count "
